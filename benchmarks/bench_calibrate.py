@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from minefinder.calibrate import CalibrationSpec, calibrate
-from minefinder.calibration import TABLE_DIR
+from minefinder.tables import shipped_table_dir
 
 
 def sweep_seconds(spec, backend, n_jobs, repeat):
@@ -34,7 +34,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    full = CalibrationSpec.from_toml(Path(TABLE_DIR) / "paper-n2.5.toml")
+    full = CalibrationSpec.from_toml(shipped_table_dir() / "paper-n2.5.toml")
     spec = dataclasses.replace(full, vi=(0.01, 0.05, 0.1), depths=full.depths[::2])
     print(f"load average before: {os.getloadavg()[0]:.2f} (other processes on the machine skew the ratios)")
     print(f"sweep: {spec.n_runs} runs (paper chain N = {spec.base_scene.chain.grains}, n = {spec.exponent:g})")

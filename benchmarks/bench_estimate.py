@@ -25,8 +25,8 @@ import numpy as np
 from minefinder.inversion import estimate
 from minefinder.scene import Impurity, paper_scene
 from minefinder.signal_io import write_signal
-from minefinder.signals import echo_features
-from minefinder.simulate import pristine_twin, simulate
+from minefinder.echo import echo_features
+from minefinder.forward import pristine_twin, simulate
 from minefinder.tables import load_default_table
 
 

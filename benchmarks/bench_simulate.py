@@ -43,7 +43,7 @@ import numpy as np
 
 from minefinder import bench
 from minefinder.scene import paper_scene
-from minefinder.simulate import AUTO_METHOD, AUTO_SAFETY, ChainModel, pristine_twin, resolve_solver, simulate
+from minefinder.forward import AUTO_METHOD, AUTO_SAFETY, ChainModel, pristine_twin, resolve_solver, simulate
 
 GRAINS, DEPTH, VELOCITY, DURATION = 3000, 1500, 0.05, 38.0
 BASELINE_DT = 2e-4

@@ -1,4 +1,4 @@
-"""Rebuild every shipped calibration table from its spec: ``python -m minefinder.calibration.rebuild``.
+"""Rebuild every shipped calibration table from its spec: ``python calibration/rebuild.py``.
 
 Each ``paper-n*.toml`` beside this file becomes the ``.npz`` of the same name. Options: ``--n-jobs N``
 (default: all cores), ``--backend`` (default loky), ``--only 2.5`` (one exponent), ``--out DIR`` (write
@@ -9,14 +9,21 @@ from __future__ import annotations
 
 import argparse
 import time
+import sys
 from pathlib import Path
 
 from minefinder.calibrate import CalibrationSpec, calibrate
-from minefinder.calibration import TABLE_DIR
+
+TABLE_DIR = Path(__file__).resolve().parent
+
+
+def _report(done: int, total: int, fresh: int) -> None:
+    if done == total or done % 100 == 0:
+        print(f"  {done}/{total} runs", file=sys.stderr, flush=True)
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m minefinder.calibration.rebuild", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python calibration/rebuild.py", description=__doc__.splitlines()[0])
     ap.add_argument("--n-jobs", type=int, default=-1)
     ap.add_argument("--backend", default="loky")
     ap.add_argument("--only", type=float, action="append", help="exponent(s) to rebuild")
@@ -32,7 +39,7 @@ def main(argv=None) -> None:
             continue
         t0 = time.perf_counter()
         out = args.out / (spec_path.stem + ".npz")
-        table = calibrate(spec, out, backend=args.backend, n_jobs=args.n_jobs, progress=not args.quiet)
+        table = calibrate(spec, out, backend=args.backend, n_jobs=args.n_jobs, progress=None if args.quiet else _report)
         f = table.fits
         print(f"{out.name}: {spec.n_runs} runs in {time.perf_counter() - t0:.1f} s; alpha {f['alpha']:.4f}, "
               f"beta {f['beta']:.4f}, alpha+beta {f['alpha_plus_beta']:.4f}; {out.stat().st_size / 1e6:.2f} MB",

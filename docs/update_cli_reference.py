@@ -33,7 +33,7 @@ def command_paths() -> list[list[str]]:
             out.append(prefix)
 
     walk(root, [])
-    return out
+    return [[]] + out
 
 
 def help_text(args: list[str]) -> str:
@@ -47,7 +47,7 @@ def help_text(args: list[str]) -> str:
 def reference() -> str:
     parts = [START, ""]
     for args in command_paths():
-        parts += [f"### `minefinder {' '.join(args)}`", "", "```", help_text(args), "```", ""]
+        parts += [f"### `{' '.join(['minefinder', *args])}`", "", "```", help_text(args), "```", ""]
     parts.append(END)
     return "\n".join(parts)
 

@@ -38,7 +38,7 @@ from minefinder.errors import MinefinderError  # noqa: E402
 from minefinder.inversion import estimate  # noqa: E402
 from minefinder.scene import Chain, Impurity, Scene, Sensor  # noqa: E402
 from minefinder.signal_io import write_signal  # noqa: E402
-from minefinder.simulate import simulate  # noqa: E402
+from minefinder.forward import simulate  # noqa: E402
 from minefinder.tables import load_default_table  # noqa: E402
 
 

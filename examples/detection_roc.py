@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 from minefinder import plotting  # noqa: E402
 from minefinder.inversion import WALL_MARGIN, estimate  # noqa: E402
 from minefinder.scene import paper_scene  # noqa: E402
-from minefinder.simulate import pristine_twin, simulate  # noqa: E402
+from minefinder.forward import pristine_twin, simulate  # noqa: E402
 from minefinder.tables import load_default_table, load_table  # noqa: E402
 
 VI = 0.1

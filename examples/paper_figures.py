@@ -34,8 +34,8 @@ import numpy as np  # noqa: E402
 from minefinder import plotting  # noqa: E402
 from minefinder.calibrate import fit_common_exponent, fit_power_law  # noqa: E402
 from minefinder.scene import paper_scene  # noqa: E402
-from minefinder.signals import echo_features  # noqa: E402
-from minefinder.simulate import ChainModel, simulate  # noqa: E402
+from minefinder.echo import echo_features  # noqa: E402
+from minefinder.forward import ChainModel, simulate  # noqa: E402
 
 VI = 0.1
 FIT_RANGE = (40, 900)

@@ -25,8 +25,8 @@ from minefinder import plotting  # noqa: E402
 from minefinder.inversion import estimate, table_model  # noqa: E402
 from minefinder.scene import Impurity, paper_scene  # noqa: E402
 from minefinder.signal_io import read_signal, write_signal  # noqa: E402
-from minefinder.signals import echo_features  # noqa: E402
-from minefinder.simulate import pristine_twin, simulate  # noqa: E402
+from minefinder.echo import echo_features  # noqa: E402
+from minefinder.forward import pristine_twin, simulate  # noqa: E402
 from minefinder.tables import load_default_table  # noqa: E402
 
 ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -1,4 +1,4 @@
-"""``python -m minefinder`` runs the command line."""
+"""``python -m minefinder``: the command line."""
 
 from .cli import main
 

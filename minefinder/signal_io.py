@@ -276,6 +276,23 @@ class Signal:
     def __reduce__(self) -> tuple[Any, ...]:
         return (Signal, (self.t, self.v, dict(self.extra), self.units))
 
+    def converted(self, units: str) -> "Signal":
+        """This signal in ``units`` ("program" or "si"): times and every velocity column rescaled.
+
+        The program units are the paper's (:data:`minefinder.units.PROGRAM`); conversion is exact up to
+        rounding and leaves a signal already in ``units`` unchanged (the same object).
+        """
+        from .units import PROGRAM, SI
+
+        if units not in UNITS:
+            raise SignalError(f"units must be one of {', '.join(map(repr, UNITS))}, got {units!r}")
+        if units == self.units:
+            return self
+        src, dst = (PROGRAM, SI) if self.units == "program" else (SI, PROGRAM)
+        ft = src.time_s / dst.time_s
+        fv = src.velocity_m_s / dst.velocity_m_s
+        return Signal(self.t * ft, self.v * fv, {k: c * fv for k, c in self.extra.items()}, units)
+
 
 # --------------------------------------------------------------------------------------------------
 # reading

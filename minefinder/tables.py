@@ -359,16 +359,25 @@ def _parse_json(entry, name, what):
 
 
 # -- shipped defaults ---------------------------------------------------------------------------------------
-def _table_dir() -> Path:
-    from .calibration import TABLE_DIR
+def shipped_table_dir() -> Path:
+    """Folder of the shipped tables.
 
-    return Path(TABLE_DIR)
+    Installed, they are the package data ``minefinder/calibration/``; in a source checkout (where the
+    repository's ``minefinder/`` is imported) they are the repository's top-level ``calibration/``, the
+    folder the package data is built from.
+    """
+    here = Path(__file__).resolve().parent
+    for folder in (here / "calibration", here.parent / "calibration"):
+        if any(folder.glob("paper-n*.npz")):
+            return folder
+    raise TableError(f"no shipped calibration tables found (looked in {str(here / 'calibration')!r} and "
+                     f"{str(here.parent / 'calibration')!r})")
 
 
 def available_default_tables() -> dict[float, Path]:
     """Exponent → path of every shipped table of the paper's medium."""
     out = {}
-    for p in sorted(_table_dir().glob("paper-n*.npz")):
+    for p in sorted(shipped_table_dir().glob("paper-n*.npz")):
         try:
             out[float(p.stem[len("paper-n"):])] = p
         except ValueError:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from minefinder.scene import Impurity, paper_scene
-from minefinder.simulate import pristine_twin, simulate
+from minefinder.forward import pristine_twin, simulate
 
 
 @pytest.fixture(scope="session")

@@ -12,14 +12,14 @@ import time
 import numpy as np
 import pytest
 
-from minefinder import sweep
+from minefinder.calibrate import sweep
 from minefinder.calibrate import (CalibrationSpec, calibrate, fit_common_exponent, fit_power_law, local_slope,
                                   make_plan, parse_grid, parts_directory, run_point, run_pristine)
 from minefinder.cli import run
 from minefinder.errors import CalibrationError
 from minefinder.scene import Chain, Impurity, Scene
-from minefinder.signals import echo_features
-from minefinder.simulate import simulate
+from minefinder.echo import echo_features
+from minefinder.forward import simulate
 from minefinder.tables import load_table, tables_equal
 
 SMALL_SCENE = """
@@ -109,7 +109,7 @@ def test_plan_shares_one_commensurate_step():
     ratio = spec.sample_interval / plan.dt
     assert abs(ratio - round(ratio)) < 1e-9 or abs(plan.dt / spec.sample_interval
                                                     - round(plan.dt / spec.sample_interval)) < 1e-9
-    from minefinder.simulate import resolve_solver
+    from minefinder.forward import resolve_solver
 
     for m in spec.mass_ratios:     # stable for every grid point
         sc = spec.base_scene.with_(impulse={"velocity": spec.vi[-1]},

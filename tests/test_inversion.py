@@ -15,8 +15,8 @@ from minefinder.errors import EstimateError, MinefinderError
 from minefinder.inversion import estimate, estimate_from_features
 from minefinder.scene import Impurity, paper_scene
 from minefinder.signal_io import write_signal
-from minefinder.signals import echo_features
-from minefinder.simulate import pristine_twin, simulate
+from minefinder.echo import echo_features
+from minefinder.forward import pristine_twin, simulate
 from minefinder.tables import load_default_table
 
 EXPONENTS = (2.5, 3.0)

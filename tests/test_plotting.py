@@ -18,7 +18,7 @@ from minefinder.cli import run  # noqa: E402
 from minefinder.errors import MinefinderError, SignalError  # noqa: E402
 from minefinder.scene import paper_scene  # noqa: E402
 from minefinder.signal_io import write_signal  # noqa: E402
-from minefinder.simulate import pristine_twin, simulate  # noqa: E402
+from minefinder.forward import pristine_twin, simulate  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -246,7 +246,7 @@ def test_cli_plot_refuses_bad_input(tmp_path, capsys, signal_csv, table):
 
 def test_cli_plot_import_is_light():
     """Registering the plot commands imports neither matplotlib, numba nor scipy."""
-    code = ("import sys, minefinder.cli, minefinder.cli_plot; "
+    code = ("import sys, minefinder.cli, minefinder.cli.plot; "
             "print(sorted(m for m in ('matplotlib', 'numba', 'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

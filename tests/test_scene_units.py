@@ -8,7 +8,7 @@ import pytest
 from minefinder.cli import run
 from minefinder.errors import SceneError
 from minefinder.scene import Scene, paper_scene
-from minefinder.simulate import pristine_twin, simulate
+from minefinder.forward import pristine_twin, simulate
 from minefinder.units import PROGRAM
 
 STEEL = """

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from minefinder import _kernels as K
+from minefinder.forward import _kernels as K
 from minefinder.errors import SceneError
 from minefinder.scene import Impurity, paper_scene
-from minefinder.signals import echo_features
-from minefinder.simulate import STABILITY_LIMIT, resolve_solver, simulate
+from minefinder.echo import echo_features
+from minefinder.forward import STABILITY_LIMIT, resolve_solver, simulate
 
 from .conftest import echo_of, small_scene
 

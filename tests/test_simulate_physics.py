@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from minefinder import _kernels as K
+from minefinder.forward import _kernels as K
 from minefinder.equilibrium import contact_loads, static_overlaps
 from minefinder.scene import Chain, Impurity, Scene, paper_scene
-from minefinder.signals import echo_features
-from minefinder.simulate import ChainModel, simulate
+from minefinder.echo import echo_features
+from minefinder.forward import ChainModel, simulate
 
 from .conftest import echo_of
 

@@ -271,8 +271,8 @@ def test_shipped_table_is_reproducible(exponent, tmp_path):
     ``python -m minefinder.calibration.rebuild`` and review the fits in calibration/README.md.
     """
     from minefinder.calibrate import CalibrationSpec, calibrate
-    from minefinder.calibration import TABLE_DIR
+    from minefinder.tables import shipped_table_dir
 
-    spec_path = Path(TABLE_DIR) / f"paper-n{exponent:g}.toml"
+    spec_path = shipped_table_dir() / f"paper-n{exponent:g}.toml"
     fresh = calibrate(CalibrationSpec.from_toml(spec_path), tmp_path / "t.npz", n_jobs=2, progress=False)
     assert tables_equal(fresh, load_default_table(exponent))

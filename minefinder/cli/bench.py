@@ -1,4 +1,4 @@
-"""``minefinder bench``: measurements of what accuracy costs (registers itself on the CLI at import).
+"""``minefinder bench``: measurements of what accuracy costs.
 
 The work lives in :mod:`minefinder.bench`; this module only parses options, reports progress on stderr and
 prints the summary (``--json`` on stdout).
@@ -12,11 +12,10 @@ from typing import Annotated
 
 import typer
 
-from .cli import app, emit_json, err
+from ._output import emit_json, err
 
 bench_app = typer.Typer(help="Benchmarks: what accuracy costs in compute time.", no_args_is_help=True,
                         add_completion=False, rich_markup_mode=None)
-app.add_typer(bench_app, name="bench")
 
 
 @bench_app.command("accuracy-cost")
@@ -33,7 +32,7 @@ def accuracy_cost(
     Writes OUT/accuracy_cost.csv (one row per configuration), OUT/accuracy_cost.png and OUT/README.md (tables,
     the machine, the recommended default). The full run takes several minutes; --quick about one.
     """
-    from . import bench
+    from .. import bench
 
     profile = "tiny" if tiny else "quick" if quick else "full"
     log = None if quiet else (lambda m: err(f"bench: {m}"))

@@ -26,7 +26,7 @@ Definitions used throughout (program units, velocity positive upward):
   ``reference floor``). ``record_echo_error`` is the same over the whole record, wall echo included.
 * **peak_error** — relative error of the echo's leading-peak velocity (what the depth tables are built on).
 * **arrival_error** — ``|t_peak - t_peak,ref|`` of the echo's leading peak from
-  :func:`minefinder.commands.first_echo` (sub-sample, parabolic); ``onset_error`` the same for the onset, which
+  :func:`minefinder.echo.first_echo` (sub-sample, parabolic); ``onset_error`` the same for the onset, which
   is quantised to the 0.002 sample interval and so mostly 0.
 * **energy_error** — ``max_t |E(t) - E(0)| / (m_1 v_i^2 / 2)`` from full-chain snapshots every ~0.5 time units.
 * **seconds** — CPU seconds of the thread running the signal's ``simulate`` call (setup included; best of
@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Scene, paper_scene
+from ..scene import Scene, paper_scene
 
 #: CSV columns, in order.
 COLUMNS = (
@@ -140,7 +140,7 @@ def machine_info() -> dict:
 
 def warm_up() -> float:
     """Compile (or load from the disk cache) every kernel before anything is timed; returns the seconds."""
-    from .simulate import simulate
+    from ..forward import simulate
 
     t0 = time.perf_counter()
     sc = paper_scene(depth=5, velocity=0.05, grains=20).with_(sensor={"duration": 0.5})
@@ -175,9 +175,9 @@ class EchoRun:
 
     @property
     def features(self) -> dict | None:
-        from .commands import first_echo
+        from ..echo import first_echo
 
-        return first_echo(self.result, self.pristine)
+        return first_echo(self.result.t, self.result.v, self.pristine.v, bottom_onset=_bottom_onset(self.result))
 
 
 def echo_run(scene: Scene, method: str = "auto", dt="auto", *, active_window=True, light_cone=True,
@@ -196,7 +196,7 @@ def echo_run(scene: Scene, method: str = "auto", dt="auto", *, active_window=Tru
     -------
     EchoRun
     """
-    from .simulate import resolve_duration, simulate
+    from ..forward import resolve_duration, simulate
 
     s = scene.with_(solver={"method": method, "dt": dt})
     best, best_s = None, math.inf
@@ -216,7 +216,7 @@ def energy_error(scene: Scene, method: str, dt, interval: float = 0.5) -> float:
 
     Full chain, shortcuts off: the energy is a sum over every grain's state.
     """
-    from .simulate import simulate
+    from ..forward import simulate
 
     r = simulate(scene.with_(solver={"method": method, "dt": dt}), snapshots=interval, active_window=False,
                  light_cone=False)
@@ -234,13 +234,22 @@ def _row(**kw) -> dict:
 def echo_window_end(result) -> float:
     """End of the interpretable record: just before the wall's echo reaches the top (inf without a wall).
 
-    Same window as :func:`minefinder.commands.first_echo`. After the wall's echo the top contacts are hit
+    Same window as :func:`minefinder.echo.first_echo`. After the wall's echo the top contacts are hit
     again, open and re-close hard, and the signal there depends erratically on the step (it differs between
     converged references by orders of magnitude more than before it); nothing downstream uses it.
     """
+    from ..echo import search_end
+
+    return search_end(math.inf, _bottom_onset(result))
+
+
+def _bottom_onset(result) -> float | None:
+    """Predicted onset of the wall's echo in ``result`` (None for a free bottom)."""
+    from ..echo import predicted_bottom_onset
+
     if result.scene.chain.bottom != "wall":
-        return math.inf
-    return 2.0 * float(result.model.travel_time()[-1]) * 0.97
+        return None
+    return predicted_bottom_onset(result.model.round_trip_time())
 
 
 def _compare(run: EchoRun, ref: EchoRun, vi: float) -> dict:
@@ -318,7 +327,7 @@ def forward_rows(profile: dict, refs: References, log=None) -> tuple[list[dict],
     info : dict
         ``reference_floor[v]``, ``orders[(method, v)]`` (fitted slope and local slopes), ``contacts_open[v]``.
     """
-    from .simulate import AUTO_METHOD, AUTO_SAFETY, resolve_solver
+    from ..forward import AUTO_METHOD, AUTO_SAFETY, resolve_solver
 
     rows, info = [], {"reference_floor": {}, "orders": {}, "contacts_open": {}}
     for vi in profile["velocities"]:
@@ -362,7 +371,7 @@ def candidate_rows(profile: dict, refs: References, method: str = "srkn4", log=N
     Where contacts open hard the error is erratic in dt (it depends on where in a step a contact re-closes),
     so the default is chosen from this dense grid rather than interpolated along a halving sweep.
     """
-    from .simulate import resolve_solver
+    from ..forward import resolve_solver
 
     rows = []
     for depth in profile["candidate_depths"]:
@@ -385,7 +394,7 @@ def opened_contacts(scene: Scene, interval: float = 0.004) -> int:
     Opening happens at the top, right after the impulse and again when later waves return; snapshots every
     ``interval`` of a srkn4 run at dt = 1e-3 catch contacts that stay open for more than a few steps.
     """
-    from .simulate import simulate
+    from ..forward import simulate
 
     r = simulate(scene.with_(solver={"method": "srkn4", "dt": 1e-3}), snapshots=interval)
     u = r.snapshot_u
@@ -396,7 +405,7 @@ def opened_contacts(scene: Scene, interval: float = 0.004) -> int:
 
 def impulse_load_ratio(scene: Scene) -> float:
     """The impulse's peak dynamic force over the static load of the top contact (how hard the top is hit)."""
-    from . import equilibrium as eq
+    from .. import equilibrium as eq
 
     ch = scene.chain
     f_imp = eq.impulse_force(scene.impulse.velocity, ch.mass, ch.contact_coefficient, ch.exponent)
@@ -509,7 +518,7 @@ def recommend_default(choice: dict, candidates: list[dict]) -> dict:
        in dt and a margin is not bought reliably by a smaller step);
     4. both rounded down to a fraction in ``NICE_FRACTIONS``.
     """
-    from .simulate import AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, OPENING_FORCE_RATIO
+    from ..forward import AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, OPENING_FORCE_RATIO
 
     bounds = {"normal": choice["bound"], "strong": TARGET_ECHO_ERROR}
     cases = []
@@ -628,7 +637,7 @@ def drift_rows(profile: dict, log=None) -> tuple[list[dict], dict]:
     The drift is the least-squares slope of ``(E(t) - E(0)) / E(0)`` against time; per step it is that
     times ``dt``. Returns the rows and the energy series (for the figure).
     """
-    from .simulate import resolve_solver, simulate
+    from ..forward import resolve_solver, simulate
 
     vi = 0.05
     t_end = profile["drift_steps"] * 1e-3
@@ -694,7 +703,7 @@ def sqrt_floor_ns(n: int = 1000, repeats: int = 5, sweeps: int = 20000) -> float
 
 def kernel_rows(profile: dict, log=None) -> list[dict]:
     """Each integrator's full-chain ns per grain force evaluation against the sqrt floor of this run."""
-    from .simulate import simulate
+    from ..forward import simulate
 
     _log(log, "kernel: sqrt floor and ns per force evaluation")
     grains = profile["kernel_grains"]
@@ -756,10 +765,10 @@ def downstream_spec(size: dict, **changes):
     """The shipped spec of the paper's medium (n = 2.5) on the grids of ``size``, with ``changes`` applied."""
     from dataclasses import replace
 
-    from .calibrate import CalibrationSpec
-    from .calibration import TABLE_DIR
+    from ..calibrate import CalibrationSpec
+    from ..tables import shipped_table_dir
 
-    spec = CalibrationSpec.from_toml(TABLE_DIR / "paper-n2.5.toml", vi=list(size["vi"]),
+    spec = CalibrationSpec.from_toml(shipped_table_dir() / "paper-n2.5.toml", vi=list(size["vi"]),
                                      depths=list(size["depths"]), mass_ratios=list(size["masses"]))
     base = spec.base_scene
     if base.chain.grains != size["grains"]:
@@ -774,8 +783,8 @@ def stability_limit(spec) -> float:
 
     The lightest impurity at the deepest depth at the largest vᵢ: the highest frequency of any run.
     """
-    from .scene import Impurity
-    from .simulate import resolve_solver
+    from ..scene import Impurity
+    from ..forward import resolve_solver
 
     sc = spec.base_scene.with_(
         impulse={"velocity": spec.vi[-1]}, solver={"method": spec.method, "dt": "auto"},
@@ -788,7 +797,7 @@ def downstream_settings(size: dict) -> list[tuple[str, object]]:
     """``(name, spec)`` of every table setting compared, the reference (the "best") first."""
     from dataclasses import replace
 
-    from .calibrate import make_plan
+    from ..calibrate import make_plan
 
     default = downstream_spec(size)
     dt0 = make_plan(default).dt
@@ -819,8 +828,8 @@ def downstream_cases(size: dict, log=None) -> list[dict]:
     (log-uniform in the middle half), masses drawn from ``case_masses``; noiseless. Every case is integrated
     by srkn4 at a quarter of its own automatic step, shortcuts on (they are exact).
     """
-    from .scene import Impurity, paper_scene
-    from .simulate import resolve_solver, simulate
+    from ..scene import Impurity, paper_scene
+    from ..forward import resolve_solver, simulate
 
     rng = np.random.default_rng(DOWNSTREAM_SEED)
     grid_d = set(size["depths"])
@@ -846,7 +855,7 @@ def downstream_cases(size: dict, log=None) -> list[dict]:
 
 def depth_errors(table, cases: list[dict]) -> np.ndarray:
     """``estimate(...).depth - truth`` per case (grains); NaN where nothing was detected or no depth came out."""
-    from .inversion import estimate
+    from ..inversion import estimate
 
     out = []
     for c in cases:
@@ -886,8 +895,8 @@ def downstream_rows(quick=True, log=None) -> tuple[list[dict], str]:
     """
     import tempfile
 
-    from .calibrate import calibrate
-    from .sweep import warm_kernels
+    from ..calibrate import calibrate
+    from ..calibrate.sweep import warm_kernels
 
     _, size = _size(quick)
     cases = downstream_cases(size, log)
@@ -1067,7 +1076,7 @@ def write_csv(rows: list[dict], path) -> None:
     """One row per configuration, columns :data:`COLUMNS` (full precision), written atomically."""
     import csv
 
-    from ._atomic import atomic_path
+    from .._atomic import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
@@ -1094,7 +1103,7 @@ def write_figure(summary: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ._atomic import atomic_path
+    from .._atomic import atomic_path
 
     rows = summary["rows"]
     colors = {"verlet": "tab:blue", "gear3": "tab:orange", "srkn4": "tab:green", "auto": "black"}
@@ -1233,7 +1242,7 @@ def downstream_panels(ax_cost, ax_cases, down: list[dict], ds: dict) -> None:
 
 def write_readme(summary: dict, path, *, csv_name="accuracy_cost.csv", png_name="accuracy_cost.png") -> None:
     """The results' README: machine, must-show figures, recommendation and one table per section."""
-    from ._atomic import atomic_write_text
+    from .._atomic import atomic_write_text
 
     atomic_write_text(path, readme_text(summary, csv_name=csv_name, png_name=png_name))
 
@@ -1388,7 +1397,7 @@ def readme_text(summary: dict, *, csv_name="accuracy_cost.csv", png_name="accura
         "the top contacts re-open and the signal depends erratically on the step; the whole-record figure is "
         "the CSV's `record_echo_error`.",
         "- **peak error** (CSV): relative error of the echo's leading-peak velocity.",
-        "- **arrival error**: |t_peak − t_peak,ref| of the echo's leading peak (`minefinder.commands.first_echo`, "
+        "- **arrival error**: |t_peak − t_peak,ref| of the echo's leading peak (`minefinder.echo.first_echo`, "
         "sub-sample); the onset error (CSV) is quantised to the 0.002 sample interval.",
         "- **energy error**: max over snapshots (every 0.5) of |E(t) − E(0)| / (½ m₁ vᵢ²), full chain.",
         "- **seconds**: CPU seconds of the thread running the signal's `simulate` call (setup included), best "

@@ -1,4 +1,4 @@
-"""``minefinder calibrate`` and ``minefinder table show`` (registered on :data:`minefinder.cli.app` at import).
+"""``minefinder calibrate`` and ``minefinder table show``.
 
 Heavy modules (the simulator, numba, joblib, dask) are imported inside the commands so ``--help`` stays instant.
 """
@@ -10,17 +10,17 @@ from typing import Annotated, Optional
 
 import typer
 
-from .cli import app, emit_json, err
+from ._output import emit_json, err
+from .progress import sweep_bar
 
 table_app = typer.Typer(help="Inspect calibration tables.", no_args_is_help=True, rich_markup_mode=None)
-app.add_typer(table_app, name="table")
 
 
 def build_spec(spec: Path | None = None, *, scene: Path | None = None, exponent: float | None = None,
                vi: str | None = None, depths: str | None = None, impurity_mass: str | None = None,
                impurity_count: int | None = None):
     """The calibration spec of the command line: the spec file (or defaults), then the flags on top."""
-    from .calibrate import CalibrationSpec
+    from ..calibrate import CalibrationSpec
 
     overrides = dict(scene=scene, exponent=exponent, vi=vi, depths=depths, impurity_mass=impurity_mass,
                      count=impurity_count)
@@ -29,7 +29,6 @@ def build_spec(spec: Path | None = None, *, scene: Path | None = None, exponent:
     return CalibrationSpec.from_dict({}, **overrides)
 
 
-@app.command("calibrate")
 def calibrate_command(
     out: Annotated[Path, typer.Option("--out", "-o", help="Table file to write (.npz).", show_default=False)],
     spec: Annotated[Optional[Path], typer.Option("--spec", help="Calibration spec (TOML).")] = None,
@@ -49,8 +48,8 @@ def calibrate_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print the table summary as JSON.")] = False,
 ):
     """Sweep the simulator over (vi, depth, impurity mass) and write a calibration table."""
-    from .calibrate import calibrate
-    from .sweep import validate_backend
+    from ..calibrate import calibrate
+    from ..calibrate.sweep import validate_backend
 
     validate_backend(backend, n_jobs, scheduler)      # before any work
     the_spec = build_spec(spec, scene=scene, exponent=exponent, vi=vi, depths=depths, impurity_mass=impurity_mass,
@@ -59,8 +58,9 @@ def calibrate_command(
         v, d, m = the_spec.grid_shape
         err(f"calibrating n = {the_spec.exponent:g}: {v} vi x {d} depths x {m} masses = {the_spec.n_runs} runs "
             f"({backend}, n_jobs = {n_jobs})")
-    table = calibrate(the_spec, out, resume=resume, backend=backend, n_jobs=n_jobs, scheduler=scheduler,
-                      progress=not quiet)
+    with sweep_bar(not quiet) as progress:
+        table = calibrate(the_spec, out, resume=resume, backend=backend, n_jobs=n_jobs, scheduler=scheduler,
+                          progress=progress)
     build = table.meta.get("build", {})
     if not quiet:
         err(f"wrote {out} ({build.get('runs_this_session', 0)} runs this session, {build.get('seconds', 0):.1f} s)")
@@ -78,7 +78,7 @@ def show_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON on stdout.")] = False,
 ):
     """Show a calibration table's fitted laws, grids and metadata."""
-    from .tables import default_table_path, load_table
+    from ..tables import default_table_path, load_table
 
     path = table if table is not None else default_table_path(exponent)
     tab = load_table(path)

@@ -7,16 +7,15 @@ from typing import Annotated
 
 import typer
 
-from .cli import app, emit_json
+from ._output import emit_json
 
 
-@app.command()
 def units(
     scene_path: Annotated[Path, typer.Argument(help="Scene file (TOML).", show_default=False)],
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON on stdout.")] = False,
 ):
     """Print a scene in program units and in SI, with its characteristic scales."""
-    from .scene import Scene
+    from ..scene import Scene
 
     scene = Scene.from_toml(scene_path)
     views = {u: scene.converted(u) for u in ("program", "si")}

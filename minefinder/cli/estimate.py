@@ -11,22 +11,16 @@ Only numpy and the table are loaded: nothing is compiled and nothing simulated.
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from .cli import app, emit_json
-from .errors import EstimateError
+from ._output import emit_json
+from .options import Units
+from ..errors import EstimateError
 
 
-class Units(str, Enum):
-    program = "program"
-    si = "si"
-
-
-@app.command()
 def estimate(
     signal: Annotated[Optional[Path], typer.Argument(help="Signal CSV (t,v) or .npz with arrays t and v.",
                                                      show_default=False)] = None,
@@ -53,8 +47,8 @@ def estimate(
     """Estimate the depth (with a 90 % interval), mass ratio and type of a buried reflector."""
     import numpy as np
 
-    from . import inversion
-    from .units import PROGRAM
+    from .. import inversion
+    from ..units import PROGRAM
 
     if vi is None:
         raise EstimateError("--vi is required (the impulse velocity)")
@@ -62,7 +56,7 @@ def estimate(
     table_obj = _load_table(table, exponent)
     medium = None
     if scene is not None:
-        from .scene import Scene
+        from ..scene import Scene
 
         medium = Scene.from_toml(scene)
         if (medium.units == "si") != si:
@@ -89,7 +83,7 @@ def estimate(
     else:
         if vr is not None or tr is not None:
             raise EstimateError("give either a SIGNAL file or --vr/--tr, not both")
-        from .signal_io import read_signal
+        from ..signal_io import read_signal
 
         sig = read_signal(signal)
         t = np.asarray(sig.t, dtype=float)
@@ -116,7 +110,7 @@ def estimate(
 
 
 def _load_table(path, exponent):
-    from .tables import load_default_table, load_table
+    from ..tables import load_default_table, load_table
 
     return load_table(path) if path is not None else load_default_table(exponent)
 
@@ -145,6 +139,6 @@ def _plot(path, t, v, est, table):
     import matplotlib
 
     matplotlib.use("Agg")
-    from . import plotting
+    from .. import plotting
 
     plotting.save_figure(plotting.signal_report(t, v, est.vi, table=table, estimate=est), path)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MinefinderError, SignalError, TableError
+from ..errors import MinefinderError, SignalError, TableError
 
 __all__ = [
     "PAPER_VALUES",
@@ -124,7 +124,7 @@ def save_figure(fig, out, *, dpi: int = 110) -> Path:
     """
     import matplotlib.pyplot as plt
 
-    from ._atomic import atomic_path
+    from .._atomic import atomic_path
 
     out = Path(out)
     fmt = out.suffix.lower().lstrip(".")
@@ -388,7 +388,7 @@ def signal_report(t, v, vi, *, table=None, exponent=2.5, estimate=None, noise=No
     -------
     matplotlib.figure.Figure
     """
-    from .inversion import estimate as run_estimate, table_model
+    from ..inversion import estimate as run_estimate, table_model
 
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
@@ -464,7 +464,7 @@ def estimate_figure(t, v, pristine, estimate, *, model=None, truth=None, title=N
 
 def as_table(table=None, exponent=2.5):
     """A :class:`~minefinder.tables.Table` from a table, a path, or ``None`` (the shipped one for ``exponent``)."""
-    from . import tables
+    from .. import tables
 
     if table is None:
         return tables.load_default_table(exponent)

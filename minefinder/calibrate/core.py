@@ -59,13 +59,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._toml import read_toml_file, read_toml_text
-from .errors import CalibrationError, SceneError
-from .scene import Impurity, Scene
-from .signals import echo_features
+from .._toml import read_toml_file, read_toml_text
+from ..errors import CalibrationError, SceneError
+from ..scene import Impurity, Scene
+from ..echo import BOTTOM_GUARD, echo_features, search_end
 
-#: A sample this close (time units) before the pristine bottom-echo onset ends every echo search window.
-BOTTOM_GUARD = 0.1
 #: Impurity runs record this long (time units) after the end of the template, as a margin.
 RUN_MARGIN = 0.3
 #: Linear round-trip time is multiplied by this to bound the echo's arrival (nonlinear pulses are faster).
@@ -497,7 +495,7 @@ class Plan:
 
 def make_plan(spec: CalibrationSpec) -> Plan:
     """Resolve the common step, the durations and the probe grains of ``spec``."""
-    from .simulate import ChainModel, resolve_solver
+    from ..forward import ChainModel, resolve_solver
 
     pristine = spec.base_scene.with_(sensor={"sample_interval": spec.sample_interval, "duration": 1.0})
     model = ChainModel.from_scene(pristine)
@@ -545,7 +543,7 @@ def run_pristine(spec: CalibrationSpec, plan: Plan, ivi: int) -> dict:
         ``top`` (P,) top-grain velocity; ``probes`` (K, P) velocity of ``plan.probes``; ``leading_peak`` and
         ``leading_peak_time`` (N,); ``bottom_echo_time`` (scalar, NaN if none seen); ``grain_steps``.
     """
-    from .simulate import simulate
+    from ..forward import simulate
 
     vi = spec.vi[ivi]
     grains = (1,) + tuple(g for g in plan.probes if g != 1)
@@ -593,7 +591,7 @@ def run_point(spec: CalibrationSpec, plan: Plan, ivi: int, idepth: int, imass: i
         The :data:`FEATURES` (float, NaN if no echo), ``backscatter_velocity``, ``backscatter_time``,
         ``template`` (L,) float32, ``template_valid`` (int) and ``grain_steps`` (int).
     """
-    from .simulate import simulate
+    from ..forward import simulate
 
     vi, depth, ratio = spec.vi[ivi], spec.depths[idepth], spec.mass_ratios[imass]
     probe = spec.probe(depth)
@@ -606,9 +604,7 @@ def run_point(spec: CalibrationSpec, plan: Plan, ivi: int, idepth: int, imass: i
     res = simulate(scene)
     m = res.t.size
     echo = res.v - pristine_top[:m]
-    t_max = float(res.t[-1])
-    if math.isfinite(bottom_echo):
-        t_max = min(t_max, bottom_echo - BOTTOM_GUARD)
+    t_max = search_end(float(res.t[-1]), bottom_echo)
     out = extract_features(spec, res.t, echo, t_max)
     out["grain_steps"] = np.int64(res.grain_steps)
     vb, tb = float("nan"), float("nan")
@@ -905,7 +901,7 @@ def parts_directory(out) -> Path:
 
 
 def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str = "loky", n_jobs: int = -1,
-              scheduler: str | None = None, progress: bool = True, keep_parts: bool = False):
+              scheduler: str | None = None, progress=None, keep_parts: bool = False):
     """Run the sweep of ``spec``, checkpointing every run, and write the table to ``out``.
 
     Parameters
@@ -919,8 +915,9 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
         identical to that of an uninterrupted run, except ``meta["created"]`` and ``meta["build"]``).
     backend, n_jobs, scheduler
         See :mod:`minefinder.sweep`.
-    progress : bool
-        Rich progress bar on stderr.
+    progress : callable or None
+        ``progress(done, total, fresh)`` after every finished run: runs done of ``total`` (checkpointed ones
+        included) and ``fresh`` of them computed in this call (None: no reports).
 
     Returns
     -------
@@ -929,7 +926,7 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
     import time
 
     from . import sweep
-    from .tables import save_table
+    from ..tables import save_table
 
     sweep.validate_backend(backend, n_jobs, scheduler)
     out = Path(out)
@@ -948,50 +945,47 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
         sweep.warm_kernels(spec.exponent, spec.method)
         done = ckpt.keys()
         V, D, M = spec.grid_shape
-        bar = sweep.SweepProgress(spec.n_runs, len(done & _all_keys(spec)), enabled=progress)
-        try:
-            # phase 1: pristine runs (every impurity run needs its vᵢ's pristine signals)
-            pristine: dict[int, dict] = {}
-            todo = []
+        report = sweep.SweepReport(spec.n_runs, len(done & _all_keys(spec)), progress)
+        # phase 1: pristine runs (every impurity run needs its vᵢ's pristine signals)
+        pristine: dict[int, dict] = {}
+        todo = []
+        for i in range(V):
+            r = ckpt.load(_pristine_key(i)) if _pristine_key(i) in done else None
+            if r is None:
+                todo.append(sweep.Task(_pristine_key(i), run_pristine, (spec, plan, i)))
+            else:
+                pristine[i] = r
+        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+            ckpt.save(key, r)
+            pristine[int(key.split("-")[1])] = r
+            fresh += 1
+            report.advance(fresh)
+        # phase 2: impurity runs, deepest (longest) first so the last tasks are short ones
+        points: dict[tuple, dict] = {}
+        todo = []
+        for j in reversed(range(D)):
+            depth = spec.depths[j]
+            m = int(math.floor(plan.run_duration(spec, depth) / spec.sample_interval + 1e-9)) + 1
+            probe = spec.probe(depth)
             for i in range(V):
-                r = ckpt.load(_pristine_key(i)) if _pristine_key(i) in done else None
-                if r is None:
-                    todo.append(sweep.Task(_pristine_key(i), run_pristine, (spec, plan, i)))
-                else:
-                    pristine[i] = r
-            for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-                ckpt.save(key, r)
-                pristine[int(key.split("-")[1])] = r
-                fresh += 1
-                bar.advance(fresh=fresh)
-            # phase 2: impurity runs, deepest (longest) first so the last tasks are short ones
-            points: dict[tuple, dict] = {}
-            todo = []
-            for j in reversed(range(D)):
-                depth = spec.depths[j]
-                m = int(math.floor(plan.run_duration(spec, depth) / spec.sample_interval + 1e-9)) + 1
-                probe = spec.probe(depth)
-                for i in range(V):
-                    p = pristine[i]
-                    probe_v = None if probe is None else p["probes"][plan.probes.index(probe), :m].copy()
-                    top = p["top"][:m].copy()
-                    inc = float(p["leading_peak"][depth - 1])
-                    bottom = float(p["bottom_echo_time"])
-                    for k in range(M):
-                        key = _point_key(i, j, k)
-                        r = ckpt.load(key) if key in done else None
-                        if r is None:
-                            todo.append(sweep.Task(key, run_point, (spec, plan, i, j, k, top, probe_v, inc, bottom)))
-                        else:
-                            points[(i, j, k)] = r
-            for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-                ckpt.save(key, r)
-                _, i, j, k = key.split("-")
-                points[(int(i), int(j), int(k))] = r
-                fresh += 1
-                bar.advance(fresh=fresh)
-        finally:
-            bar.close()
+                p = pristine[i]
+                probe_v = None if probe is None else p["probes"][plan.probes.index(probe), :m].copy()
+                top = p["top"][:m].copy()
+                inc = float(p["leading_peak"][depth - 1])
+                bottom = float(p["bottom_echo_time"])
+                for k in range(M):
+                    key = _point_key(i, j, k)
+                    r = ckpt.load(key) if key in done else None
+                    if r is None:
+                        todo.append(sweep.Task(key, run_point, (spec, plan, i, j, k, top, probe_v, inc, bottom)))
+                    else:
+                        points[(i, j, k)] = r
+        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+            ckpt.save(key, r)
+            _, i, j, k = key.split("-")
+            points[(int(i), int(j), int(k))] = r
+            fresh += 1
+            report.advance(fresh)
     seconds = time.perf_counter() - t_start
     build = {"seconds": seconds, "backend": backend, "n_jobs": sweep.effective_jobs(n_jobs) if backend != "serial"
              else 1, "runs": spec.n_runs, "runs_this_session": fresh, "resumed": len(done) > 0}
@@ -1020,8 +1014,8 @@ def assemble_table(spec: CalibrationSpec, plan: Plan, pristine: dict, points: di
     """
     import datetime
 
-    from . import __version__
-    from .tables import FORMAT, SCHEMA_VERSION, make_table
+    from .. import __version__
+    from ..tables import FORMAT, SCHEMA_VERSION, make_table
 
     V, D, M = spec.grid_shape
     L = spec.template_samples
@@ -1037,7 +1031,7 @@ def assemble_table(spec: CalibrationSpec, plan: Plan, pristine: dict, points: di
         "template_valid": np.zeros((V, D, M), dtype=np.int64),
         "grain_steps": np.zeros((V, D, M), dtype=np.int64),
     }
-    from .tables import FEATURES as TABLE_FEATURES
+    from ..tables import FEATURES as TABLE_FEATURES
 
     for name in TABLE_FEATURES:
         arrays[name] = np.full((V, D, M), np.nan)
@@ -1077,7 +1071,7 @@ def assemble_table(spec: CalibrationSpec, plan: Plan, pristine: dict, points: di
         "definitions": {
             "echo": "top-grain velocity minus the pristine run's (same dt), positive upward",
             "onset_time": "first sample with |echo| > 0.1 max|echo| in [0, min(run end, wall echo - "
-                          f"{BOTTOM_GUARD})] (minefinder.signals.echo_features)",
+                          f"{BOTTOM_GUARD})] (minefinder.echo.echo_features)",
             "peak_time/peak_velocity": "first local extremum after the onset, parabolic sub-sample (v_r, signed)",
             "backscatter_ratio": f"first extremum of (impurity - pristine) velocity of grain depth - "
                                  f"{spec.backscatter_offset}, divided by the pristine leading peak v(depth)",

@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._atomic import atomic_path, atomic_write_text
-from .errors import CalibrationError
+from .._atomic import atomic_path, atomic_write_text
+from ..errors import CalibrationError
 
 BACKENDS = ("serial", "loky", "threads", "dask")
 _JOBLIB_NAMES = {"loky": "loky", "threads": "threading", "dask": "dask"}
@@ -83,8 +83,8 @@ def warm_kernels(exponent: float = 2.5, method: str = "srkn4") -> None:
     Run once in the parent before fanning out, so loky workers find a filled cache and threads find
     compiled code, instead of every worker compiling for ~4 s.
     """
-    from .scene import Chain, Scene, Sensor, Solver
-    from .simulate import simulate
+    from ..scene import Chain, Scene, Sensor, Solver
+    from ..forward import simulate
 
     scene = Scene(chain=Chain(grains=16, exponent=exponent), sensor=Sensor(duration=0.05),
                   solver=Solver(method=method))
@@ -234,32 +234,15 @@ class Checkpoint:
         shutil.rmtree(self.directory, ignore_errors=True)
 
 
-class SweepProgress:
-    """A rich progress bar with rate and ETA on stderr (or nothing when ``enabled`` is False)."""
+class SweepReport:
+    """Counts finished runs and passes ``(done, total, fresh)`` to a progress callback (or to nobody)."""
 
-    def __init__(self, total: int, done: int = 0, *, enabled: bool = True, description: str = "calibrating"):
-        self.total, self.done = total, done
-        self._start = time.perf_counter()
-        self._bar = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn)
+    def __init__(self, total: int, done: int, callback: Callable[[int, int, int], None] | None):
+        self.total, self.done, self._callback = total, done, callback or None
+        if self._callback is not None:
+            self._callback(done, total, 0)
 
-            self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-                                 TimeRemainingColumn(), console=Console(stderr=True), transient=False)
-            self._bar.start()
-            self._task = self._bar.add_task(description, total=total, completed=done, rate="")
-
-    def advance(self, n: int = 1, fresh: int | None = None) -> None:
-        self.done += n
-        if self._bar is not None:
-            elapsed = time.perf_counter() - self._start
-            rate = f"{(fresh if fresh is not None else self.done) / elapsed:.1f} runs/s" if elapsed > 0 else ""
-            self._bar.update(self._task, completed=self.done, rate=rate)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-            self._bar = None
+    def advance(self, fresh: int) -> None:
+        self.done += 1
+        if self._callback is not None:
+            self._callback(self.done, self.total, fresh)

@@ -33,8 +33,8 @@ from statistics import NormalDist
 
 import numpy as np
 
-from . import equilibrium as eq
-from .errors import EstimateError
+from .. import equilibrium as eq
+from ..errors import EstimateError
 
 #: Relative model error of the interpolated echo amplitude (calibration grid, count and vᵢ interpolation).
 AMPLITUDE_MODEL_ERROR = 0.03
@@ -567,11 +567,11 @@ def _quantiles(x, pdf, qs):
 
 def _load(table, exponent):
     if table is None:
-        from .tables import load_default_table
+        from ..tables import load_default_table
 
         return load_default_table(exponent)
     if isinstance(table, (str, bytes)) or hasattr(table, "__fspath__"):
-        from .tables import load_table
+        from ..tables import load_table
 
         return load_table(table)
     return table

@@ -1,4 +1,6 @@
-"""Echo features of a surface signal: what calibration and inversion both extract, by the same code.
+"""The one definition of an echo: its search window, onset, leading peak and features.
+
+Calibration, inversion, ``simulate``'s summary and the benchmarks all use this module.
 
 Definitions (program units; velocity positive upward):
 
@@ -14,6 +16,7 @@ Definitions (program units; velocity positive upward):
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -110,3 +113,70 @@ def echo_features(t, echo, *, t_min=0.0, t_max=None, threshold_fraction=THRESHOL
     tp, vp = _parabolic_peak(t[lo:hi], window, ip)
     return EchoFeatures(onset_time=float(t[lo + i0]), peak_time=tp, peak_velocity=vp,
                         polarity=1 if vp > 0 else -1, max_abs=max_abs)
+
+
+# -- the search window ----------------------------------------------------------------------------------------
+BOTTOM_GUARD = 0.1
+"""Time units before the bottom echo's onset where the search for buried objects' echoes ends."""
+
+PREDICTED_ONSET_FRACTION = 0.97
+"""The bottom echo's onset as a fraction of the linear round-trip time to the bottom (the dispersed front
+runs ahead of the small-amplitude sound speed's travel time)."""
+
+
+def predicted_bottom_onset(round_trip_time: float) -> float:
+    """Onset of the bottom's echo predicted from the linear round-trip time to the bottom (time units)."""
+    return PREDICTED_ONSET_FRACTION * float(round_trip_time)
+
+
+def search_end(record_end: float, bottom_onset: float | None = None) -> float:
+    """Last time (time units) at which echoes of buried objects are searched.
+
+    Parameters
+    ----------
+    record_end : float
+        Last sample time of the record.
+    bottom_onset : float or None
+        Onset of the bottom's echo (measured, or :func:`predicted_bottom_onset`); None or inf when the
+        record has no bottom echo.
+
+    Returns
+    -------
+    float
+        ``min(record_end, bottom_onset - BOTTOM_GUARD)``: after the bottom's echo the top contacts are hit
+        again and the signal no longer carries the buried objects alone.
+    """
+    end = float(record_end)
+    if bottom_onset is not None and math.isfinite(bottom_onset):
+        end = min(end, float(bottom_onset) - BOTTOM_GUARD)
+    return end
+
+
+POLARITY_NAMES = {-1: "downward first: light reflector", 1: "upward first: heavy reflector"}
+
+
+def first_echo(t, v, pristine_v, *, bottom_onset: float | None = None) -> dict | None:
+    """Features of the first echo of a record against its pristine twin (``None`` when there is none).
+
+    Parameters
+    ----------
+    t, v : ndarray, shape (M,)
+        Record times and top-grain velocities.
+    pristine_v : ndarray, shape (>= M,)
+        The pristine twin's top-grain velocity on the same times.
+    bottom_onset : float or None
+        Onset of the bottom's echo; the search ends :data:`BOTTOM_GUARD` before it.
+
+    Returns
+    -------
+    dict or None
+        :class:`EchoFeatures` as a dict plus ``polarity_name``.
+    """
+    t = np.asarray(t, dtype=float)
+    echo = np.asarray(v, dtype=float) - np.asarray(pristine_v, dtype=float)[: t.size]
+    feats = echo_features(t, echo, t_max=search_end(t[-1], bottom_onset))
+    if feats is None:
+        return None
+    d = feats.to_dict()
+    d["polarity_name"] = POLARITY_NAMES[feats.polarity]
+    return d

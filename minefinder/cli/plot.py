@@ -1,4 +1,4 @@
-"""``minefinder plot``: pictures of signals, tables and snapshots (registers itself on the CLI at import).
+"""``minefinder plot``: pictures of signals, tables and snapshots.
 
 The drawing lives in :mod:`minefinder.plotting`; this module parses options, validates inputs (bad input
 raises the typed errors of :mod:`minefinder.errors`, which the CLI prints as one line with exit code 2) and
@@ -14,12 +14,11 @@ from typing import Annotated, Optional
 
 import typer
 
-from .cli import app, emit_json, err
-from .errors import MinefinderError, SignalError
+from ._output import emit_json, err
+from ..errors import MinefinderError, SignalError
 
 plot_app = typer.Typer(help="Pictures: a signal with its estimate, a table's laws, snapshots of the chain.",
                        no_args_is_help=True, add_completion=False, rich_markup_mode=None)
-app.add_typer(plot_app, name="plot")
 
 OutOpt = Annotated[Path, typer.Option("--out", "-o", help="Picture to write (.png, .pdf, .svg).",
                                       show_default=False)]
@@ -31,7 +30,7 @@ def _agg():
     import matplotlib
 
     matplotlib.use("Agg", force=True)
-    from . import plotting
+    from .. import plotting
 
     return plotting
 
@@ -98,7 +97,7 @@ def plot_signal_cmd(
     as_json: JsonOpt = False,
 ):
     """Plot a surface signal; with --estimate also its echo, the detection and the depth posterior."""
-    from .signal_io import read_signal
+    from ..signal_io import read_signal
 
     _check_out(out)
     _positive(vi, "--vi")
@@ -111,7 +110,7 @@ def plot_signal_cmd(
                               f"--plot fig.png)")
         plotting = _agg()
         tab = plotting.as_table(table, exponent)
-        from .inversion import estimate
+        from ..inversion import estimate
 
         est = estimate(sig, vi, table=tab, noise=noise)
         fig = plotting.signal_report(sig.t, sig.v, vi, table=tab, estimate=est, truth=truth)
@@ -152,53 +151,6 @@ def plot_table_cmd(
         err(f"wrote {out}")
 
 
-def read_snapshots(path: Path) -> dict:
-    """Read a ``simulate --snapshots`` archive: ``t`` (K,), ``v`` (K, N), optionally ``u`` and ``scene``.
-
-    Raises
-    ------
-    SignalError
-        A missing, unreadable or malformed file (the message names it and the problem).
-    """
-    import zipfile
-
-    import numpy as np
-
-    name = str(path)
-    if not Path(path).is_file():
-        raise SignalError(f"snapshots file {name!r} does not exist or is not a file")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if not hasattr(z, "files"):
-                raise SignalError(f"{name!r} is not a snapshots archive (a single .npy array, not an .npz)")
-            missing = [k for k in ("t", "v") if k not in z.files]
-            if missing:
-                raise SignalError(f"{name!r} is not a snapshots archive (no array {missing[0]!r})")
-            data = {k: z[k] for k in z.files}
-    except SignalError:
-        raise
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise SignalError(f"{name!r} is not a readable snapshots archive ({msg})") from None
-    t, v = np.asarray(data["t"]), np.asarray(data["v"])
-    if t.ndim != 1 or v.ndim != 2 or v.shape[0] != t.size or t.size == 0:
-        raise SignalError(f"{name!r}: snapshots need t of shape (K,) and v of shape (K, N), got {t.shape} and "
-                          f"{v.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise SignalError(f"{name!r}: snapshots contain NaN or inf")
-    out = {"t": t.astype(float), "v": v.astype(float), "impurities": []}
-    if "scene" in data and data["scene"].dtype.kind == "U" and data["scene"].ndim == 0:
-        from .scene import Scene
-
-        try:
-            sc = Scene.from_toml_string(str(data["scene"][()]))
-            out["impurities"] = [(imp.depth, imp.last) for imp in sc.impurities]
-            out["scene"] = sc
-        except MinefinderError:
-            pass   # the picture does not need the scene; it only shades the impurities
-    return out
-
-
 @plot_app.command("snapshots")
 def plot_snapshots_cmd(
     snap_path: Annotated[Path, typer.Argument(help="Snapshots archive of `simulate --snapshots`.",
@@ -212,6 +164,8 @@ def plot_snapshots_cmd(
 ):
     """Plot the velocity waveform down the chain at chosen times."""
     _check_out(out)
+    from ..snapshots import read_snapshots
+
     snaps = read_snapshots(snap_path)
     wanted = parse_times(times)
     rng = parse_grains(grains, snaps["v"].shape[1])

@@ -1,0 +1,84 @@
+"""The ``minefinder`` command line (typer): the app, its commands, and the one place errors become exit 2.
+
+Results go to stdout (``--json`` output can be piped), messages and progress bars to stderr. Every error a
+user can cause prints one line ``error: …`` on stderr and exits with code 2. The command modules import the
+library inside their functions, so ``--help`` loads neither numba nor matplotlib.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated, Optional
+
+import typer
+
+from .. import __version__
+from ..errors import MinefinderError
+from . import bench, calibrate, demo, estimate, plot, simulate, units
+from ._output import err
+
+app = typer.Typer(
+    name="minefinder",
+    help="Find objects buried in a granular chain by pulse-echo: simulate, calibrate, estimate.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"minefinder {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_print_version, is_eager=True,
+                                                    help="Print the version and exit.")] = None,
+) -> None:
+    """Find objects buried in a granular chain by pulse-echo: simulate, calibrate, estimate."""
+
+
+app.command("simulate")(simulate.simulate)
+app.command("demo")(demo.demo)
+app.command("calibrate")(calibrate.calibrate_command)
+app.add_typer(calibrate.table_app, name="table")
+app.command("estimate")(estimate.estimate)
+app.command("units")(units.units)
+app.add_typer(bench.bench_app, name="bench")
+app.add_typer(plot.plot_app, name="plot")
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the CLI on ``argv`` and return the exit code; errors become one line on stderr and code 2."""
+    try:
+        rv = app(args=argv, prog_name="minefinder", standalone_mode=False)
+    except typer.Exit as exc:
+        return int(exc.exit_code)
+    except typer.Abort:
+        err("error: aborted")
+        return 130
+    except typer.TyperException as exc:   # usage errors: unknown option, bad value, missing argument
+        if type(exc).__name__ == "NoArgsIsHelpError":
+            app(args=["--help"], prog_name="minefinder", standalone_mode=False)
+            return 0
+        err(f"error: {exc.format_message()}".replace("\n", " "))
+        return 2
+    except MinefinderError as exc:
+        err(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")
+        return 2
+    except OSError as exc:
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        err(f"error: {exc.strerror or exc}{where}")
+        return 2
+    except KeyboardInterrupt:
+        err("error: interrupted")
+        return 130
+    return rv if isinstance(rv, int) else 0
+
+
+def main() -> None:
+    """Console-script entry point."""
+    sys.exit(run())

@@ -1,0 +1,59 @@
+"""Rich progress bars on stderr, as the callbacks the library's long-running calls accept."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable, Iterator
+
+
+@contextlib.contextmanager
+def simulation_bar(enabled: bool = True) -> Iterator[Callable[[int, int], None] | None]:
+    """A transient bar for :func:`minefinder.forward.simulate`'s ``progress(steps_done, steps_total)``."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn("simulating"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                   TimeRemainingColumn(), console=Console(stderr=True), transient=True)
+    task = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal task
+        if task is None:
+            task = bar.add_task("simulate", total=total)
+        bar.update(task, completed=done)
+
+    with bar:
+        yield update
+
+
+@contextlib.contextmanager
+def sweep_bar(enabled: bool = True, description: str = "calibrating"
+              ) -> Iterator[Callable[[int, int, int], None] | None]:
+    """A bar with rate and ETA for :func:`minefinder.calibrate.calibrate`'s ``progress(done, total, fresh)``."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                               TimeRemainingColumn)
+
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                   TimeRemainingColumn(), console=Console(stderr=True), transient=False)
+    start = time.perf_counter()
+    task = None
+
+    def update(done: int, total: int, fresh: int) -> None:
+        nonlocal task
+        if task is None:
+            task = bar.add_task(description, total=total, completed=done, rate="")
+        elapsed = time.perf_counter() - start
+        rate = f"{fresh / elapsed:.1f} runs/s" if elapsed > 0 and fresh else ""
+        bar.update(task, completed=done, rate=rate)
+
+    with bar:
+        yield update
