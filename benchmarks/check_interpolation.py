@@ -20,7 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from minefinder.calibrate import CalibrationSpec, calibrate
+from minefinder.table_model import TableModel
 from minefinder.tables import available_default_tables, load_table
+
+
+def _features(model, V, D, k_tab):
+    """Interpolated (peak_time, peak_velocity) at every (V, D) pair (arrays of one shape), mass index k_tab."""
+    m = float(model.mass[k_tab])
+    out = [model.features(float(v), np.asarray([d], dtype=float), np.asarray([m])) for v, d in zip(V.ravel(), D.ravel())]
+    return (np.array([o[0][0] for o in out]).reshape(V.shape), np.array([o[1][0] for o in out]).reshape(V.shape))
 
 
 def midpoints(grid, integer=False):
@@ -47,6 +55,7 @@ def check(path: Path, n_jobs: int, masses=(0.25, 0.5, 4.0)) -> dict:
         "vi": dataclasses.replace(spec, vi=v_mid, depths=tuple(int(d) for d in table.depth[::4]), **keep),
     }
     report = {}
+    model = TableModel(table)
     for name, sub in cases.items():
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
@@ -54,18 +63,17 @@ def check(path: Path, n_jobs: int, masses=(0.25, 0.5, 4.0)) -> dict:
                               n_jobs=n_jobs, progress=False)
             seconds = time.perf_counter() - t0
         V, D = np.meshgrid(truth.vi, truth.depth, indexing="ij")
-        for feature in ("peak_time", "onset_time"):
-            worst = []
-            for k_sub, k_tab in enumerate(imass):
-                est = table.interpolate(feature, V, D, k_tab)
-                # seconds per grain of depth from the table's own (smooth) peak-time curve
-                h = 0.5
-                slope = (table.interpolate("peak_time", V, np.minimum(D + h, table.depth[-1]), k_tab)
-                         - table.interpolate("peak_time", V, np.maximum(D - h, table.depth[0]), k_tab)) / (2 * h)
-                err = (est - getattr(truth, feature)[:, :, k_sub]) / slope
-                worst.append(float(np.nanmax(np.abs(err))))
-            report[f"{name}:{feature}"] = dict(zip([f"{table.mass_ratio[i]:g}" for i in imass], worst))
-        rel = [float(np.nanmax(np.abs(table.interpolate("peak_velocity", V, D, k_tab)
+        worst = []
+        for k_sub, k_tab in enumerate(imass):
+            est = _features(model, V, D, k_tab)[0]
+            # time units per grain of depth from the table's own (smooth) peak-time curve
+            h = 0.5
+            slope = (_features(model, V, np.minimum(D + h, table.depth[-1]), k_tab)[0]
+                     - _features(model, V, np.maximum(D - h, table.depth[0]), k_tab)[0]) / (2 * h)
+            err = (est - truth.peak_time[:, :, k_sub]) / slope
+            worst.append(float(np.nanmax(np.abs(err))))
+        report[f"{name}:peak_time"] = dict(zip([f"{table.mass_ratio[i]:g}" for i in imass], worst))
+        rel = [float(np.nanmax(np.abs(_features(model, V, D, k_tab)[1]
                                       / truth.peak_velocity[:, :, k_sub] - 1))) for k_sub, k_tab in enumerate(imass)]
         report[f"{name}:peak_velocity"] = dict(zip([f"{table.mass_ratio[i]:g}" for i in imass], rel))
         report[f"{name}:runs"] = truth.grain_steps.size

@@ -22,7 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from minefinder import plotting  # noqa: E402
-from minefinder.inversion import estimate, table_model  # noqa: E402
+from minefinder.inversion import estimate  # noqa: E402
+from minefinder.table_model import table_model  # noqa: E402
 from minefinder.scene import Impurity, paper_scene  # noqa: E402
 from minefinder.signal_io import read_signal, write_signal  # noqa: E402
 from minefinder.echo import echo_features  # noqa: E402

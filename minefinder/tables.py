@@ -151,58 +151,6 @@ class Table:
         """Time of each template sample relative to the onset, shape (L,): ``-template_pre + k·template_dt``."""
         return -self.template_pre + self.template_dt * np.arange(self.template.shape[-1])
 
-    def pristine_signal(self, vi: float) -> np.ndarray:
-        """The pristine top signal of grid impulse ``vi`` (must be on the grid), shape (P,)."""
-        i = np.flatnonzero(np.isclose(self.vi, vi, rtol=1e-9, atol=0))
-        if i.size == 0:
-            raise TableError(f"vi = {vi:g} is not on the table's grid ({_grid_text(self.vi)})")
-        return self.pristine_v[i[0]]
-
-    def interpolate(self, feature: str, vi, depth, mass_index: int) -> np.ndarray:
-        """A feature between grid points: cubic splines in ln depth, then in ln vᵢ.
-
-        Times and one-signed features are interpolated as ``ln|f|`` (they are near power laws of depth), others
-        as ``f``. This is what the shipped tables' interpolation errors were measured with (calibration/README):
-        < 0.001 grain for ``peak_time`` in depth and vᵢ.
-
-        Parameters
-        ----------
-        feature : str
-            One of the (V, D, M) feature arrays, e.g. ``"peak_time"``.
-        vi, depth : float or array_like (broadcast together)
-            Within the grid's ranges (no extrapolation).
-        mass_index : int
-            Index into ``mass_ratio`` (mass is not interpolated).
-
-        Returns
-        -------
-        ndarray
-        """
-        from scipy.interpolate import CubicSpline
-
-        if feature not in FEATURES:
-            raise TableError(f"unknown feature {feature!r} (one of {', '.join(FEATURES)})")
-        f = getattr(self, feature)[:, :, mass_index]
-        vi, depth = np.broadcast_arrays(np.asarray(vi, dtype=float), np.asarray(depth, dtype=float))
-        if np.any((vi < self.vi[0] * (1 - 1e-12)) | (vi > self.vi[-1] * (1 + 1e-12))
-                  | (depth < self.depth[0]) | (depth > self.depth[-1])):
-            raise TableError("interpolation point outside the table's grid (vi "
-                             f"{self.vi[0]:g}..{self.vi[-1]:g}, depth {self.depth[0]}..{self.depth[-1]})")
-        sign = np.sign(f)
-        use_log = bool(np.all(np.isfinite(f)) and np.all(sign == sign.flat[0]) and sign.flat[0] != 0)
-        y = np.log(np.abs(f)) if use_log else f
-        lv, ld = np.log(self.vi), np.log(self.depth.astype(float))
-        # along depth for every grid vᵢ, then along vᵢ at each requested point
-        by_depth = CubicSpline(ld, y, axis=1)(np.log(depth.ravel()))        # (V, K)
-        if self.vi.size == 1:
-            out = by_depth[0]
-        elif self.vi.size < 4:
-            out = np.array([np.interp(np.log(v), lv, by_depth[:, k]) for k, v in enumerate(vi.ravel())])
-        else:
-            out = np.array([CubicSpline(lv, by_depth[:, k])(np.log(v)) for k, v in enumerate(vi.ravel())])
-        out = out.reshape(vi.shape)
-        return sign.flat[0] * np.exp(out) if use_log else out
-
     def arrays(self) -> dict[str, np.ndarray]:
         """Every stored array by name (what :func:`save_table` writes besides the JSON strings)."""
         return {name: getattr(self, name) for name in _ARRAYS}

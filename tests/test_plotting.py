@@ -71,7 +71,7 @@ def test_plot_signal_returns_axes_on_given_and_new_axes(record, estimates):
 
 
 def test_plot_echo_and_posterior(record, estimates, table):
-    from minefinder.inversion import table_model
+    from minefinder.table_model import table_model
 
     t, v, p = record
     found, empty = estimates
@@ -88,7 +88,7 @@ def test_plot_echo_and_posterior(record, estimates, table):
 
 
 def test_reports_are_figures(record, estimates, table):
-    from minefinder.inversion import table_model
+    from minefinder.table_model import table_model
 
     t, v, p = record
     fig = plotting.signal_report(t, v, 0.1, table=table, truth=300)

@@ -78,18 +78,24 @@ def test_polarity_and_timing(small_table):
     np.testing.assert_allclose(at_peak, t.peak_velocity, rtol=0.05)
 
 
-def test_interpolate_reproduces_grid_points(small_table):
+def test_table_model_reproduces_grid_points(small_table):
+    """The one interpolant (minefinder.table_model) is exact on the grid and monotone in depth between it."""
+    from minefinder.errors import EstimateError
+    from minefinder.table_model import TableModel
+
     t = small_table
-    for name in ("peak_time", "peak_velocity", "onset_time"):
-        for k in range(t.mass_ratio.size):
-            V, D = np.meshgrid(t.vi, t.depth, indexing="ij")
-            np.testing.assert_allclose(t.interpolate(name, V, D, k), getattr(t, name)[:, :, k], rtol=1e-10)
-    mid = t.interpolate("peak_time", 0.05, 60, 0)
-    assert t.interpolate("peak_time", 0.05, 45, 0) < mid < t.interpolate("peak_time", 0.05, 90, 0)
-    with pytest.raises(TableError):
-        t.interpolate("peak_time", 0.5, 60, 0)
-    with pytest.raises(TableError):
-        t.interpolate("nonsense", 0.05, 60, 0)
+    model = TableModel(t)
+    for i, vi in enumerate(t.vi):
+        for k, m in enumerate(t.mass_ratio):
+            d = t.depth.astype(float)
+            T, A = model.features(float(vi), d, np.full_like(d, m))
+            np.testing.assert_allclose(T, t.peak_time[i, :, k], rtol=1e-10)
+            np.testing.assert_allclose(A, t.peak_velocity[i, :, k], rtol=1e-10)
+    m0 = float(t.mass_ratio[0])
+    mid = model.features(0.05, 60.0, m0)[0]
+    assert model.features(0.05, 45.0, m0)[0] < mid < model.features(0.05, 90.0, m0)[0]
+    with pytest.raises(EstimateError):
+        model.check_vi(0.5)
 
 
 # -- save / load ----------------------------------------------------------------------------------------------

@@ -388,7 +388,8 @@ def signal_report(t, v, vi, *, table=None, exponent=2.5, estimate=None, noise=No
     -------
     matplotlib.figure.Figure
     """
-    from ..inversion import estimate as run_estimate, table_model
+    from ..inversion import estimate as run_estimate
+    from ..table_model import table_model
 
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)

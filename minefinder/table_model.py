@@ -1,0 +1,290 @@
+"""The one interpolant of a calibration table: echo arrival, amplitude, waveform and pristine response
+between grid points.
+
+Arrival times are interpolated as the small, smooth difference from the linear round trip (cubic Hermite in
+depth), amplitudes per unit impulse likewise, both linear in ln vᵢ and ln m; waveforms are the neighbouring
+templates shifted to the interpolated arrival, scaled and blended; the pristine response is 4-point
+Lagrange in ln vᵢ with its leave-one-out error as an error bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import equilibrium as eq
+from .errors import EstimateError, TableError
+
+
+# -- interpolation helpers (numpy only) -------------------------------------------------------------------
+
+def _bracket(grid, x):
+    """Index ``i`` and weight ``w`` with ``x = (1-w)·grid[i] + w·grid[i+1]``; ``x`` must lie in the grid."""
+    grid = np.asarray(grid, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if grid.size == 1:
+        return np.zeros(x.shape, dtype=int), np.zeros(x.shape)
+    i = np.clip(np.searchsorted(grid, x, side="right") - 1, 0, grid.size - 2)
+    w = (x - grid[i]) / (grid[i + 1] - grid[i])
+    return i, w
+
+
+def _lagrange_weights(grid, x, points=4):
+    """Indices and weights of ``points``-point Lagrange interpolation at scalar ``x`` (nearest stencil)."""
+    grid = np.asarray(grid, dtype=float)
+    k = min(points, grid.size)
+    i0 = int(np.clip(np.searchsorted(grid, x) - k // 2, 0, grid.size - k))
+    idx = np.arange(i0, i0 + k)
+    w = np.ones(k)
+    for a in range(k):
+        for b in range(k):
+            if a != b:
+                w[a] *= (x - grid[idx[b]]) / (grid[idx[a]] - grid[idx[b]])
+    return idx, w
+
+
+def _hermite_slopes(x, y):
+    """Three-point finite-difference slopes of ``y`` (last axis) on a non-uniform grid ``x``."""
+    n = x.size
+    s = np.empty_like(y)
+    if n == 1:
+        return np.zeros_like(y)
+    if n == 2:
+        s[...] = ((y[..., 1] - y[..., 0]) / (x[1] - x[0]))[..., None]
+        return s
+    h0 = x[1:-1] - x[:-2]
+    h1 = x[2:] - x[1:-1]
+    d0 = (y[..., 1:-1] - y[..., :-2]) / h0
+    d1 = (y[..., 2:] - y[..., 1:-1]) / h1
+    s[..., 1:-1] = (h1 * d0 + h0 * d1) / (h0 + h1)
+    s[..., 0] = d0[..., 0] + (d0[..., 0] - d1[..., 0]) * h0[0] / (h0[0] + h1[0])
+    s[..., -1] = d1[..., -1] + (d1[..., -1] - d0[..., -1]) * h1[-1] / (h0[-1] + h1[-1])
+    return s
+
+
+def _hermite_eval(x, y, s, xq):
+    """Cubic Hermite interpolant of ``y`` (last axis on grid ``x``, slopes ``s``) at ``xq`` (broadcast)."""
+    i, w = _bracket(x, xq)
+    h = x[i + 1] - x[i]
+    w2, w3 = w * w, w * w * w
+    h00, h10, h01, h11 = 2 * w3 - 3 * w2 + 1, w3 - 2 * w2 + w, -2 * w3 + 3 * w2, w3 - w2
+    return h00 * y[..., i] + h10 * h * s[..., i] + h01 * y[..., i + 1] + h11 * h * s[..., i + 1]
+
+
+def catmull_rom(y, t0, dt, tq):
+    """Cubic (Catmull–Rom) interpolation of uniform samples ``y`` (``t = t0 + k·dt``) at times ``tq``.
+
+    Exact at the samples; zero outside the sampled range.
+    """
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    x = (np.asarray(tq, dtype=float) - t0) / dt
+    k = np.floor(x).astype(np.int64)
+    f = x - k
+    inside = (x >= 0) & (x <= n - 1)
+    km1 = np.clip(k - 1, 0, n - 1)
+    k0 = np.clip(k, 0, n - 1)
+    k1 = np.clip(k + 1, 0, n - 1)
+    k2 = np.clip(k + 2, 0, n - 1)
+    p0, p1, p2, p3 = y[km1], y[k0], y[k1], y[k2]
+    out = p1 + 0.5 * f * (p2 - p0 + f * (2 * p0 - 5 * p1 + 4 * p2 - p3 + f * (3 * (p1 - p2) + p3 - p0)))
+    return np.where(inside, out, 0.0)
+
+
+# -- the table as an interpolating model --------------------------------------------------------------------
+
+class TableModel:
+    """Smooth interpolants of one calibration table (built once per table and cached on it)."""
+
+    def __init__(self, table):
+        self.table = table
+        self.exponent = float(table.exponent)
+        self.vi = np.asarray(table.vi, dtype=float)
+        self.log_vi = np.log(self.vi)
+        self.depth = np.asarray(table.depth, dtype=float)
+        self.mass = np.asarray(table.mass_ratio, dtype=float)
+        self.log_m = np.log(self.mass)
+        base = table.base_scene
+        ch = base.chain
+        n, p = ch.exponent, ch.exponent - 1.0
+        masses = np.full(ch.grains, ch.mass)
+        loads = eq.contact_loads(masses, ch.gravity, ch.top_load)
+        tof = eq.travel_time(eq.contact_stiffness(loads, n * ch.contact_coefficient, p), masses)
+        self._tof_grid = np.arange(1, ch.grains + 1, dtype=float)
+        self._tof = 2.0 * tof
+        self.peak_time = np.asarray(table.peak_time, dtype=float)
+        self.peak_velocity = np.asarray(table.peak_velocity, dtype=float)
+        if not (np.all(np.isfinite(self.peak_time)) and np.all(np.isfinite(self.peak_velocity))):
+            raise TableError("the calibration table has grid points without an echo (NaN features)")
+        # Arrival time minus the linear round trip: small and smooth in depth, so cubic interpolation of it
+        # is far more accurate than of the arrival time itself.
+        self._dT = self.peak_time - self.round_trip(self.depth)[None, :, None]
+        self._dT_s = _hermite_slopes(self.depth, np.moveaxis(self._dT, 1, -1))
+        self._dT_y = np.moveaxis(self._dT, 1, -1)                     # (V, M, D)
+        # Amplitudes per unit impulse, interpolated in log|A| where the sign is constant along depth.
+        self._A_y = np.moveaxis(self.peak_velocity / self.vi[:, None, None], 1, -1)
+        self._A_s = _hermite_slopes(self.depth, self._A_y)
+        # Taper the last quarter of each template to zero (raised cosine): a waveform cut off abruptly would
+        # make the fitted echo jump whenever a sample crosses the cut, and Gauss-Newton would oscillate.
+        tmpl = np.asarray(table.template, dtype=float)
+        L = tmpl.shape[-1]
+        n_taper = max(L // 4, 1)
+        taper = np.ones(L)
+        taper[L - n_taper:] = 0.5 * (1 + np.cos(np.pi * (np.arange(n_taper) + 1) / n_taper))
+        self.template = tmpl * taper
+        self.template_dt = float(table.template_dt)
+        self.template_pre = float(table.template_pre)
+        self.onset_time = np.asarray(table.onset_time, dtype=float)
+        self.sample_interval = float(table.sample_interval)
+        self.pristine_v = np.asarray(table.pristine_v, dtype=float)
+        self.pristine_norm = self.pristine_v / self.vi[:, None]
+        self.pristine_t_end = (self.pristine_v.shape[1] - 1) * self.sample_interval
+        self.wall_echo_time = np.asarray(table.wall_echo_time, dtype=float)
+        self._pristine_err = self._leave_one_out_pristine()
+        fits = getattr(table, "fits", {}) or {}
+        self.fits = fits
+
+    # depth ↔ time --------------------------------------------------------------------------------------
+    def round_trip(self, depth):
+        """Linear round-trip time of flight to 1-based ``depth`` (fractional allowed)."""
+        return np.interp(depth, self._tof_grid, self._tof)
+
+    def check_vi(self, vi):
+        lo, hi = self.vi[0], self.vi[-1]
+        if not (math.isfinite(vi) and vi > 0):
+            raise EstimateError(f"vi must be a positive number, got {vi!r}")
+        if vi < lo * (1 - 1e-9) or vi > hi * (1 + 1e-9):
+            raise EstimateError(f"vi = {vi:g} lies outside the table's calibrated range [{lo:g}, {hi:g}]")
+
+    def _vi_weights(self, vi):
+        i, w = _bracket(self.log_vi, math.log(vi))
+        return int(i), float(w)
+
+    def features(self, vi, depth, mass):
+        """Predicted leading-peak time and signed velocity at ``(depth, mass)`` (broadcast arrays)."""
+        iv, wv = self._vi_weights(vi)
+        depth = np.asarray(depth, dtype=float)
+        mass = np.asarray(mass, dtype=float)
+        im, wm = _bracket(self.log_m, np.log(mass))
+        T = np.zeros(np.broadcast(depth, mass).shape)
+        A = np.zeros_like(T)
+        for a, wa in ((iv, 1 - wv), (iv + 1, wv)):
+            if wa == 0 or a >= self.vi.size:
+                continue
+            for off, wb in ((0, 1 - wm), (1, wm)):
+                b = np.minimum(im + off, self.mass.size - 1)
+                dT = _hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, ...)
+                Aa = _hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
+                dT_b = np.take_along_axis(dT, b[None, ...] if b.ndim else np.array([b]), 0)[0] \
+                    if self.mass.size > 1 else dT[0]
+                A_b = np.take_along_axis(Aa, b[None, ...] if b.ndim else np.array([b]), 0)[0] \
+                    if self.mass.size > 1 else Aa[0]
+                T = T + wa * wb * dT_b
+                A = A + wa * wb * A_b
+        return T + self.round_trip(depth), A * vi
+
+    # waveforms ------------------------------------------------------------------------------------------
+    def _leave_one_out_pristine(self):
+        """Envelope of the pristine interpolation error per unit impulse, shape (P,)."""
+        V = self.vi.size
+        if V < 3:
+            return np.full(self.pristine_norm.shape[1], 1e-3)
+        errs = []
+        for j in range(1, V - 1):
+            others = [k for k in range(V) if k != j]
+            idx, w = _lagrange_weights(self.log_vi[others], self.log_vi[j])
+            guess = np.tensordot(w, self.pristine_norm[others][idx], axes=1)
+            errs.append(np.abs(guess - self.pristine_norm[j]))
+        env = np.max(errs, axis=0)
+        # Spread over ±0.05 time units: the error's oscillation is not phase-locked to the new vᵢ.
+        half = max(1, int(round(0.05 / self.sample_interval)))
+        padded = np.pad(env, half, mode="edge")
+        win = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+        return win.max(axis=1)
+
+    def pristine(self, vi, t):
+        """Pristine top velocity for impulse ``vi`` at times ``t`` and its error bound, both shape like ``t``."""
+        idx, w = _lagrange_weights(self.log_vi, math.log(vi))
+        norm = np.tensordot(w, self.pristine_norm[idx], axes=1)
+        ds = self.sample_interval
+        on_grid = np.allclose(t / ds, np.round(t / ds), atol=1e-6, rtol=0)
+        if on_grid:
+            k = np.clip(np.round(t / ds).astype(np.int64), 0, norm.size - 1)
+            p, e = norm[k], self._pristine_err[k]
+        else:
+            p = catmull_rom(norm, 0.0, ds, t)
+            e = np.interp(t, np.arange(norm.size) * ds, self._pristine_err)
+        return vi * p, vi * e
+
+    def template_at(self, iv, idepth, imass, tq):
+        """Calibrated echo waveform of grid point ``(iv, idepth, imass)`` at absolute times ``tq``."""
+        t0 = self.onset_time[iv, idepth, imass] - self.template_pre
+        return catmull_rom(self.template[iv, idepth, imass], t0, self.template_dt, tq)
+
+    def echo(self, vi, depth, mass, t):
+        """Predicted echo at ``(depth, mass)`` for impulse ``vi`` at times ``t``."""
+        t0, step, y = self.echo_waveform(vi, depth, mass)
+        return catmull_rom(y, t0, step, t)
+
+    def echo_waveform(self, vi, depth, mass, oversample=4):
+        """Predicted echo at ``(depth, mass)`` on a uniform grid: ``(t0, step, values)``.
+
+        Neighbouring calibrated waveforms are shifted so their leading peaks coincide with the interpolated
+        arrival time, scaled to the interpolated amplitude and blended (bilinear in depth and log m,
+        linear in log vᵢ), on a grid ``oversample`` times finer than the templates'.
+        """
+        T, A = self.features(vi, depth, mass)
+        T, A = float(T), float(A)
+        iv, wv = self._vi_weights(vi)
+        jd, wd = _bracket(self.depth, depth)
+        jm, wm = _bracket(self.log_m, math.log(mass))
+        jd, jm, wd, wm = int(jd), int(jm), float(wd), float(wm)
+        step = self.template_dt / oversample
+        before = float(np.max(self.peak_time - self.onset_time)) + self.template_pre
+        n = int((before + self.template.shape[-1] * self.template_dt) / step) + 2
+        t0 = T - before
+        tq = t0 + step * np.arange(n)
+        out = np.zeros(n)
+        for a, wa in ((iv, 1 - wv), (iv + 1, wv)):
+            if wa == 0 or a >= self.vi.size:
+                continue
+            for b, wb in ((jd, 1 - wd), (jd + 1, wd)):
+                if wb == 0 or b >= self.depth.size:
+                    continue
+                for c, wc in ((jm, 1 - wm), (jm + 1, wm)):
+                    if wc == 0 or c >= self.mass.size:
+                        continue
+                    shift = T - self.peak_time[a, b, c]
+                    scale = A / self.peak_velocity[a, b, c]
+                    out += wa * wb * wc * scale * self.template_at(a, b, c, tq - shift)
+        return t0, step, out
+
+    def depth_in_metres(self, depth):
+        """Centre of grain 1 to the centre of grain ``depth`` at equilibrium, in metres (the table's medium)."""
+        return self.table.base_scene.depth_in_metres(depth)
+
+    def powerlaw_depth(self, vi, peak_velocity):
+        """The paper's amplitude-only estimate ``d = (|v_r|/(vᵢ·R(vᵢ)))^(-1/(α+β))``, or None."""
+        fits = self.fits
+        apb = fits.get("alpha_plus_beta")
+        rs = fits.get("R") or []
+        if not apb or not rs or peak_velocity == 0:
+            return None
+        rv = np.array([r["vi"] for r in rs], dtype=float)
+        rr = np.array([r["R"] for r in rs], dtype=float)
+        order = np.argsort(rv)
+        R = float(np.exp(np.interp(math.log(vi), np.log(rv[order]), np.log(rr[order]))))
+        return float((abs(peak_velocity) / (vi * R)) ** (-1.0 / apb))
+
+
+def table_model(table) -> TableModel:
+    """The cached :class:`TableModel` of ``table``."""
+    model = getattr(table, "_inversion_model", None)
+    if model is None:
+        model = TableModel(table)
+        try:
+            object.__setattr__(table, "_inversion_model", model)
+        except (AttributeError, TypeError):
+            pass
+    return model
