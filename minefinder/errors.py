@@ -1,12 +1,25 @@
 """Typed exceptions of minefinder.
 
 Every error a user can cause by bad input derives from :class:`MinefinderError`; the command line turns
-it into one line on stderr and exit code 2.
+it into one line on stderr and exit code 2. An error about one argument of a library call names that
+argument in ``parameter`` (its Python name, e.g. ``"n_jobs"``); the command line uses it to name the flag.
 """
 
 
 class MinefinderError(ValueError):
-    """Base class of all errors caused by bad input (scene, signal, table, flags)."""
+    """Base class of all errors caused by bad input (scene, signal, table, arguments).
+
+    Parameters
+    ----------
+    message : str
+        One line saying what is wrong, in terms of the library's own names.
+    parameter : str, optional
+        The Python name of the argument at fault, if the error is about one argument.
+    """
+
+    def __init__(self, message: str = "", *, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
 
 
 class SceneError(MinefinderError):
@@ -22,8 +35,12 @@ class TableError(MinefinderError):
 
 
 class CalibrationError(MinefinderError):
-    """A calibration spec or its flags are invalid."""
+    """A calibration spec or its arguments are invalid."""
 
 
 class EstimateError(MinefinderError):
     """An estimate cannot be made or would not be trustworthy."""
+
+
+class LimitError(MinefinderError):
+    """A run or an input would exceed a size limit (memory, work, file size); the message gives the numbers."""

@@ -67,7 +67,7 @@ def run(argv: list[str] | None = None) -> int:
         err(f"error: {exc.format_message()}".replace("\n", " "))
         return 2
     except MinefinderError as exc:
-        err(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")
+        err(f"error: {error_line(exc)}")
         return 2
     except OSError as exc:
         where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
@@ -77,6 +77,17 @@ def run(argv: list[str] | None = None) -> int:
         err("error: interrupted")
         return 130
     return rv if isinstance(rv, int) else 0
+
+
+def error_line(exc: MinefinderError) -> str:
+    """The one line printed for a library error: its message, with the flag named when it is about one."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    parameter = getattr(exc, "parameter", None)
+    if parameter:
+        flag = "--" + parameter.replace("_", "-")
+        if flag not in text:
+            text = f"{flag}: {text}"
+    return text
 
 
 def main() -> None:
