@@ -50,8 +50,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from minefinder.errors import SceneError
-from minefinder.units import _positive
+from ._validate import positive
+from .errors import SceneError
 
 __all__ = [
     "Material",
@@ -210,7 +210,7 @@ def get_material(name: str | Material) -> Material:
 
 
 def _diameter(value: Any, what: str = "diameter_m") -> float:
-    return _positive(value, f"{what} (metres)")
+    return positive(value, f"{what} (metres)", error=SceneError)
 
 
 def sphere_mass(material: str | Material, diameter_m: float) -> float:

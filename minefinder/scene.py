@@ -36,33 +36,21 @@ names the offending field.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from ._toml import read_toml_file, read_toml_text
+from ._toml import read_toml_file, read_toml_text, toml_tables, toml_value
+from ._validate import number
 from .errors import SceneError
 
 METHODS = ("auto", "verlet", "gear3", "srkn4")
 METHOD_ALIASES = {"gear": "gear3", "blanes-moan": "srkn4", "srkn6b": "srkn4", "velocity-verlet": "verlet"}
 
 
-def _number(section, key, value, *, minimum=None, strict_min=False, integer=False):
-    where = f"{section}.{key}"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        kind = "an integer" if integer else "a number"
-        raise SceneError(f"{where} must be {kind}, got {value!r}")
-    if integer and not (isinstance(value, int) or float(value).is_integer()):
-        raise SceneError(f"{where} must be an integer, got {value!r}")
-    if not math.isfinite(value):
-        raise SceneError(f"{where} must be finite, got {value!r}")
-    if minimum is not None:
-        if strict_min and value <= minimum:
-            raise SceneError(f"{where} must be > {minimum:g}, got {value!r}")
-        if not strict_min and value < minimum:
-            raise SceneError(f"{where} must be >= {minimum:g}, got {value!r}")
-    return int(value) if integer else float(value)
+def _number(section, key, value, *, minimum=None, strict_min=False, maximum=None, integer=False):
+    return number(value, f"{section}.{key}", error=SceneError, minimum=minimum, strict_min=strict_min,
+                  maximum=maximum, integer=integer)
 
 
 @dataclass(frozen=True)
@@ -434,15 +422,11 @@ class Scene:
     def to_toml(self) -> str:
         """The scene as TOML text (round-trips through :meth:`from_toml_string`)."""
         d = self.to_dict()
-        lines = [f'units = "{d["units"]}"', ""]
+        lines = [f"units = {toml_value(d['units'])}", ""]
         for name in ("chain", "impulse", "sensor", "solver"):
-            lines.append(f"[{name}]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in d[name].items()]
-            lines.append("")
+            lines += toml_tables(name, d[name])
         for imp in d.get("impurity", []):
-            lines.append("[[impurity]]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in imp.items()]
-            lines.append("")
+            lines += toml_tables("impurity", imp, array_item=True)
         return "\n".join(lines)
 
 
@@ -494,18 +478,6 @@ def _apply_materials(chain: dict, impurities: list, units: str):
             raw.setdefault("host_contact_coefficient", a_units(mat.hertz_coefficient(kind, imp_m, host, d_m)))
         out.append(raw)
     return chain, out
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return f'"{v}"'
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
 
 
 def _build(klass, section, data):

@@ -66,7 +66,8 @@ from typing import Any
 
 import numpy as np
 
-from minefinder.errors import SceneError
+from ._validate import positive
+from .errors import SceneError
 
 __all__ = [
     "UnitSystem",
@@ -408,13 +409,7 @@ class Scales:
 
 
 def _positive(value: Any, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise SceneError(f"{name} must be a finite positive number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise SceneError(f"{name} must be a finite positive number, got {value!r}")
-    return x
+    return positive(value, name, error=SceneError)
 
 
 def characteristic_scales(
