@@ -2,11 +2,11 @@
 
 For a table (default: every shipped table), simulate fresh grid points half-way (geometrically) between the
 table's depths, and between its vᵢ, with the table's own solver, step and feature code, and compare their
-``peak_time`` and ``onset_time`` with :meth:`minefinder.tables.Table.interpolate`. Time errors are converted to
-grains of depth with the local slope of the round-trip time, ``d peak_time / d depth``; ``peak_velocity`` (v_r)
-errors are relative.
+``peak_time`` and ``peak_velocity`` with the inversion's interpolant, :class:`minefinder.table_model.TableModel`.
+Time errors are converted to grains of depth with the local slope of the arrival time, ``d peak_time / d depth``;
+``peak_velocity`` (v_r) errors are relative.
 
-    /work/venv/bin/python benchmarks/check_interpolation.py [TABLE.npz ...] [--n-jobs 2]
+    python benchmarks/check_interpolation.py [TABLE.npz ...] [--n-jobs 2]
 """
 
 from __future__ import annotations

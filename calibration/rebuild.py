@@ -8,8 +8,8 @@ elsewhere, e.g. to compare with the shipped files).
 from __future__ import annotations
 
 import argparse
-import time
 import sys
+import time
 from pathlib import Path
 
 from minefinder.calibrate import CalibrationSpec, calibrate
@@ -39,10 +39,11 @@ def main(argv=None) -> None:
             continue
         t0 = time.perf_counter()
         out = args.out / (spec_path.stem + ".npz")
-        table = calibrate(spec, out, backend=args.backend, n_jobs=args.n_jobs, progress=None if args.quiet else _report)
-        f = table.fits
-        print(f"{out.name}: {spec.n_runs} runs in {time.perf_counter() - t0:.1f} s; alpha {f['alpha']:.4f}, "
-              f"beta {f['beta']:.4f}, alpha+beta {f['alpha_plus_beta']:.4f}; {out.stat().st_size / 1e6:.2f} MB",
+        table = calibrate(spec, out, backend=args.backend, n_jobs=args.n_jobs,
+                          progress=None if args.quiet else _report)
+        laws = table.laws
+        print(f"{out.name}: {spec.n_runs} runs in {time.perf_counter() - t0:.1f} s; alpha {laws.alpha:.4f}, "
+              f"beta {laws.beta:.4f}, alpha+beta {laws.alpha_plus_beta:.4f}; {out.stat().st_size / 1e6:.2f} MB",
               flush=True)
     print(f"total {time.perf_counter() - total:.1f} s")
 

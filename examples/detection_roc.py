@@ -33,7 +33,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from minefinder import plotting  # noqa: E402
-from minefinder.inversion import WALL_MARGIN, estimate  # noqa: E402
+from minefinder.echo import search_end  # noqa: E402
+from minefinder.inversion import estimate  # noqa: E402
 from minefinder.scene import paper_scene  # noqa: E402
 from minefinder.forward import pristine_twin, simulate  # noqa: E402
 from minefinder.tables import load_default_table, load_table  # noqa: E402
@@ -47,7 +48,7 @@ def records(depth, table):
     res = simulate(paper_scene(depth=depth, velocity=VI).with_(sensor={"duration": wall}))
     twin = pristine_twin(res)
     echo = res.v - twin.v
-    searched = res.t <= wall - WALL_MARGIN
+    searched = res.t <= search_end(res.t[-1], wall)      # the window estimate searches
     clean = estimate((res.t, res.v), VI, table=table)
     return res.t, res.v, twin.v, float(np.sqrt(np.sum(echo[searched] ** 2))), abs(clean.peak_velocity)
 

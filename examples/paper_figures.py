@@ -11,7 +11,7 @@ the shipped tables (``--tables DIR`` reads ``DIR/paper-n<exponent>.npz`` instead
 on the fly on a small grid, and the README says so). ``--quick`` samples Fig. 4 more coarsely and writes
 lower-resolution pictures (for the test suite); the numbers are the same otherwise.
 
-Definitions (as in minefinder.signals and minefinder.calibrate): the leading peak v(d) is each grain's first
+Definitions (as in minefinder.echo and minefinder.calibrate): the leading peak v(d) is each grain's first
 downward velocity maximum as the pulse passes; the echo is the signal minus the pristine chain's; v_r is the
 first extremum of the top grain's echo; v_b is the first extremum of (impurity − pristine) velocity 10 grains
 above the impurity. Fits are least squares in log-log over depths 40–900 with 95 % t intervals.

@@ -8,7 +8,10 @@ the value given (quoted and truncated, so a 20 MB value or a newline never reach
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
+
+import numpy as np
 
 from .errors import MinefinderError
 
@@ -55,7 +58,7 @@ def number(value: Any, name: str, *, error: type[MinefinderError] = MinefinderEr
     def fail(problem: str):
         return error(f"{name} must be {problem}, got {shown(value)}", parameter=parameter)
 
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise fail(kind)
     try:
         x = float(value)

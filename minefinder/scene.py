@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from ._scene_materials import apply_materials
 from ._toml import read_toml_file, read_toml_text, toml_tables, toml_value
 from ._validate import number
 from .errors import SceneError
@@ -276,7 +277,7 @@ class Scene:
 
     def scales(self):
         """Characteristic scales (overlap L, time τ, velocity √(gL), force m·g) in the scene's units."""
-        from .units import characteristic_scales
+        from .scales import characteristic_scales
 
         ch = self.chain
         if ch.gravity <= 0:
@@ -326,7 +327,7 @@ class Scene:
         """
         ch = self.chain
         src = self.scales()
-        from .units import characteristic_scales
+        from .scales import characteristic_scales
 
         dst = characteristic_scales(mass, contact_coefficient, ch.exponent, gravity)
         rm, ra = mass / ch.mass, contact_coefficient / ch.contact_coefficient
@@ -385,7 +386,7 @@ class Scene:
         if not isinstance(raw_imps, list):
             raise SceneError("impurity must be an array of tables ([[impurity]])")
         if isinstance(raw_chain, dict) and raw_chain.get("material") is not None:
-            raw_chain, raw_imps = _apply_materials(raw_chain, raw_imps, units)
+            raw_chain, raw_imps = apply_materials(raw_chain, raw_imps, units, Chain.diameter)
         kwargs = {"units": units}
         for name, klass in _SECTIONS.items():
             if name == "chain":
@@ -432,52 +433,6 @@ class Scene:
 
 def _as_dict(obj) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
-
-
-def _apply_materials(chain: dict, impurities: list, units: str):
-    """Derive masses and Hertz coefficients (paper's Eq. 2-3) from ``material`` and ``diameter`` entries.
-
-    The chain's ``material`` with its ``diameter`` gives the grain mass, the sphere-sphere ``a`` and the
-    sphere-wall ``a`` (wall of ``wall_material``, default the chain's material); an impurity with a
-    ``material`` gets its mass and the sphere-sphere coefficients with its own kind and with the host.
-    """
-    from . import materials as mat
-    from .units import PROGRAM, SI
-
-    system = SI if units == "si" else PROGRAM
-    for key in ("mass", "contact_coefficient"):
-        if key in chain:
-            raise SceneError(f"chain.{key} and chain.material are exclusive (the material gives it)")
-    exponent = chain.get("exponent", 2.5)
-    if exponent != 2.5:
-        raise SceneError(f"chain.material needs the Hertz exponent 2.5, got chain.exponent = {exponent!r}")
-    diameter = _number("chain", "diameter", chain.get("diameter", Chain.diameter), minimum=0, strict_min=True)
-    d_m = system.to_si(diameter, "length")
-    host = mat.get_material(chain["material"])
-    wall = mat.get_material(chain.get("wall_material") or chain["material"])
-
-    def a_units(a_si):
-        return float(system.from_si(a_si, "contact_coefficient", exponent=2.5))
-
-    chain = dict(chain)
-    chain["mass"] = float(system.from_si(mat.sphere_mass(host, d_m), "mass"))
-    chain["contact_coefficient"] = a_units(mat.hertz_coefficient(host, d_m, host, d_m))
-    chain.setdefault("wall_contact_coefficient", a_units(mat.hertz_coefficient_wall(host, d_m, wall)))
-    out = []
-    for i, raw in enumerate(impurities):
-        if isinstance(raw, dict) and raw.get("material") is not None:
-            if "mass" in raw:
-                raise SceneError(f"impurity[{i}].mass and impurity[{i}].material are exclusive")
-            imp_d = _number(f"impurity[{i}]", "diameter", raw.get("diameter", diameter), minimum=0,
-                            strict_min=True)
-            imp_m = system.to_si(imp_d, "length")
-            kind = mat.get_material(raw["material"])
-            raw = dict(raw)
-            raw["mass"] = float(system.from_si(mat.sphere_mass(kind, imp_m), "mass"))
-            raw.setdefault("contact_coefficient", a_units(mat.hertz_coefficient(kind, imp_m, kind, imp_m)))
-            raw.setdefault("host_contact_coefficient", a_units(mat.hertz_coefficient(kind, imp_m, host, d_m)))
-        out.append(raw)
-    return chain, out
 
 
 def _build(klass, section, data):

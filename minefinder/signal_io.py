@@ -25,165 +25,34 @@ interval to a relative :data:`UNIFORM_RTOL`.  At least :data:`MIN_SAMPLES` sampl
 Every malformed input raises :class:`~minefinder.errors.SignalError` with a one-line message naming the
 file and the problem (and the line, column or index where it applies).
 
-Units: ``"program"`` means the dimensionless units of the simulator (see the physics module),
-``"si"`` means seconds and metres per second.  This module only carries the label.
+Units: ``"program"`` means the simulator's program units (:data:`minefinder.units.PROGRAM`), ``"si"``
+means seconds and metres per second.  A signal carries the label; :meth:`Signal.converted` rescales.
+
+The CSV and NPZ details live in :mod:`minefinder._signal_csv` and :mod:`minefinder._signal_npz`, the
+checks shared by the container and both formats in :mod:`minefinder._signal_checks`.
 """
 
 from __future__ import annotations
 
-import io
 import os
-import re
-import zipfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.lib import format as _npy_format
 
-from ._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+from ._signal_checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_column, check_name, check_samples,
+                             check_units, fail, printable, quote)
+from ._signal_csv import header_comment_lines, read_csv, write_csv
+from ._signal_npz import EMPTY_ZIP_MAGIC, ZIP_MAGIC, read_npz, write_npz
 from .errors import SignalError
+from .forward.result import SimulationResult
 
-__all__ = [
-    "MIN_SAMPLES",
-    "UNIFORM_RTOL",
-    "UNITS",
-    "Signal",
-    "atomic_path",
-    "atomic_write_bytes",
-    "atomic_write_text",
-    "read_signal",
-    "write_signal",
-]
-
-#: Accepted unit-system labels.
-UNITS: tuple[str, ...] = ("program", "si")
-#: Largest accepted relative deviation of a sample interval from the median interval.
-UNIFORM_RTOL: float = 1e-6
-#: Fewest samples a signal may have (one interval is needed to define ``dt``).
-MIN_SAMPLES: int = 2
-
-_RESERVED_EXTRA = frozenset({"t", "v", "units", "comment"})
-_UNITS_COMMENT = re.compile(r"#\s*units\s*[:=]\s*(.*?)\s*", re.IGNORECASE)
-_ZIP_MAGIC = b"PK\x03\x04"
-_EMPTY_ZIP_MAGIC = b"PK\x05\x06"
-_CSV_CHUNK_ROWS = 4096
-_MAX_SHOWN = 60
+__all__ = ["MIN_SAMPLES", "UNIFORM_RTOL", "UNITS", "Signal", "as_signal", "read_signal", "write_signal"]
 
 
-# --------------------------------------------------------------------------------------------------
-# helpers for one-line messages
-# --------------------------------------------------------------------------------------------------
-def _printable(text: str, limit: int = _MAX_SHOWN) -> str:
-    """`text` with control / non-printable characters escaped and cut to `limit` characters."""
-    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[: limit + 1])
-    if len(text) > limit:
-        out = out[:limit] + "..."
-    return out
-
-
-def _quote(text: str, limit: int = _MAX_SHOWN) -> str:
-    return "'" + _printable(text, limit) + "'"
-
-
-def _fail(name: str, problem: str) -> SignalError:
-    """Build the one-line error for signal file `name` (already quoted)."""
-    message = f"signal file {name}: {problem}"
-    return SignalError(message.replace("\r", "\\r").replace("\n", "\\n"))
-
-
-class _Bad(Exception):
-    """Internal: a problem with the sample arrays, optionally at a sample index (`row`)."""
-
-    def __init__(self, problem: str, row: int | None = None) -> None:
-        super().__init__(problem)
-        self.problem = problem
-        self.row = row
-
-
-# --------------------------------------------------------------------------------------------------
-# validation shared by Signal(), read_signal() and write_signal()
-# --------------------------------------------------------------------------------------------------
-def _check_name(name: Any) -> str:
-    """Validate an extra column name (it must survive a CSV header and an NPZ member name)."""
-    if not isinstance(name, str):
-        raise _Bad(f"extra column names must be strings, got {type(name).__name__}")
-    if not name:
-        raise _Bad("empty column name")
-    if name in _RESERVED_EXTRA:
-        raise _Bad(f"column name {_quote(name)} is reserved and cannot be an extra column")
-    if name != name.strip() or any(c in name for c in ",#/\\") or not name.isprintable():
-        raise _Bad(
-            f"invalid column name {_quote(name)} (no commas, '#', slashes, control characters "
-            "or surrounding spaces)"
-        )
-    return name
-
-
-def _as_column(name: str, values: Any) -> np.ndarray:
-    """Copy `values` into a read-only, contiguous 1-D float64 array."""
-    arr = np.asarray(values)
-    if arr.dtype.kind not in "iuf":
-        raise _Bad(f"column {_quote(name)} is not real numeric data (dtype {arr.dtype})")
-    if arr.ndim != 1:
-        raise _Bad(f"column {_quote(name)} must be 1-D, has shape {arr.shape}")
-    out = np.array(arr, dtype=np.float64, copy=True, order="C")
-    out.setflags(write=False)
-    return out
-
-
-def _check_samples(columns: Mapping[str, np.ndarray]) -> None:
-    """Check equal lengths, finiteness and uniform increasing times; raise :class:`_Bad`.
-
-    `columns` is ordered ``t``, ``v``, extras; all 1-D float64.
-    """
-    t = columns["t"]
-    n = t.shape[0]
-    for name, col in columns.items():
-        if col.shape[0] != n:
-            raise _Bad(f"column {_quote(name)} has {col.shape[0]} samples but 't' has {n}")
-    if n < MIN_SAMPLES:
-        raise _Bad(f"only {n} sample{'' if n == 1 else 's'}; need at least {MIN_SAMPLES}")
-    for name, col in columns.items():
-        finite = np.isfinite(col)
-        if not finite.all():
-            i = int(np.argmin(finite))
-            raise _Bad(f"non-finite value {float(col[i])!r} in column {_quote(name)}", i)
-    d = np.diff(t)
-    not_increasing = d <= 0
-    if not_increasing.any():
-        k = int(np.argmax(not_increasing))
-        if d[k] == 0:
-            raise _Bad(f"duplicated time t={float(t[k + 1])!r}", k + 1)
-        raise _Bad(
-            f"times are not increasing: t={float(t[k + 1])!r} follows t={float(t[k])!r}", k + 1
-        )
-    if not np.isfinite(d).all():
-        raise _Bad("sample times span too wide a range (an interval overflows)")
-    median = float(np.median(d))
-    deviation = np.abs(d - median) / median
-    k = int(np.argmax(deviation))
-    if deviation[k] > UNIFORM_RTOL:
-        raise _Bad(
-            f"sample times are not uniform: interval {float(d[k]):.9g} differs from the median "
-            f"interval {median:.9g} by a relative {float(deviation[k]):.2g} "
-            f"(limit {UNIFORM_RTOL:g})",
-            k + 1,
-        )
-
-
-def _check_units(units: Any) -> str:
-    if not isinstance(units, str) or units not in UNITS:
-        raise _Bad(f"units must be one of {', '.join(map(repr, UNITS))}, got {units!r}")
-    return units
-
-
-# --------------------------------------------------------------------------------------------------
-# the container
-# --------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False, repr=False)
 class Signal:
     """A uniformly sampled surface signal.
@@ -225,15 +94,15 @@ class Signal:
 
     def __post_init__(self) -> None:
         try:
-            units = _check_units(self.units)
+            units = check_units(self.units)
             extra_in = {} if self.extra is None else self.extra
             if not isinstance(extra_in, Mapping):
-                raise _Bad(f"extra must be a mapping of name to array, got {type(extra_in).__name__}")
-            columns = {"t": _as_column("t", self.t), "v": _as_column("v", self.v)}
+                raise BadSamples(f"extra must be a mapping of name to array, got {type(extra_in).__name__}")
+            columns = {"t": as_column("t", self.t), "v": as_column("v", self.v)}
             for name, values in extra_in.items():
-                columns[_check_name(name)] = _as_column(name, values)
-            _check_samples(columns)
-        except _Bad as bad:
+                columns[check_name(name)] = as_column(name, values)
+            check_samples(columns)
+        except BadSamples as bad:
             where = "" if bad.row is None else f" at index {bad.row}"
             raise SignalError(f"invalid signal: {bad.problem}{where}") from None
         extra = {k: c for k, c in columns.items() if k not in ("t", "v")}
@@ -294,9 +163,35 @@ class Signal:
         return Signal(self.t * ft, self.v * fv, {k: c * fv for k, c in self.extra.items()}, units)
 
 
-# --------------------------------------------------------------------------------------------------
-# reading
-# --------------------------------------------------------------------------------------------------
+def as_signal(obj: Any) -> Signal:
+    """The one conversion of a record to a :class:`Signal`.
+
+    Parameters
+    ----------
+    obj : Signal, SimulationResult or (t, v)
+        A :class:`Signal` is returned as is; a :class:`~minefinder.forward.SimulationResult` becomes its
+        top-grain signal ``Signal(result.t, result.v, units=result.scene.units)``; a pair ``(t, v)`` of
+        array_like of shape (n,) becomes ``Signal(t, v)`` (program units).
+
+    Returns
+    -------
+    Signal
+
+    Raises
+    ------
+    SignalError
+        If ``obj`` is none of these (the message names its type), or its arrays do not form a valid
+        :class:`Signal` (uniform, finite, at least :data:`MIN_SAMPLES` samples).
+    """
+    if isinstance(obj, Signal):
+        return obj
+    if isinstance(obj, SimulationResult):
+        return Signal(obj.t, obj.v, units=obj.scene.units)
+    if isinstance(obj, (tuple, list)) and len(obj) == 2:
+        return Signal(obj[0], obj[1])
+    raise SignalError(f"expected a Signal, a SimulationResult or a (t, v) pair, got {type(obj).__name__}")
+
+
 def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Signal:
     """Read a surface signal from a CSV or NPZ file.
 
@@ -331,266 +226,34 @@ def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Si
     Exact row diagnostics are computed only when the fast path fails.
     """
     p = Path(os.fspath(path))
-    name = _quote(os.fspath(p), 200)
+    name = quote(os.fspath(p), 200)
     if units is not None:
         try:
-            _check_units(units)
-        except _Bad as bad:
+            check_units(units)
+        except BadSamples as bad:
             raise SignalError(f"read_signal: {bad.problem}") from None
     raw = _read_bytes(p, name)
     if not raw:
-        raise _fail(name, "file is empty")
-    if raw.startswith((_ZIP_MAGIC, _EMPTY_ZIP_MAGIC)) or p.suffix.lower() == ".npz":
-        return _read_npz(raw, name, units)
-    return _read_csv(raw, name, units)
+        raise fail(name, "file is empty")
+    is_npz = raw.startswith((ZIP_MAGIC, EMPTY_ZIP_MAGIC)) or p.suffix.lower() == ".npz"
+    columns, file_units = (read_npz if is_npz else read_csv)(raw, name, units)
+    extra = {k: c for k, c in columns.items() if k not in ("t", "v")}
+    return Signal(columns["t"], columns["v"], extra, file_units)
 
 
 def _read_bytes(p: Path, name: str) -> bytes:
     if p.is_dir():
-        raise _fail(name, "is a directory, not a signal file")
+        raise fail(name, "is a directory, not a signal file")
     try:
         return p.read_bytes()
     except FileNotFoundError:
-        raise _fail(name, "no such file") from None
+        raise fail(name, "no such file") from None
     except PermissionError:
-        raise _fail(name, "permission denied") from None
+        raise fail(name, "permission denied") from None
     except OSError as exc:
-        raise _fail(name, f"cannot read file ({_printable(exc.strerror or str(exc))})") from None
+        raise fail(name, f"cannot read file ({printable(exc.strerror or str(exc))})") from None
 
 
-def _resolve_units(name: str, declared: list[tuple[str, str]], requested: str | None) -> str:
-    """Pick the unit system from declarations ``[(where, value), ...]`` and the requested value."""
-    found: str | None = None
-    for where, value in declared:
-        if value not in UNITS:
-            raise _fail(
-                name,
-                f"{where} declares units {_quote(value)}; expected one of {', '.join(map(repr, UNITS))}",
-            )
-        if found is not None and value != found:
-            raise _fail(name, f"conflicting unit declarations {found!r} and {value!r} ({where})")
-        found = value
-    if found is not None and requested is not None and found != requested:
-        raise _fail(name, f"file declares units {found!r} but {requested!r} was requested")
-    return found or requested or "program"
-
-
-def _data_lines(body: str, first_lineno: int) -> Iterator[tuple[int, str]]:
-    """Yield ``(line number, content)`` of the non-empty data lines of `body` (comments removed).
-
-    Line ``first_lineno + 1`` is the first line of `body`.  Mirrors how :func:`numpy.loadtxt` with
-    ``comments="#"`` skips lines, so the k-th yielded line is data row k.
-    """
-    lineno = first_lineno
-    pos = 0
-    size = len(body)
-    while pos < size:  # lazy line splitting: finding the first data line must not scan the file
-        end = body.find("\n", pos)
-        if end < 0:
-            end = size
-        lineno += 1
-        content = body[pos:end].split("#", 1)[0].strip()
-        pos = end + 1
-        if content:
-            yield lineno, content
-
-
-def _looks_numeric(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _read_csv(raw: bytes, name: str, units: str | None) -> Signal:
-    if b"\x00" in raw:
-        raise _fail(name, "binary file (contains NUL bytes); expected CSV text or an .npz archive")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise _fail(
-            name,
-            f"binary or non-UTF-8 file (undecodable byte at offset {exc.start}); "
-            "expected CSV text or an .npz archive",
-        ) from None
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    if not text.strip():
-        raise _fail(name, "file is empty (only whitespace)")
-
-    # Header: the first line that is neither blank nor a comment; collect '# units:' metadata.
-    declared: list[tuple[str, str]] = []
-    header: str | None = None
-    lineno = 0
-    pos = 0
-    size = len(text)
-    while pos < size:
-        end = text.find("\n", pos)
-        if end < 0:
-            end = size
-        line = text[pos:end].strip()
-        lineno += 1
-        pos = end + 1
-        if not line:
-            continue
-        if line.startswith("#"):
-            match = _UNITS_COMMENT.fullmatch(line)
-            if match:
-                declared.append((f"line {lineno}", match.group(1)))
-            continue
-        header = line
-        break
-    if header is None:
-        raise _fail(name, "no header line 't,v' (the file contains only comments)")
-    header_lineno = lineno
-    names = _parse_header(name, header, header_lineno)
-    resolved_units = _resolve_units(name, declared, units)
-
-    body = text[pos:] if pos < size else ""
-    first = next(_data_lines(body, header_lineno), None)
-    if first is None:
-        raise _fail(name, f"no data rows after the header {_quote(header)} (line {header_lineno})")
-
-    try:
-        data = np.loadtxt(io.StringIO(body), dtype=np.float64, delimiter=",", comments="#", ndmin=2)
-    except ValueError as exc:
-        raise _diagnose_rows(name, body, header_lineno, names, exc) from None
-    if data.shape[1] != len(names):
-        raise _diagnose_rows(name, body, header_lineno, names, None)
-
-    columns = {col: data[:, j] for j, col in enumerate(names)}
-    try:
-        _check_samples(columns)
-    except _Bad as bad:
-        where = "" if bad.row is None else f" at line {_row_to_line(body, header_lineno, bad.row)}"
-        raise _fail(name, bad.problem + where) from None
-    extra = {col: columns[col] for col in names if col not in ("t", "v")}
-    return Signal(columns["t"], columns["v"], extra, resolved_units)
-
-
-def _parse_header(name: str, header: str, lineno: int) -> list[str]:
-    names = [c.strip() for c in header.split(",")]
-    shown = _quote(header)
-    if _looks_numeric(names[0]):
-        raise _fail(
-            name, f"no header line: line {lineno} {shown} is data; expected a header such as 't,v'"
-        )
-    if "t" not in names:
-        raise _fail(name, f"header {shown} (line {lineno}) has no column 't'; expected 't,v[,...]'")
-    if names[0] != "t":
-        raise _fail(name, f"column 't' must be the first column; header is {shown} (line {lineno})")
-    if "v" not in names:
-        raise _fail(name, f"header {shown} (line {lineno}) has no column 'v'; expected 't,v[,...]'")
-    seen: set[str] = set()
-    for col in names:
-        if col in seen:
-            raise _fail(name, f"duplicated column name {_quote(col)} in header {shown}")
-        seen.add(col)
-        if col not in ("t", "v"):
-            try:
-                _check_name(col)
-            except _Bad as bad:
-                raise _fail(name, f"{bad.problem} in header {shown} (line {lineno})") from None
-    return names
-
-
-def _diagnose_rows(
-    name: str, body: str, header_lineno: int, names: list[str], exc: Exception | None
-) -> SignalError:
-    """Find the first bad data line (slow path, only after the fast parser failed)."""
-    ncols = len(names)
-    for lineno, content in _data_lines(body, header_lineno):
-        fields = content.split(",")
-        if len(fields) != ncols:
-            return _fail(
-                name,
-                f"ragged rows: line {lineno} has {len(fields)} field{'' if len(fields) == 1 else 's'} "
-                f"but the header has {ncols} ({','.join(names)})",
-            )
-        for col, value in zip(names, fields):
-            value = value.strip()
-            if not value:
-                return _fail(name, f"empty value in column {_quote(col)} at line {lineno}")
-            if "_" in value or not _looks_numeric(value):
-                return _fail(
-                    name, f"cannot parse {_quote(value)} as a number in column {_quote(col)} at line {lineno}"
-                )
-    detail = str(exc).splitlines()[0] if exc is not None and str(exc) else "unknown error"
-    return _fail(name, f"cannot parse the data rows ({_printable(detail, 120)})")
-
-
-def _row_to_line(body: str, header_lineno: int, row: int) -> int:
-    for k, (lineno, _) in enumerate(_data_lines(body, header_lineno)):
-        if k == row:
-            return lineno
-    return header_lineno + 1 + row  # not reached for consistent input
-
-
-def _read_npz(raw: bytes, name: str, units: str | None) -> Signal:
-    if not raw.startswith((_ZIP_MAGIC, _EMPTY_ZIP_MAGIC)):
-        raise _fail(name, "not a valid .npz archive (no zip signature)")
-    try:
-        archive = np.load(io.BytesIO(raw), allow_pickle=False)
-    except MemoryError:
-        raise
-    except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, EOFError, ...
-        raise _fail(name, f"corrupt .npz archive ({_exc_text(exc)})") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):  # pragma: no cover - zip magic checked above
-        raise _fail(name, "not a valid .npz archive")
-    with archive:
-        keys = list(archive.files)
-        for required in ("t", "v"):
-            if required not in keys:
-                shown = ", ".join(map(repr, keys[:10])) or "none"
-                raise _fail(name, f".npz archive has no array {required!r} (arrays: {shown})")
-        arrays: dict[str, np.ndarray] = {}
-        for key in keys:
-            try:
-                arrays[key] = archive[key]
-            except MemoryError:
-                raise
-            except ValueError as exc:
-                if "pickle" in str(exc).lower():
-                    raise _fail(
-                        name,
-                        f"array {_quote(key)} is a pickled object array, which is refused for safety",
-                    ) from None
-                raise _fail(name, f"corrupt array {_quote(key)} in .npz archive ({_exc_text(exc)})") from None
-            except Exception as exc:  # zlib.error, BadZipFile (CRC), EOFError, ...
-                raise _fail(name, f"corrupt array {_quote(key)} in .npz archive ({_exc_text(exc)})") from None
-
-    declared: list[tuple[str, str]] = []
-    for meta in ("units", "comment"):
-        if meta in arrays:
-            value = arrays.pop(meta)
-            if value.ndim != 0 or value.dtype.kind != "U":
-                raise _fail(name, f"array {meta!r} must be a 0-d string array, has dtype {value.dtype} "
-                                  f"and shape {value.shape}")
-            if meta == "units":
-                declared.append(("array 'units'", str(value[()])))
-    resolved_units = _resolve_units(name, declared, units)
-
-    try:
-        columns = {"t": _as_column("t", arrays.pop("t")), "v": _as_column("v", arrays.pop("v"))}
-        for key, value in arrays.items():
-            columns[_check_name(key)] = _as_column(key, value)
-        _check_samples(columns)
-    except _Bad as bad:
-        where = "" if bad.row is None else f" at index {bad.row}"
-        raise _fail(name, bad.problem + where) from None
-    extra = {k: c for k, c in columns.items() if k not in ("t", "v")}
-    return Signal(columns["t"], columns["v"], extra, resolved_units)
-
-
-def _exc_text(exc: BaseException) -> str:
-    text = str(exc).splitlines()[0] if str(exc) else ""
-    return _printable(f"{type(exc).__name__}: {text}" if text else type(exc).__name__, 120)
-
-
-# --------------------------------------------------------------------------------------------------
-# writing
-# --------------------------------------------------------------------------------------------------
 def write_signal(
     path: str | os.PathLike[str],
     signal_or_t: Signal | Any,
@@ -647,66 +310,16 @@ def write_signal(
         if v is None:
             raise TypeError("write_signal: v is required when t is given as an array")
         signal = Signal(signal_or_t, v, {} if extra is None else extra, "program" if units is None else units)
-    comment_lines = _comment_lines(header_comment)
+    lines = header_comment_lines(header_comment)
 
     target = Path(os.fspath(path))
-    name = _quote(os.fspath(target), 200)
+    name = quote(os.fspath(target), 200)
     try:
         if target.suffix.lower() == ".npz":
-            _write_npz(target, signal, header_comment)
+            write_npz(target, signal, header_comment)
         else:
-            _write_csv(target, signal, comment_lines)
+            write_csv(target, signal, lines)
     except OSError as exc:
-        reason = _printable(exc.strerror or str(exc), 120)
+        reason = printable(exc.strerror or str(exc), 120)
         raise SignalError(f"cannot write signal file {name}: {reason}") from None
     return target
-
-
-def _comment_lines(header_comment: str | None) -> list[str]:
-    if header_comment is None:
-        return []
-    if not isinstance(header_comment, str):
-        raise TypeError(f"header_comment must be a str, got {type(header_comment).__name__}")
-    lines = header_comment.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    for line in lines:
-        if not line.replace("\t", " ").isprintable():
-            raise SignalError(f"header_comment contains control characters: {_quote(line)}")
-        if _UNITS_COMMENT.fullmatch(("# " + line).strip()):
-            raise SignalError(
-                f"header_comment must not declare units ({_quote(line)}); pass units= instead"
-            )
-    return lines
-
-
-def _csv_chunks(signal: Signal) -> Iterator[str]:
-    """Yield the CSV data rows in blocks of text (shortest round-tripping ``repr`` of each float)."""
-    columns = list(signal.columns.values())
-    n = len(signal)
-    for start in range(0, n, _CSV_CHUNK_ROWS):
-        stop = min(start + _CSV_CHUNK_ROWS, n)
-        cells = [list(map(float.__repr__, col[start:stop].tolist())) for col in columns]
-        yield "".join(",".join(row) + "\n" for row in zip(*cells))
-
-
-def _write_csv(target: Path, signal: Signal, comment_lines: list[str]) -> None:
-    head = [f"# units: {signal.units}\n"]
-    head += [("#" + (" " + line if line else "")) + "\n" for line in comment_lines]
-    head.append(",".join(signal.columns) + "\n")
-    with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-        fh.write("".join(head))
-        for chunk in _csv_chunks(signal):
-            fh.write(chunk)
-
-
-def _write_npz(target: Path, signal: Signal, header_comment: str | None) -> None:
-    arrays: dict[str, np.ndarray] = dict(signal.columns)
-    arrays["units"] = np.array(signal.units)
-    if header_comment is not None:
-        arrays["comment"] = np.array(header_comment)
-    # Written member by member (as numpy.savez does) into an open file: no '.npz' is appended to the
-    # temporary name, member names cannot clash with savez keyword arguments, and no pickling happens.
-    with atomic_path(target) as tmp, open(tmp, "wb") as fh:
-        with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
-            for key, value in arrays.items():
-                with zf.open(key + ".npy", mode="w", force_zip64=True) as member:
-                    _npy_format.write_array(member, value, allow_pickle=False)

@@ -1,6 +1,9 @@
-"""The first release's import path of the simulator: ``from minefinder.simulate import simulate``.
+"""The README's import path of the simulator: ``from minefinder.simulate import simulate, pristine_twin``.
 
-Everything is defined in :mod:`minefinder.forward`; this module re-exports its public names.
+A re-export shim: everything is defined in :mod:`minefinder.forward` (:class:`ChainModel` in
+``forward/model.py``, solver resolution in ``forward/solver.py``, :class:`SimulationResult` in
+``forward/result.py``, :func:`simulate` and :func:`pristine_twin` in ``forward/simulate.py``). Like the
+package, importing it loads no numba.
 """
 
 from .forward import (AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, OPENING_FORCE_RATIO, STABILITY_LIMIT,

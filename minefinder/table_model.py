@@ -4,7 +4,8 @@ between grid points.
 Arrival times are interpolated as the small, smooth difference from the linear round trip (cubic Hermite in
 depth), amplitudes per unit impulse likewise, both linear in ln vᵢ and ln m; waveforms are the neighbouring
 templates shifted to the interpolated arrival, scaled and blended; the pristine response is 4-point
-Lagrange in ln vᵢ with its leave-one-out error as an error bound.
+Lagrange in ln vᵢ with its leave-one-out error as an error bound. :func:`table_model` builds it once per
+table and caches it on the table.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import math
 import numpy as np
 
 from . import equilibrium as eq
+from ._validate import positive
 from .errors import EstimateError, TableError
 
 
@@ -73,9 +75,21 @@ def _hermite_eval(x, y, s, xq):
 
 
 def catmull_rom(y, t0, dt, tq):
-    """Cubic (Catmull–Rom) interpolation of uniform samples ``y`` (``t = t0 + k·dt``) at times ``tq``.
+    """Cubic (Catmull–Rom) interpolation of uniform samples at arbitrary times.
 
-    Exact at the samples; zero outside the sampled range.
+    Parameters
+    ----------
+    y : array_like, shape (n,)
+        Samples at times ``t0 + k·dt``, ``k = 0 .. n-1``.
+    t0, dt : float
+        Time of the first sample and the sample interval.
+    tq : array_like
+        Query times (any shape).
+
+    Returns
+    -------
+    ndarray, shape like ``tq``
+        Exact at the samples; zero outside ``[t0, t0 + (n-1)·dt]``.
     """
     y = np.asarray(y, dtype=float)
     n = y.size
@@ -95,7 +109,18 @@ def catmull_rom(y, t0, dt, tq):
 # -- the table as an interpolating model --------------------------------------------------------------------
 
 class TableModel:
-    """Smooth interpolants of one calibration table (built once per table and cached on it)."""
+    """Smooth interpolants of one calibration table (get it with :func:`table_model`, which caches it).
+
+    Parameters
+    ----------
+    table : minefinder.tables.Table
+        The calibration table (program units of its base scene).
+
+    Raises
+    ------
+    TableError
+        If a grid point of the table has no echo (NaN features).
+    """
 
     def __init__(self, table):
         self.table = table
@@ -142,46 +167,68 @@ class TableModel:
         self.pristine_t_end = (self.pristine_v.shape[1] - 1) * self.sample_interval
         self.wall_echo_time = np.asarray(table.wall_echo_time, dtype=float)
         self._pristine_err = self._leave_one_out_pristine()
-        fits = getattr(table, "fits", {}) or {}
-        self.fits = fits
+        self.fits = getattr(table, "fits", {}) or {}
 
     # depth ↔ time --------------------------------------------------------------------------------------
     def round_trip(self, depth):
-        """Linear round-trip time of flight to 1-based ``depth`` (fractional allowed)."""
+        """Linear round-trip time of flight (time units) to 1-based ``depth`` (fractional allowed, any shape)."""
         return np.interp(depth, self._tof_grid, self._tof)
 
-    def check_vi(self, vi):
-        lo, hi = self.vi[0], self.vi[-1]
-        if not (math.isfinite(vi) and vi > 0):
-            raise EstimateError(f"vi must be a positive number, got {vi!r}")
-        if vi < lo * (1 - 1e-9) or vi > hi * (1 + 1e-9):
-            raise EstimateError(f"vi = {vi:g} lies outside the table's calibrated range [{lo:g}, {hi:g}]")
+    def check_vi(self, vi) -> float:
+        """``vi`` as a float, checked to be a positive number inside the table's calibrated range.
 
-    def _vi_weights(self, vi):
+        Raises
+        ------
+        EstimateError
+            Otherwise (``parameter="vi"``).
+        """
+        vi = positive(vi, "vi", error=EstimateError, parameter="vi")
+        lo, hi = self.vi[0], self.vi[-1]
+        if vi < lo * (1 - 1e-9) or vi > hi * (1 + 1e-9):
+            raise EstimateError(f"vi = {vi:g} lies outside the table's calibrated range [{lo:g}, {hi:g}]",
+                                parameter="vi")
+        return vi
+
+    def vi_weights(self, vi) -> tuple[int, float]:
+        """Index ``i`` and weight ``w`` of ``vi`` between grid values ``i`` and ``i+1`` (linear in ln vᵢ)."""
         i, w = _bracket(self.log_vi, math.log(vi))
         return int(i), float(w)
 
+    def bottom_onset(self, vi) -> float:
+        """Onset of the bottom wall's echo (time units) for impulse ``vi``, linear in ln vᵢ between grid values."""
+        return float(np.interp(math.log(vi), self.log_vi, self.wall_echo_time))
+
     def features(self, vi, depth, mass):
-        """Predicted leading-peak time and signed velocity at ``(depth, mass)`` (broadcast arrays)."""
-        iv, wv = self._vi_weights(vi)
-        depth = np.asarray(depth, dtype=float)
-        mass = np.asarray(mass, dtype=float)
+        """Predicted leading-peak time and signed velocity of the echo.
+
+        Parameters
+        ----------
+        vi : float
+            Impulse velocity.
+        depth, mass : array_like
+            Depths (grains) and mass ratios, broadcast together.
+
+        Returns
+        -------
+        (ndarray, ndarray)
+            Arrival time ``T`` (time units) and ``A`` (velocity units), of the broadcast shape.
+        """
+        depth, mass = np.broadcast_arrays(np.asarray(depth, dtype=float), np.asarray(mass, dtype=float))
         im, wm = _bracket(self.log_m, np.log(mass))
-        T = np.zeros(np.broadcast(depth, mass).shape)
+        # 4-point Lagrange in ln vᵢ: the features bend in vᵢ enough that linear weights err by ~0.1 grain.
+        iv, wv = _lagrange_weights(self.log_vi, math.log(vi))
+        T = np.zeros(depth.shape)
         A = np.zeros_like(T)
-        for a, wa in ((iv, 1 - wv), (iv + 1, wv)):
-            if wa == 0 or a >= self.vi.size:
+        last = self.mass.size - 1
+        for a, wa in zip(iv, wv):
+            if wa == 0:
                 continue
+            dT = _hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, *shape)
+            Aa = _hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
             for off, wb in ((0, 1 - wm), (1, wm)):
-                b = np.minimum(im + off, self.mass.size - 1)
-                dT = _hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, ...)
-                Aa = _hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
-                dT_b = np.take_along_axis(dT, b[None, ...] if b.ndim else np.array([b]), 0)[0] \
-                    if self.mass.size > 1 else dT[0]
-                A_b = np.take_along_axis(Aa, b[None, ...] if b.ndim else np.array([b]), 0)[0] \
-                    if self.mass.size > 1 else Aa[0]
-                T = T + wa * wb * dT_b
-                A = A + wa * wb * A_b
+                b = np.minimum(im + off, last)[None, ...]
+                T = T + wa * wb * np.take_along_axis(dT, b, 0)[0]
+                A = A + wa * wb * np.take_along_axis(Aa, b, 0)[0]
         return T + self.round_trip(depth), A * vi
 
     # waveforms ------------------------------------------------------------------------------------------
@@ -217,6 +264,27 @@ class TableModel:
             e = np.interp(t, np.arange(norm.size) * ds, self._pristine_err)
         return vi * p, vi * e
 
+    def pristine_curve(self, vi, t):
+        """The pristine response to draw beside a record: :meth:`pristine` where the table has it, NaN after.
+
+        Parameters
+        ----------
+        vi : float
+            Impulse velocity (program units).
+        t : array_like, shape (M,)
+            Sample times of the record (program units).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            Pristine top-grain velocity (program units, up > 0); NaN past :attr:`pristine_t_end`.
+        """
+        t = np.asarray(t, dtype=float)
+        keep = t <= self.pristine_t_end
+        out = np.full(t.shape, np.nan)
+        out[keep] = self.pristine(vi, t[keep])[0]
+        return out
+
     def template_at(self, iv, idepth, imass, tq):
         """Calibrated echo waveform of grid point ``(iv, idepth, imass)`` at absolute times ``tq``."""
         t0 = self.onset_time[iv, idepth, imass] - self.template_pre
@@ -236,7 +304,7 @@ class TableModel:
         """
         T, A = self.features(vi, depth, mass)
         T, A = float(T), float(A)
-        iv, wv = self._vi_weights(vi)
+        iv, wv = self.vi_weights(vi)
         jd, wd = _bracket(self.depth, depth)
         jm, wm = _bracket(self.log_m, math.log(mass))
         jd, jm, wd, wm = int(jd), int(jm), float(wd), float(wm)
@@ -279,12 +347,12 @@ class TableModel:
 
 
 def table_model(table) -> TableModel:
-    """The cached :class:`TableModel` of ``table``."""
-    model = getattr(table, "_inversion_model", None)
+    """The :class:`TableModel` of ``table``, built on first use and cached on the table as ``_table_model``."""
+    model = getattr(table, "_table_model", None)
     if model is None:
         model = TableModel(table)
         try:
-            object.__setattr__(table, "_inversion_model", model)
-        except (AttributeError, TypeError):
+            object.__setattr__(table, "_table_model", model)
+        except (AttributeError, TypeError):   # a table object that takes no attributes: rebuild each time
             pass
     return model

@@ -18,7 +18,7 @@ Arrays (program units, velocity positive upward; V vᵢ values, D depths, M mass
 ``leading_peak``, ``leading_peak_time`` (V, N)
     Per grain, the first-pass leading peak v(d) (> 0) of the pristine down-going pulse and its time.
 ``onset_time``, ``peak_time``, ``peak_velocity``, ``max_abs`` (V, D, M)
-    :func:`minefinder.signals.echo_features` of the echo (impurity minus pristine top velocity).
+    :func:`minefinder.echo.echo_features` of the echo (impurity minus pristine top velocity).
 ``backscatter_ratio``, ``backscatter_velocity``, ``backscatter_time`` (V, D, M)
     v_b / v(dᵢ), v_b and its time, ``backscatter_offset`` grains above the impurity (see
     :mod:`minefinder.calibrate`).
@@ -33,9 +33,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +45,7 @@ import numpy as np
 from ._atomic import atomic_path
 from .errors import SceneError, TableError
 from .scene import Scene
+from .table_laws import TableLaws
 
 SCHEMA_VERSION = 1
 FORMAT = "minefinder-table"
@@ -146,6 +149,17 @@ class Table:
     def shape(self) -> tuple[int, int, int]:
         """``(V, D, M)``."""
         return self.vi.size, self.depth.size, self.mass_ratio.size
+
+    @cached_property
+    def laws(self) -> TableLaws:
+        """The fitted laws, typed (:class:`~minefinder.table_laws.TableLaws` of ``fits``).
+
+        Raises
+        ------
+        TableError
+            The stored fits are malformed (the message names the field).
+        """
+        return TableLaws.from_dict(self.fits)
 
     def template_time(self) -> np.ndarray:
         """Time of each template sample relative to the onset, shape (L,): ``-template_pre + k·template_dt``."""
@@ -344,18 +358,57 @@ def default_table_path(exponent: float = 2.5) -> Path:
     try:
         exponent = float(exponent)
     except (TypeError, ValueError):
-        raise TableError(f"exponent must be a number, got {exponent!r}") from None
+        raise TableError(f"exponent must be a number, got {exponent!r}", parameter="exponent") from None
     for n, p in available_default_tables().items():
         if math.isclose(n, exponent, rel_tol=0, abs_tol=1e-9):
             return p
     have = ", ".join(_fmt_exponent(n) for n in available_default_tables()) or "none"
     raise TableError(f"no shipped calibration table for exponent {_fmt_exponent(exponent)} (available: {have}); "
-                     "build one with `minefinder calibrate --exponent ...`")
+                     "calibrate one for it", parameter="exponent")
 
 
 def load_default_table(exponent: float = 2.5) -> Table:
     """Load the shipped table of the paper's medium for ``exponent`` (see :func:`default_table_path`)."""
     return load_table(default_table_path(exponent))
+
+
+def resolve_table(table=None, exponent: float | None = 2.5) -> Table:
+    """The table to use, given a table, a path or nothing.
+
+    Parameters
+    ----------
+    table : Table, path or None
+        A :class:`Table` is used as is; a path (``str``, ``bytes`` or path-like) is loaded with
+        :func:`load_table`; None takes the shipped table of the paper's medium for ``exponent``.
+    exponent : float or None
+        The contact exponent asked for; None means not given (then a shipped table is that of n = 2.5, and a
+        given table is not checked).
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    TableError
+        ``table`` is of another type, cannot be loaded, or no shipped table exists for ``exponent``; or a
+        given table's exponent differs from an ``exponent`` that was given.
+    """
+    if table is None:
+        return load_default_table(2.5 if exponent is None else exponent)
+    if isinstance(table, (str, bytes)) or hasattr(table, "__fspath__"):
+        table = load_table(os.fsdecode(table))
+    elif not isinstance(table, Table):
+        raise TableError(f"table must be a Table, a path or None, got {type(table).__name__}", parameter="table")
+    if exponent is not None:
+        try:
+            asked = float(exponent)
+        except (TypeError, ValueError):
+            raise TableError(f"exponent must be a number, got {exponent!r}", parameter="exponent") from None
+        if not math.isclose(table.exponent, asked, rel_tol=0, abs_tol=1e-9):
+            raise TableError(f"the table is for exponent {_fmt_exponent(table.exponent)}, not "
+                             f"{_fmt_exponent(asked)}", parameter="exponent")
+    return table
 
 
 def tables_equal(a: Table, b: Table) -> bool:

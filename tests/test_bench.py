@@ -133,5 +133,5 @@ def test_downstream_summary_picks_the_cheapest_good_setting():
 
 
 def test_every_second_keeps_the_range():
-    assert bench._every_second((1, 2, 3, 4, 5)) == (1, 3, 5)
-    assert bench._every_second((1, 2, 3, 4)) == (1, 3, 4)
+    assert bench.every_second((1, 2, 3, 4, 5)) == (1, 3, 5)
+    assert bench.every_second((1, 2, 3, 4)) == (1, 3, 4)

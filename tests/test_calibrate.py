@@ -16,6 +16,7 @@ from minefinder.calibrate import sweep
 from minefinder.calibrate import (CalibrationSpec, calibrate, fit_common_exponent, fit_power_law, local_slope,
                                   make_plan, parse_grid, parts_directory, run_point, run_pristine)
 from minefinder.cli import run
+from minefinder.cli.app import error_line
 from minefinder.errors import CalibrationError
 from minefinder.scene import Chain, Impurity, Scene
 from minefinder.echo import echo_features
@@ -63,7 +64,7 @@ def test_parse_grid_errors(text):
     (dict(depths=(0, 50)), ">= 1"),
     (dict(mass_ratios=(1.0,)), "no impurity"),
     (dict(mass_ratios=(0.0,)), "> 0"),
-    (dict(count=0), "positive integer"),
+    (dict(count=0), "impurity count must be >= 1"),
     (dict(template_dt=0.003), "multiple of the sample"),
     (dict(method="rk4"), "method"),
     (dict(fit_depth_min=900, fit_depth_max=40), "depth range"),
@@ -208,9 +209,10 @@ def test_checkpoints_are_reused_and_guarded(serial_table, tmp_path):
     calibrate(spec, out, backend="serial", progress=False, keep_parts=True)
     parts = parts_directory(out)
     assert len(list(parts.glob("*.npz"))) == spec.n_runs
-    # without --resume an existing parts directory is refused (it may hold hours of work)
-    with pytest.raises(CalibrationError, match="--resume"):
+    # without resume an existing parts directory is refused (it may hold hours of work); the CLI names --resume
+    with pytest.raises(CalibrationError, match="resume") as info:
         calibrate(spec, out, backend="serial", progress=False)
+    assert info.value.parameter == "resume" and error_line(info.value).startswith("--resume: ")
     # a damaged part is rerun, all others are reused
     victim = sorted(parts.glob("point-*.npz"))[3]
     victim.write_bytes(b"garbage")
@@ -225,8 +227,9 @@ def test_checkpoints_are_reused_and_guarded(serial_table, tmp_path):
               progress=False)
     # parts of another spec are never mixed in
     calibrate(spec, out, backend="serial", progress=False, keep_parts=True)
-    with pytest.raises(CalibrationError, match="different calibration spec"):
+    with pytest.raises(CalibrationError, match="different calibration spec") as info:
         calibrate(small_spec(vi=(0.03, 0.1)), out, resume=True, backend="serial", progress=False)
+    assert error_line(info.value).startswith("--out: ")
 
 
 def test_kill_minus_nine_then_resume_gives_the_same_table(tmp_path):
@@ -300,7 +303,7 @@ def test_cli_text_summary(tmp_path, capsys):
     (["--depths", "50:300:50"], "beyond the chain"),
     (["--backend", "mpi"], "unknown backend"),
     (["--n-jobs", "0"], "n_jobs"),
-    (["--scheduler", "tcp://127.0.0.1:9"], "needs --backend dask"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler: a scheduler address needs backend='dask'"),
     (["--spec", "missing.toml"], "does not exist"),
     (["--scene", "missing.toml"], "base scene"),
     (["--impurity-mass", "1"], "no impurity"),
@@ -331,4 +334,8 @@ def test_cli_unreachable_scheduler(tmp_path, capsys, monkeypatch):
 
 def test_cli_out_directory_missing(tmp_path, capsys):
     rc = run(["calibrate", "--out", str(tmp_path / "nope" / "t.npz"), "--quiet"])
-    assert rc == 2 and "does not exist" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc == 2 and "does not exist" in err and "--out: " in err
+    rc = run(["calibrate", "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("error: --out: ") and "is a directory" in err and "\n" not in err

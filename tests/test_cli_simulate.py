@@ -91,9 +91,10 @@ def test_demo_end_to_end(tmp_path, capsys):
 
 
 def test_import_compiles_nothing():
-    """`import minefinder` and the CLI's module load neither numba nor the kernels."""
-    code = ("import sys, minefinder, minefinder.cli; "
-            "print('numba' in sys.modules, 'minefinder._kernels' in sys.modules)")
+    """`import minefinder`, the CLI's module and the forward model's Python layer load neither numba nor the
+    kernels."""
+    code = ("import sys, minefinder, minefinder.cli, minefinder.forward, minefinder.simulate, minefinder.signal_io; "
+            "print('numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
 

@@ -259,7 +259,7 @@ def test_estimate_path_compiles_nothing(tmp_path):
     sig = tmp_path / "s.csv"
     write_signal(sig, res.t, res.v)
     code = ("import sys; from minefinder.cli import run; rc = run(['estimate', %r, '--vi', '0.05', '--json']); "
-            "print('RESULT', rc, 'numba' in sys.modules, 'minefinder._kernels' in sys.modules)" % str(sig))
+            "print('RESULT', rc, 'numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)" % str(sig))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "RESULT 0 False False"
 
@@ -272,3 +272,61 @@ def test_cli_estimate_plot(tables, tmp_path, capsys):
     assert run(["estimate", str(sig), "--vi", "0.05", "--plot", str(out)]) == 0
     assert "depth 222" in capsys.readouterr().out
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_search_ends_before_the_bottom_echo(tables):
+    """Samples after minefinder.echo.search_end (BOTTOM_GUARD before the bottom's echo) never enter the estimate."""
+    from minefinder.echo import BOTTOM_GUARD, search_end
+    from minefinder.table_model import table_model
+
+    tab = tables[2.5]
+    vi = 0.05
+    bottom = table_model(tab).bottom_onset(vi)
+    sc = paper_scene(depth=None, velocity=vi).with_(impurities=[Impurity(depth=700, count=5, mass=0.5)],
+                                                    sensor={"duration": bottom + 1.0})
+    res = simulate(sc)
+    end = search_end(res.t[-1], bottom)
+    assert end == pytest.approx(bottom - BOTTOM_GUARD)
+    later = res.t > end
+    assert later.any()
+    spoiled = np.where(later, res.v + 1e3 * vi, res.v)
+    assert estimate((res.t, spoiled), vi, table=tab).to_dict() == estimate(res, vi, table=tab).to_dict()
+    cut = res.t <= end
+    assert estimate((res.t[cut], res.v[cut]), vi, table=tab).to_dict() == estimate(res, vi, table=tab).to_dict()
+
+
+def test_record_in_si_maps_onto_the_table(tables):
+    """estimate_record of an SI record: the table-unit estimate, expressed back in SI (the CLI's --json)."""
+    from minefinder.inversion import RecordMapping, estimate_record
+    from minefinder.units import PROGRAM
+
+    tab = tables[2.5]
+    vi = 0.05
+    res = _case(2.5, 512, vi)
+    si = estimate_record((res.t * PROGRAM.time_s, res.v * PROGRAM.velocity_m_s), vi * PROGRAM.velocity_m_s,
+                         table=tab, units="si")
+    assert si.mapping == RecordMapping.for_record("si", tab)
+    direct = estimate(res, vi, table=tab)
+    assert si.estimate.depth == pytest.approx(direct.depth, abs=1e-6)
+    assert si.record["units"] == "si" and si.record["depth"] == si.estimate.depth
+    assert si.record["vi"] == pytest.approx(vi * PROGRAM.velocity_m_s, rel=1e-12)
+    assert si.record["arrival_time"] == pytest.approx(direct.arrival_time * PROGRAM.time_s, rel=1e-9)
+    with pytest.raises(EstimateError) as bad:
+        RecordMapping.for_record("furlongs", tab)
+    assert bad.value.parameter == "units"
+
+
+def test_library_errors_name_parameters_not_flags(tables):
+    tab = tables[2.5]
+    cases = [(lambda: estimate_from_features(0.0, 14.0, 0.1, table=tab), "vr"),
+             (lambda: estimate_from_features(-0.004, -1.0, 0.1, table=tab), "tr"),
+             (lambda: estimate_from_features(-0.004, 14.0, 0.1, table=tab, velocity_sigma=0.0), "noise"),
+             (lambda: estimate_from_features(-0.004, 14.0, 10.0, table=tab), "vi")]
+    res = _case(2.5, 300, 0.05)
+    cases += [(lambda: estimate(res, 0.05, table=tab, noise=-1.0), "noise"),
+              (lambda: estimate(res, 0.05, table=tab, false_alarm=1.5), "false_alarm")]
+    for call, parameter in cases:
+        with pytest.raises(EstimateError) as exc:
+            call()
+        assert exc.value.parameter == parameter
+        assert "--" not in str(exc.value)

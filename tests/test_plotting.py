@@ -116,17 +116,22 @@ def test_table_plots(table):
 
 
 def test_local_slope_without_fit_record(table):
-    """Tables whose fits lack ``local_slope`` get it computed from the arrays."""
+    """Tables whose laws lack ``local_slope`` get it computed from the arrays."""
+    from dataclasses import replace
+
+    from minefinder.plotting.table import _local_slopes
+
     class Stripped:
         def __getattr__(self, name):
             return getattr(table, name)
 
     stripped = Stripped()
     stripped.fits = {k: v for k, v in table.fits.items() if k != "local_slope"}
-    rec = plotting._local_slopes(stripped)
+    stripped.laws = replace(table.laws, local_slope=None)
+    rec = _local_slopes(stripped)
     ref = table.fits["local_slope"]
     j = 0
-    assert np.allclose(np.array(rec["alpha"][j], dtype=float), np.array(ref["alpha"][j], dtype=float),
+    assert np.allclose(np.array(rec.alpha[j], dtype=float), np.array(ref["alpha"][j], dtype=float),
                        rtol=1e-9, equal_nan=True)
     assert isinstance(plotting.plot_local_slope(stripped), Axes)
 

@@ -1,4 +1,4 @@
-"""Tests of minefinder.signal_io (Signal, read_signal, write_signal) and minefinder._atomic."""
+"""Tests of minefinder.signal_io (Signal, as_signal, read_signal, write_signal and the CSV / NPZ files)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import dataclasses
 import io
 import os
 import pickle
-import stat
 import zipfile
 from pathlib import Path
 
@@ -16,10 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from minefinder import _atomic, signal_io
-from minefinder._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+from minefinder import _signal_csv, _signal_npz, signal_io
 from minefinder.errors import MinefinderError, SignalError
-from minefinder.signal_io import UNIFORM_RTOL, Signal, read_signal, write_signal
+from minefinder.signal_io import UNIFORM_RTOL, Signal, as_signal, read_signal, write_signal
 
 
 # --------------------------------------------------------------------------------------------------
@@ -435,14 +433,14 @@ def test_csv_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, 
     target = tmp_path / "s.csv"
     if existing:
         target.write_bytes(b"previous content")
-    real_chunks = signal_io._csv_chunks
+    real_chunks = _signal_csv._csv_chunks
 
     def failing_chunks(signal: Signal):
         gen = real_chunks(signal)
         yield next(gen)  # some rows reach the temporary file ...
         raise RuntimeError("generator exploded")  # ... then the data source fails
 
-    monkeypatch.setattr(signal_io, "_csv_chunks", failing_chunks)
+    monkeypatch.setattr(_signal_csv, "_csv_chunks", failing_chunks)
     with pytest.raises(RuntimeError, match="generator exploded"):
         write_signal(target, make_signal(n=10_000))
     assert listing(tmp_path) == ([target.name] if existing else [])
@@ -455,7 +453,7 @@ def test_npz_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     write_signal(target, make_signal())
     before = target.read_bytes()
     calls = {"n": 0}
-    real = signal_io._npy_format.write_array
+    real = _signal_npz._npy_format.write_array
 
     def failing_write_array(fp, array, **kwargs):
         calls["n"] += 1
@@ -463,70 +461,30 @@ def test_npz_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
             raise OSError(5, "Input/output error")
         return real(fp, array, **kwargs)
 
-    monkeypatch.setattr(signal_io._npy_format, "write_array", failing_write_array)
+    monkeypatch.setattr(_signal_npz._npy_format, "write_array", failing_write_array)
     with pytest.raises(SignalError, match="Input/output error"):
         write_signal(target, make_signal(n=99))
     assert listing(tmp_path) == [target.name]
     assert target.read_bytes() == before
 
 
-def test_atomic_path_success_and_suffix(tmp_path: Path) -> None:
-    target = tmp_path / "plot.png"
-    with atomic_path(target) as tmp:
-        assert tmp.parent == tmp_path
-        assert tmp.suffix == ".png"
-        assert tmp.name.startswith(".plot.")
-        assert tmp.exists() and not target.exists()
-        tmp.write_bytes(b"data")
-    assert target.read_bytes() == b"data"
-    assert listing(tmp_path) == ["plot.png"]
+def test_as_signal_is_the_one_conversion() -> None:
+    from minefinder.forward import SimulationResult
+    from minefinder.scene import Scene
 
-
-@pytest.mark.parametrize("exc_type", [ValueError, KeyboardInterrupt])
-def test_atomic_path_failure_cleans_up(tmp_path: Path, exc_type: type[BaseException]) -> None:
-    target = tmp_path / "table.npz"
-    target.write_bytes(b"old")
-    with pytest.raises(exc_type):
-        with atomic_path(target) as tmp:
-            tmp.write_bytes(b"half written")
-            raise exc_type("boom")
-    assert target.read_bytes() == b"old"
-    assert listing(tmp_path) == ["table.npz"]
-
-
-def test_atomic_path_body_removed_temp(tmp_path: Path) -> None:
-    target = tmp_path / "x.bin"
-    with pytest.raises(FileNotFoundError):
-        with atomic_path(target) as tmp:
-            tmp.unlink()
-    assert listing(tmp_path) == []
-
-
-def test_atomic_write_bytes_and_text(tmp_path: Path) -> None:
-    target = tmp_path / "out.bin"
-    assert atomic_write_bytes(target, b"one") == target
-    assert atomic_write_bytes(target, b"two") == target
-    assert target.read_bytes() == b"two"
-    text_target = tmp_path / "out.txt"
-    atomic_write_text(text_target, "caf\xe9\nline\n")
-    assert text_target.read_bytes() == "caf\xe9\nline\n".encode()
-    assert listing(tmp_path) == ["out.bin", "out.txt"]
-    with pytest.raises(FileNotFoundError):
-        atomic_write_bytes(tmp_path / "no" / "such" / "dir.bin", b"x")
-
-
-@pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
-def test_atomic_permissions(tmp_path: Path) -> None:
-    fresh = atomic_write_bytes(tmp_path / "fresh", b"x")
-    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~_atomic._UMASK
-    kept = tmp_path / "kept"
-    kept.write_bytes(b"old")
-    kept.chmod(0o640)
-    atomic_write_bytes(kept, b"new")
-    assert stat.S_IMODE(kept.stat().st_mode) == 0o640
-    readonly = tmp_path / "readonly"
-    readonly.write_bytes(b"old")
-    readonly.chmod(0o444)
-    atomic_write_bytes(readonly, b"new")  # replacing a read-only file works (directory is writable)
-    assert readonly.read_bytes() == b"new"
-    assert stat.S_IMODE(readonly.stat().st_mode) == 0o444
+    sig = make_signal(units="si")
+    assert as_signal(sig) is sig
+    t = np.arange(20) * 0.002
+    v = np.sin(t)
+    pair = as_signal((t, v))
+    assert pair.units == "program" and np.array_equal(pair.t, t) and np.array_equal(pair.v, v)
+    traces = np.column_stack((v, 2 * v))
+    res = SimulationResult(scene=Scene(units="si"), t=t, traces=traces, sensors=(1, 7), method="srkn4", dt=1e-3,
+                           n_steps=1, grain_steps=1, force_evaluations=1, max_window=1, wall_time=0.0)
+    from_result = as_signal(res)
+    assert from_result.units == "si" and np.array_equal(from_result.v, v) and not from_result.extra
+    with pytest.raises(SignalError, match="uniform"):
+        as_signal((np.array([0.0, 1.0, 3.0]), np.zeros(3)))
+    for bad in (3, "t,v", (t,), {"t": t, "v": v}):
+        with pytest.raises(SignalError, match=type(bad).__name__):
+            as_signal(bad)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,9 @@ import pytest
 from minefinder.cli import run
 from minefinder.errors import TableError
 from minefinder.scene import Chain, Scene
+from minefinder.table_laws import LocalSlopes, PerViLaws, PowerLawFit, RPoint, TableLaws
 from minefinder.tables import (SCHEMA_VERSION, Table, available_default_tables, default_table_path, load_default_table,
-                               load_table, make_table, save_table, tables_equal)
+                               load_table, make_table, resolve_table, save_table, tables_equal)
 
 FEATURE_NAMES = ("onset_time", "peak_time", "peak_velocity", "max_abs", "backscatter_ratio")
 
@@ -223,7 +223,7 @@ def test_shipped_other_exponents():
     assert t3.fits["alpha_plus_beta"] == pytest.approx(0.378, abs=0.03)
     R = {r["vi"]: r["R"] for r in t3.fits["R"]}
     assert abs(R[0.1] / R[0.01] - 1) < 0.10
-    # the simulator issue's α (vᵢ = 0.1): close to each other for n >= 3, all below Hertz's 0.25
+    # α measured on every grain by the simulator tests (vᵢ = 0.1): close to each other for n >= 3, all below Hertz's 0.25
     measured = {3.0: 0.214, 3.5: 0.203, 4.0: 0.201}
     for n, alpha in measured.items():
         assert load_default_table(n).fits["alpha"] == pytest.approx(alpha, abs=0.005), n
@@ -237,6 +237,90 @@ def test_local_slopes_drift_with_depth(hertz):
     s = np.array(ls["alpha_plus_beta"][iv])
     shallow, deep = s[(d > 40) & (d < 80)].mean(), s[(d > 500) & (d < 900)].mean()
     assert deep - shallow > 0.1      # the returned peak's power law is only approximate
+
+
+# -- typed laws -----------------------------------------------------------------------------------------------
+def test_laws_round_trip_every_table(small_table):
+    for t in [small_table, *(load_table(p) for p in available_default_tables().values())]:
+        laws = t.laws
+        assert t.laws is laws and isinstance(laws, TableLaws) and laws.fitted and laws.error is None
+        assert TableLaws.from_dict(t.fits).to_dict() == t.fits
+        f = t.fits
+        assert laws.alpha == f["alpha"] and laws.alpha_ci == tuple(f["alpha_ci"])
+        assert laws.alpha_plus_beta == f["alpha_plus_beta"] == laws.alpha_plus_beta_fit.exponent
+        assert laws.settings.depth_min == f["settings"]["depth_min"] and laws.settings.method == f["settings"]["method"]
+        assert all(isinstance(r, RPoint) for r in laws.R) and [r.vi for r in laws.R] == list(t.vi)
+        assert all(isinstance(p, PerViLaws) for p in laws.per_vi) and len(laws.per_vi) == t.vi.size
+        fit = laws.per_vi[0].alpha_fit
+        assert isinstance(fit, PowerLawFit) and fit.rms_residual == f["per_vi"][0]["alpha_fit"]["rms_residual"]
+        assert isinstance(laws.local_slope, LocalSlopes)
+        assert laws.local_slope.alpha.shape == (t.vi.size, t.depth.size - 1)
+
+
+def test_laws_of_a_table_without_fits(small_table):
+    for fits in ({}, {"error": "a common-exponent fit needs at least one point per row and two in all"}):
+        laws = TableLaws.from_dict(fits)
+        assert not laws.fitted and laws.alpha is None and laws.R == () and laws.to_dict() == fits
+    t = make_table(small_table.meta, {"error": "too few depths"}, small_table.arrays())
+    assert t.laws.error == "too few depths"
+    from minefinder.cli.calibrate import format_summary
+
+    assert format_summary(t, "x.npz")[-1] == "fits        none: too few depths"
+
+
+def _broken(fits, path, value):
+    import copy
+
+    out = copy.deepcopy(fits)
+    node = out
+    for key in path[:-1]:
+        node = node[key]
+    if value is KeyError:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return out
+
+
+@pytest.mark.parametrize("path, value, match", [
+    (("settings",), KeyError, "missing key 'settings'"),
+    (("alpha",), "0.25", "alpha must be a number"),
+    (("alpha",), True, "alpha must be a number"),
+    (("alpha_ci",), [0.2], "alpha_ci must be a list of two numbers"),
+    (("R", 0, "ci"), None, r"R\[0\]\.ci must be a list"),
+    (("R", 0, "extra"), 1, r"R\[0\]: unknown key 'extra'"),
+    (("per_vi", 1, "beta_fit", "cov", 0), "x", r"per_vi\[1\]\.beta_fit\.cov\[0\] must be a list"),
+    (("per_vi", 1, "beta_fit", "dof"), 1.5, "dof must be an integer"),
+    (("local_slope", "alpha"), [[0.1, 0.2], [0.3]], "local_slope.alpha must be a rectangular array"),
+    (("settings", "method"), 3, "settings.method must be a string"),
+    (("per_vi",), {}, "per_vi must be a list"),
+])
+def test_malformed_laws_are_one_line_table_errors(hertz, path, value, match):
+    with pytest.raises(TableError, match=match) as info:
+        TableLaws.from_dict(_broken(hertz.fits, path, value))
+    assert "\n" not in str(info.value) and str(info.value).startswith("table fits: ")
+    t = make_table(hertz.meta, _broken(hertz.fits, path, value), hertz.arrays())      # loads; .laws refuses
+    with pytest.raises(TableError, match=match):
+        t.laws
+
+
+def test_resolve_table(hertz):
+    assert resolve_table(hertz) is hertz and resolve_table(hertz, 2.5) is hertz
+    assert resolve_table().exponent == 2.5 and resolve_table(None, None).exponent == 2.5
+    assert resolve_table(None, 3).exponent == 3.0
+    path = default_table_path(3.5)
+    for given in (path, str(path), bytes(path)):
+        assert resolve_table(given, None).exponent == 3.5
+    with pytest.raises(TableError, match="for exponent 2.5, not 3") as info:
+        resolve_table(hertz, 3)
+    assert info.value.parameter == "exponent"
+    with pytest.raises(TableError, match="for exponent 3.5, not 2.5"):
+        resolve_table(path, 2.5)
+    with pytest.raises(TableError, match="must be a Table, a path or None") as info:
+        resolve_table(42)
+    assert info.value.parameter == "table"
+    with pytest.raises(TableError, match="available"):
+        resolve_table(None, 7)
 
 
 # -- `minefinder table show` ----------------------------------------------------------------------------------
@@ -274,7 +358,7 @@ def test_shipped_table_is_reproducible(exponent, tmp_path):
     """Rebuilding a shipped table from its spec with this simulator gives it back bit for bit (~15-25 s each).
 
     Fails after a change of the simulator or of the feature code: rebuild with
-    ``python -m minefinder.calibration.rebuild`` and review the fits in calibration/README.md.
+    ``python calibration/rebuild.py`` and review the fits in calibration/README.md.
     """
     from minefinder.calibrate import CalibrationSpec, calibrate
     from minefinder.tables import shipped_table_dir

@@ -1,69 +1,33 @@
-"""The accuracy-cost study: what each integrator, step, shortcut and table setting costs."""
+"""The accuracy-cost study: what each integrator, step, shortcut and table setting costs.
 
-from .study import (  # noqa: F401
-    COLUMNS,
-    TARGET_ECHO_ERROR,
-    RECOMMEND_MARGIN,
-    NICE_FRACTIONS,
-    METHODS,
-    PROFILES,
-    STRONG_IMPULSE_RATIO,
-    machine_info,
-    warm_up,
-    cpu_timed,
-    EchoRun,
-    echo_run,
-    energy_error,
-    _row,
-    echo_window_end,
-    _bottom_onset,
-    _compare,
-    _cost,
-    References,
-    reference,
-    _measure,
-    forward_rows,
-    candidate_rows,
-    opened_contacts,
-    impulse_load_ratio,
-    convergence_order,
-    mark_frontier,
-    cost_at_error,
-    envelope_fraction,
-    choose_method,
-    recommend_default,
-    SHORTCUT_COMBOS,
-    shortcut_rows,
-    scaling_rows,
-    drift_rows,
-    _SQRT_LOOP,
-    _sqrt_loop,
-    sqrt_floor_ns,
-    kernel_rows,
-    DOWNSTREAM_TOLERANCE,
-    DOWNSTREAM_SEED,
-    COMPARABLE_COST_DIVISOR,
-    DOWNSTREAM_PROFILES,
-    _every_second,
-    downstream_spec,
-    stability_limit,
-    downstream_settings,
-    downstream_cases,
-    depth_errors,
-    _size,
-    downstream_rows,
-    _excess,
-    downstream_summary,
-    _log,
-    run_accuracy_cost,
-    must_show,
-    _fmt,
-    write_csv,
-    markdown_table,
-    write_figure,
-    downstream_panels,
-    write_readme,
-    readme_text,
-    downstream_readme,
-    write_results,
-)
+:func:`run_accuracy_cost` measures (:mod:`.forward`, :mod:`.downstream`, one measurement in :mod:`.runs`) and
+judges (:mod:`.frontier`); :func:`write_results` writes the CSV, the README and the figure (:mod:`.report`, the
+figure drawn by :mod:`minefinder.plotting.study`).
+"""
+
+from .downstream import (DOWNSTREAM_PROFILES, DOWNSTREAM_SEED, DOWNSTREAM_TOLERANCE, depth_errors,
+                         downstream_cases, downstream_rows, downstream_settings, downstream_spec,
+                         downstream_summary, every_second, stability_limit)
+from .forward import (candidate_rows, drift_rows, forward_rows, impulse_load_ratio, kernel_rows, opened_contacts,
+                      scaling_rows, shortcut_rows)
+from .frontier import (NICE_FRACTIONS, RECOMMEND_MARGIN, STRONG_IMPULSE_RATIO, TARGET_ECHO_ERROR, choose_method,
+                       convergence_order, cost_at_error, envelope_fraction, mark_frontier, recommend_default)
+from .report import markdown_table, readme_text, write_csv, write_figure, write_readme, write_results
+from .runs import (COLUMNS, METHODS, EchoRun, References, cpu_timed, echo_run, echo_window_end, energy_error,
+                   machine_info, reference, sqrt_floor_ns, warm_up)
+from .study import PROFILES, must_show, run_accuracy_cost
+
+__all__ = [
+    "COLUMNS", "METHODS", "PROFILES", "TARGET_ECHO_ERROR", "RECOMMEND_MARGIN", "NICE_FRACTIONS",
+    "STRONG_IMPULSE_RATIO", "DOWNSTREAM_PROFILES", "DOWNSTREAM_SEED", "DOWNSTREAM_TOLERANCE",
+    "run_accuracy_cost", "must_show", "write_results", "write_csv", "write_figure", "write_readme", "readme_text",
+    "markdown_table",
+    "machine_info", "warm_up", "cpu_timed", "sqrt_floor_ns", "EchoRun", "echo_run", "energy_error",
+    "echo_window_end", "References", "reference",
+    "forward_rows", "candidate_rows", "shortcut_rows", "scaling_rows", "drift_rows", "kernel_rows",
+    "opened_contacts", "impulse_load_ratio",
+    "convergence_order", "mark_frontier", "cost_at_error", "envelope_fraction", "choose_method",
+    "recommend_default",
+    "downstream_rows", "downstream_summary", "downstream_spec", "downstream_settings", "downstream_cases",
+    "depth_errors", "stability_limit", "every_second",
+]

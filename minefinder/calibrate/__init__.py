@@ -1,11 +1,16 @@
-"""Calibration: a spec of the medium and grids → runs of the simulator → fitted laws → a table."""
+"""Calibration: a spec of the medium and grids → runs of the simulator → fitted laws → a table.
 
-from .core import (FEATURES, CalibrationSpec, PowerLawFit, assemble_table, bottom_echo_time, calibrate,
-                   extract_features, run_pristine, run_point,
-                   fit_common_exponent, fit_power_law, fit_table, local_slope, make_plan, parse_grid,
-                   parts_directory)
+:mod:`.spec` (what defines a table), :mod:`.runs` (what one grid point computes), :mod:`.fits` (the paper's
+power laws), :mod:`.build` (the whole sweep, checkpointed, and the table), :mod:`.sweep` (backends and
+checkpoints).
+"""
 
-__all__ = ["FEATURES", "CalibrationSpec", "PowerLawFit", "assemble_table", "bottom_echo_time", "calibrate",
-           "extract_features", "run_pristine", "run_point",
-           "fit_common_exponent", "fit_power_law", "fit_table", "local_slope", "make_plan", "parse_grid",
-           "parts_directory"]
+from ..table_laws import PowerLawFit
+from .build import assemble_table, calibrate, parts_directory
+from .fits import fit_common_exponent, fit_laws, fit_power_law, fit_table, local_slope
+from .runs import FEATURES, Plan, bottom_echo_time, extract_features, make_plan, run_point, run_pristine
+from .spec import CalibrationSpec, parse_grid
+
+__all__ = ["FEATURES", "CalibrationSpec", "Plan", "PowerLawFit", "assemble_table", "bottom_echo_time", "calibrate",
+           "extract_features", "fit_common_exponent", "fit_laws", "fit_power_law", "fit_table", "local_slope",
+           "make_plan", "parse_grid", "parts_directory", "run_point", "run_pristine"]

@@ -60,11 +60,12 @@ def _call(task: Task):
 def validate_backend(backend: str, n_jobs: int, scheduler: str | None = None) -> None:
     """Raise :class:`CalibrationError` for an unknown backend, ``n_jobs == 0`` or a misplaced scheduler."""
     if backend not in BACKENDS:
-        raise CalibrationError(f"unknown backend {backend!r} (choose {', '.join(BACKENDS)})")
+        raise CalibrationError(f"unknown backend {backend!r} (choose {', '.join(BACKENDS)})", parameter="backend")
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0 or n_jobs < -1:
-        raise CalibrationError(f"n_jobs must be a positive integer or -1 (all cores), got {n_jobs!r}")
+        raise CalibrationError(f"n_jobs must be a positive integer or -1 (all cores), got {n_jobs!r}",
+                               parameter="n_jobs")
     if scheduler is not None and backend != "dask":
-        raise CalibrationError("--scheduler needs --backend dask")
+        raise CalibrationError("a scheduler address needs backend='dask'", parameter="scheduler")
 
 
 def effective_jobs(n_jobs: int) -> int:
@@ -104,7 +105,8 @@ def dask_client(scheduler: str | None, n_jobs: int) -> Iterator[object]:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise CalibrationError("--backend dask needs dask[distributed]: pip install 'minefinder[cluster]'") from None
+        raise CalibrationError("backend='dask' needs dask[distributed]: pip install 'minefinder[cluster]'",
+                               parameter="backend") from None
     cluster = None
     if scheduler:
         try:
@@ -150,7 +152,7 @@ def run_tasks(tasks: Iterable[Task], *, backend: str = "loky", n_jobs: int = -1,
     jobs = effective_jobs(n_jobs)
     if backend == "dask":
         if client is None:
-            raise CalibrationError("backend dask needs a client (see minefinder.sweep.dask_client)")
+            raise CalibrationError("backend='dask' needs a client (see minefinder.calibrate.sweep.dask_client)")
         jobs = -1
     with joblib.parallel_config(backend=_JOBLIB_NAMES[backend], n_jobs=jobs):
         par = joblib.Parallel(return_as="generator_unordered")
@@ -186,14 +188,14 @@ class Checkpoint:
         if self.directory.exists():
             if not resume:
                 raise CalibrationError(f"{str(self.directory)!r} holds checkpoints of an interrupted calibration: "
-                                       "pass --resume to finish it, or delete the directory")
+                                       "resume it (resume=True), or delete the directory", parameter="resume")
             try:
                 found = json.loads(manifest.read_text(encoding="utf-8")).get("digest")
             except (OSError, ValueError, AttributeError):
                 found = None
             if found != digest:
                 raise CalibrationError(f"{str(self.directory)!r} holds checkpoints of a different calibration "
-                                       "spec; delete it or write to another --out")
+                                       "spec; delete it or write the table elsewhere", parameter="out")
             for stale in self.directory.glob(".*.tmp*"):      # left behind by a kill during a write
                 with contextlib.suppress(OSError):
                     stale.unlink()

@@ -6,7 +6,6 @@ prints the summary (``--json`` on stdout).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -57,7 +56,7 @@ def accuracy_cost(
         "downstream": _downstream(summary),
     }
     if as_json:
-        emit_json(_finite(result))
+        emit_json(result)
     else:
         err(f"wrote {paths['csv']}, {paths['png']}, {paths['readme']} ({summary['seconds']:.0f} s)")
         err(f"srkn4 reaches echo error {bench.TARGET_ECHO_ERROR:g} with {ms['verlet_over_srkn4']:.1f}x less "
@@ -84,13 +83,3 @@ def _downstream(summary: dict) -> dict:
             "cheapest_good": cheapest["table_setting"] if cheapest else None,
             "speedup_vs_best": ds.get("speedup")}
 
-
-def _finite(obj):
-    """JSON has no NaN/inf: map them to None."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj

@@ -5,6 +5,7 @@ Heavy modules (the simulator, numba, joblib, dask) are imported inside the comma
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -91,19 +92,18 @@ def show_command(
 
 
 def _ci(ci) -> str:
-    if not ci or any(c is None for c in ci):
+    if ci is None or not all(math.isfinite(c) for c in ci):
         return "[n/a]"
     return f"[{ci[0]:.4f}, {ci[1]:.4f}]"
 
 
 def _val(x) -> str:
-    return "n/a" if x is None else f"{x:.4f}"
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.4f}"
 
 
 def format_summary(tab, path) -> list[str]:
     """Readable lines describing a table (``table show`` and the end of ``calibrate``)."""
-    m, f, ch = tab.meta, tab.fits, tab.base_scene.chain
-    s = f.get("settings") or {}
+    m, laws, ch = tab.meta, tab.laws, tab.base_scene.chain
     lines = [
         f"table       {path}",
         f"            schema {m.get('schema_version')}, minefinder {m.get('minefinder_version')}, "
@@ -115,21 +115,20 @@ def format_summary(tab, path) -> list[str]:
         f"solver      {tab.method}, dt = {tab.dt:.6g}, sample interval {tab.sample_interval:g}, "
         f"{int(m.get('missing_echoes', 0))} grid points without an echo",
     ]
-    if "error" in f and f.get("alpha") is None:
-        lines.append(f"fits        none: {f['error']}")
+    s = laws.settings
+    if s is None:
+        lines.append(f"fits        none: {laws.error}" if laws.error else "fits        none")
         return lines
+    level = f"{100 * s.confidence:g} % CI"
     lines += [
-        f"fits        least squares in log-log, depths {s.get('depth_min', 0):g}-{s.get('depth_max', 0):g} "
-        f"({len(s.get('depths_used', []))} grid depths), mass ratio {s.get('mass_ratio', 0):g}, "
-        f"{100 * s.get('confidence', 0.95):g} % CI",
-        f"  alpha       {_val(f.get('alpha'))}  {_ci(f.get('alpha_ci'))}   v(d)/vi = A d^-alpha, vi = "
-        f"{s.get('reference_vi', 0):g}",
-        f"  beta        {_val(f.get('beta'))}  {_ci(f.get('beta_ci'))}   v_b/v = B d^-beta, vi = "
-        f"{s.get('reference_vi', 0):g}",
-        f"  alpha+beta  {_val(f.get('alpha_plus_beta'))}  {_ci(f.get('alpha_plus_beta_ci'))}   "
+        f"fits        least squares in log-log, depths {s.depth_min:g}-{s.depth_max:g} "
+        f"({len(s.depths_used)} grid depths), mass ratio {s.mass_ratio:g}, {level}",
+        f"  alpha       {_val(laws.alpha)}  {_ci(laws.alpha_ci)}   v(d)/vi = A d^-alpha, vi = {s.reference_vi:g}",
+        f"  beta        {_val(laws.beta)}  {_ci(laws.beta_ci)}   v_b/v = B d^-beta, vi = {s.reference_vi:g}",
+        f"  alpha+beta  {_val(laws.alpha_plus_beta)}  {_ci(laws.alpha_plus_beta_ci)}   "
         "v_r/vi = R(vi) d^-(alpha+beta), one exponent for all vi",
-        "  R(vi)       vi          R        95 % CI",
+        f"  R(vi)       vi          R        {level}",
     ]
-    for r in f.get("R") or []:
-        lines.append(f"              {r['vi']:<10.4g}  {r['R']:.4f}   {_ci(r['ci'])}")
+    for r in laws.R:
+        lines.append(f"              {r.vi:<10.4g}  {_val(r.R)}   {_ci(r.ci)}")
     return lines

@@ -45,100 +45,44 @@ def estimate(
              "exact scaling of the chain's dynamics.")] = None,
 ):
     """Estimate the depth (with a 90 % interval), mass ratio and type of a buried reflector."""
-    import numpy as np
-
-    from .. import inversion
-    from ..units import PROGRAM
+    from ..inversion import estimate_record, estimate_record_from_features
 
     if vi is None:
         raise EstimateError("--vi is required (the impulse velocity)")
-    si = units is Units.si
-    table_obj = _load_table(table, exponent)
+    if plot is not None and signal is None:
+        raise EstimateError("--plot needs a SIGNAL file")
     medium = None
     if scene is not None:
         from ..scene import Scene
 
         medium = Scene.from_toml(scene)
-        if (medium.units == "si") != si:
-            raise EstimateError(f"--units {units.value} does not match the scene's units = {medium.units!r}")
-        ft, fv = _medium_factors(medium, table_obj)
-    elif si:
-        ft, fv = 1.0 / PROGRAM.time_s, 1.0 / PROGRAM.velocity_m_s
-    else:
-        ft, fv = 1.0, 1.0
-
-    def to_prog_v(x):
-        return x * fv
-
-    def to_prog_t(x):
-        return x * ft
-
-    vi_p = to_prog_v(vi)
-    sig = None
+    common = dict(table=table, exponent=exponent, units=units.value, medium=medium, noise=noise,
+                  posterior=posterior)
     if signal is None:
         if vr is None or tr is None:
             raise EstimateError("give a SIGNAL file, or both --vr and --tr")
-        est = inversion.estimate_from_features(to_prog_v(vr), to_prog_t(tr), vi_p, table=table_obj,
-                                               velocity_sigma=to_prog_v(noise) if noise is not None else None)
+        result = estimate_record_from_features(vr, tr, vi, **common)
     else:
         if vr is not None or tr is not None:
             raise EstimateError("give either a SIGNAL file or --vr/--tr, not both")
         from ..signal_io import read_signal
 
-        sig = read_signal(signal)
-        t = np.asarray(sig.t, dtype=float)
-        v = np.asarray(sig.v, dtype=float)
-        if sig.units == "si" and not si:
-            raise EstimateError(f"signal file {str(signal)!r} is in SI units: pass --units si")
-        t, v = to_prog_t(t), to_prog_v(v)
-        est = inversion.estimate((t, v), vi_p, table=table_obj,
-                                 noise=to_prog_v(noise) if noise is not None else None, false_alarm=false_alarm)
-    out = est.to_dict(posterior=posterior)
-    out = _from_table_units(out, ft, fv)
-    if medium is not None and est.depth is not None:
-        out["depth_m"] = medium.depth_in_metres(est.depth)
-        out["depth_m_interval"] = [medium.depth_in_metres(x) for x in est.depth_interval]
-    out["units"] = units.value
+        result = estimate_record(read_signal(signal), vi, false_alarm=false_alarm, **common)
     if plot is not None:
-        if sig is None:
-            raise EstimateError("--plot needs a SIGNAL file")
-        _plot(plot, t, v, est, table_obj)
+        _plot(plot, result)
     if as_json:
-        emit_json(out)
+        emit_json(result.record)
     else:
-        print(est.summary())
+        print(result.estimate.summary())
 
 
-def _load_table(path, exponent):
-    from ..tables import load_default_table, load_table
-
-    return load_table(path) if path is not None else load_default_table(exponent)
-
-
-def _medium_factors(medium, table):
-    """Factors (time, velocity) taking the medium's numbers to the table's medium (exact chain scaling)."""
-    src, dst = medium.scales(), table.base_scene.scales()
-    if medium.chain.exponent != table.base_scene.chain.exponent:
-        raise EstimateError(f"the scene's exponent {medium.chain.exponent:g} differs from the table's "
-                            f"{table.base_scene.chain.exponent:g}")
-    return dst.time / src.time, dst.velocity / src.velocity
-
-
-def _from_table_units(d: dict, ft: float, fv: float) -> dict:
-    """Express the time and velocity fields of an estimate's dict in the record's units."""
-    for k in ("peak_velocity", "peak_velocity_sigma", "noise_sigma", "vi"):
-        if d.get(k) is not None:
-            d[k] = d[k] / fv
-    for k in ("arrival_time", "arrival_time_sigma"):
-        if d.get(k) is not None:
-            d[k] = d[k] / ft
-    return d
-
-
-def _plot(path, t, v, est, table):
+def _plot(path, result):
+    """Draw the record (in the table's units) with its estimate."""
     import matplotlib
 
     matplotlib.use("Agg")
     from .. import plotting
 
-    plotting.save_figure(plotting.signal_report(t, v, est.vi, table=table, estimate=est), path)
+    est = result.estimate
+    plotting.save_figure(plotting.signal_report(result.t, result.v, est.vi, table=result.table, estimate=est),
+                         path)

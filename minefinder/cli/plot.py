@@ -15,6 +15,7 @@ from typing import Annotated, Optional
 import typer
 
 from ._output import emit_json, err
+from .._validate import positive
 from ..errors import MinefinderError, SignalError
 
 plot_app = typer.Typer(help="Pictures: a signal with its estimate, a table's laws, snapshots of the chain.",
@@ -47,14 +48,6 @@ def _check_out(out: Path) -> None:
     if fmt not in ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp"):
         raise MinefinderError(f"cannot write a figure to {str(out)!r}: unknown format "
                               f"{fmt or '(no suffix)'!r} (use .png, .pdf or .svg)")
-
-
-def _positive(value, name):
-    if value is None:
-        return None
-    if not (math.isfinite(value) and value > 0):
-        raise MinefinderError(f"{name} must be a positive number, got {value!r}")
-    return value
 
 
 def parse_times(text: str | None) -> list[float] | None:
@@ -100,7 +93,7 @@ def plot_signal_cmd(
     from ..signal_io import read_signal
 
     _check_out(out)
-    _positive(vi, "--vi")
+    positive(vi, "--vi", parameter="vi")
     sig = read_signal(signal_path)
     summary = {"out": str(out), "signal": str(signal_path), "samples": len(sig)}
     if with_estimate:
@@ -143,10 +136,10 @@ def plot_table_cmd(
     tab = plotting.as_table(table_path, exponent)
     plotting.save_figure(plotting.table_report(tab), out)
     if as_json:
-        f = tab.fits or {}
+        laws = tab.laws
         emit_json({"out": str(out), "exponent": tab.exponent,
-                   **{k: f.get(k) for k in ("alpha", "alpha_ci", "beta", "beta_ci", "alpha_plus_beta",
-                                            "alpha_plus_beta_ci")}})
+                   **{k: getattr(laws, k) for k in ("alpha", "alpha_ci", "beta", "beta_ci", "alpha_plus_beta",
+                                                    "alpha_plus_beta_ci")}})
     else:
         err(f"wrote {out}")
 

@@ -1,8 +1,10 @@
 """Private numba kernels of the chain simulator.
 
 Plain arrays in, plain arrays out; all validation, allocation and unit handling lives in
-:mod:`minefinder.simulate`. Nothing here is compiled at import time: numba compiles a kernel on its first call
-and caches the machine code on disk (``cache=True``), so later processes reuse it.
+:mod:`minefinder.forward.simulate`. The integer codes (methods, exponent modes, state layout) live in
+:mod:`minefinder.forward._codes`, which the Python layer reads without importing numba. Nothing here is
+compiled at import time: numba compiles a kernel on its first call and caches the machine code on disk
+(``cache=True``), so later processes reuse it.
 
 State and conventions (0-based grains ``k = 0 .. N-1``, grain 0 on top):
 
@@ -15,10 +17,10 @@ State and conventions (0-based grains ``k = 0 .. N-1``, grain 0 on top):
   carried by ``f0`` and never enter the hot loop) and weak impulses are not lost to round-off.
 * The acceleration of grain k is ``(df[k] - df[k-1]) * invm[k]`` with ``df[-1] = 0``.
 
-Exponent modes (``mode``): 0: p = 3/2 (Hertz, ``d*sqrt(d)``), 1: p = 2, 2: p = 5/2, 3: p = 3, 4: p = 1,
-5: any other p (``d**p``, several times slower). The mode switch sits outside the grain loops so each
-loop stays branch-free and vectorisable; ``fastmath`` is off so results do not depend on vector width,
-which keeps the active window bit-exact.
+Exponent modes (``mode``, see :data:`~minefinder.forward._codes.EXPONENT_MODES`): 0: p = 3/2 (Hertz,
+``d*sqrt(d)``), 1: p = 2, 2: p = 5/2, 3: p = 3, 4: p = 1, 5: any other p (``d**p``, several times slower).
+The mode switch sits outside the grain loops so each loop stays branch-free and vectorisable; ``fastmath``
+is off so results do not depend on vector width, which keeps the active window bit-exact.
 """
 
 from __future__ import annotations
@@ -26,11 +28,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, nogil=True)
+from ._codes import (IS_GRAIN_STEPS, IS_NEXT_SAMPLE, IS_NEXT_SNAP, IS_STEP, IS_WCONE, IS_WFRONT, METHOD_GEAR,
+                     METHOD_SRKN, METHOD_VERLET)
 
-METHOD_VERLET = 0
-METHOD_GEAR = 1
-METHOD_SRKN = 2
+_jit = numba.njit(cache=True, nogil=True)
 
 # Blanes & Moan (2002), J. Comput. Appl. Math. 142:313, Table 3, SRKN_6^b (order 4, 6 force evaluations
 # per step with the first-same-as-last kick): kicks b1 a1 b2 a2 b3 a3 b4 a3 b3 a2 b2 a1 b1.
@@ -46,12 +47,6 @@ SRKN_DRIFTS = np.array([_BM_A1, _BM_A2, _BM_A3, _BM_A3, _BM_A2, _BM_A1])
 
 # Gear's 4-value predictor-corrector for second-order equations (Allen & Tildesley, Table E.1).
 GEAR_C = np.array([1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0])
-
-# Force evaluations per step; the disturbance front advances at most one grain per evaluation.
-EVALS_PER_STEP = np.array([1, 1, 6])
-
-# Layout of the integer / float state vectors that let a run be advanced in chunks.
-IS_STEP, IS_WFRONT, IS_WCONE, IS_NEXT_SAMPLE, IS_GRAIN_STEPS, IS_NEXT_SNAP, IS_LEN = 0, 1, 2, 3, 4, 5, 6
 
 
 @_jit
@@ -240,7 +235,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
     Parameters
     ----------
     method : int
-        ``METHOD_VERLET``, ``METHOD_GEAR`` or ``METHOD_SRKN``.
+        ``METHOD_VERLET``, ``METHOD_GEAR`` or ``METHOD_SRKN`` (:mod:`~minefinder.forward._codes`).
     u, v : ndarray, shape (N+1,), (N+1,)
         Displacements and velocities (entry N is the wall and stays 0).
     g2, g3 : ndarray, shape (N+1,)

@@ -1,0 +1,79 @@
+"""What a simulation recorded: :class:`SimulationResult` (importable without numba)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import SceneError
+from ..scene import Scene
+from .model import ChainModel
+
+
+@dataclass
+class SimulationResult:
+    """What a simulation recorded.
+
+    Attributes
+    ----------
+    scene : Scene
+        The simulated scene (its ``units`` label the arrays).
+    t : ndarray, shape (M,)
+        Sample times (program time units), ``t[j] = j * sample_interval``.
+    traces : ndarray, shape (M, S)
+        Velocities (positive upward) of the sensor grains at ``t``.
+    sensors : tuple of int
+        1-based sensor grains, in the column order of ``traces``.
+    leading_peak, leading_peak_time : ndarray, shape (N,) or None
+        Per grain, the first-pass leading peak of the downward velocity (positive) and its time;
+        NaN where the pulse never arrived (only with ``leading_peaks=True``).
+    snapshot_times : ndarray, shape (K,) or None
+    snapshot_u, snapshot_v : ndarray, shape (K, N) or None
+        Displacements and velocities of all grains at ``snapshot_times``.
+    method, dt : str, float
+    n_steps, grain_steps, force_evaluations : int
+        Steps, grain-steps (grains integrated, summed over steps) and grain force evaluations.
+    max_window : int
+        Deepest grain ever integrated.
+    wall_time : float
+        Seconds spent in the kernel.
+    model : ChainModel
+        The chain's arrays the run used.
+    """
+
+    scene: Scene
+    t: np.ndarray
+    traces: np.ndarray
+    sensors: tuple
+    method: str
+    dt: float
+    n_steps: int
+    grain_steps: int
+    force_evaluations: int
+    max_window: int
+    wall_time: float
+    leading_peak: np.ndarray | None = None
+    leading_peak_time: np.ndarray | None = None
+    snapshot_times: np.ndarray | None = None
+    snapshot_u: np.ndarray | None = None
+    snapshot_v: np.ndarray | None = None
+    model: ChainModel | None = field(default=None, repr=False)
+
+    @property
+    def v(self) -> np.ndarray:
+        """Top-grain velocity (grain 1), shape (M,)."""
+        return self.trace(1)
+
+    def trace(self, grain: int) -> np.ndarray:
+        """Velocity of 1-based ``grain`` (must be a sensor), shape (M,)."""
+        try:
+            return self.traces[:, self.sensors.index(grain)]
+        except ValueError:
+            raise SceneError(f"grain {grain} was not recorded (sensors: {list(self.sensors)})") from None
+
+    def energy(self) -> np.ndarray:
+        """Total energy above the static state at each snapshot, shape (K,); needs snapshots."""
+        if self.snapshot_u is None:
+            raise SceneError("energy needs snapshots: simulate(..., snapshots=interval)")
+        return np.array([self.model.energy(u, v) for u, v in zip(self.snapshot_u, self.snapshot_v)])

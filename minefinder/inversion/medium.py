@@ -1,0 +1,219 @@
+"""A record in its own units and medium, mapped onto a calibration table's.
+
+A table is calibrated for one medium (its base scene) in that scene's program units. A record may be in SI, or
+of another medium with the same contact exponent (e.g. steel beads): the chain's equations are then the
+table's after rescaling time and velocity by the ratios of the characteristic scales (an exact similarity), so
+the record is mapped onto the table, inverted there, and the results expressed back in the record's units, with
+depths in metres of the record's medium.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .._validate import number, positive
+from ..errors import EstimateError
+from ..signal_io import as_signal
+from .detection import FALSE_ALARM
+from .estimate import _load, estimate, estimate_from_features
+from .result import Estimate
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+
+#: Unit systems a record may be in.
+UNITS = ("program", "si")
+#: Fields of an estimate's dict that are velocities and times.
+_VELOCITY_FIELDS = ("peak_velocity", "peak_velocity_sigma", "noise_sigma", "vi")
+_TIME_FIELDS = ("arrival_time", "arrival_time_sigma")
+
+
+@dataclass(frozen=True)
+class RecordMapping:
+    """How a record's times and velocities map onto a table's (multiply by the factors).
+
+    Attributes
+    ----------
+    time_factor, velocity_factor : float
+        Table time per record time unit and table velocity per record velocity unit.
+    medium_scene : minefinder.scene.Scene
+        The record's medium: depths in metres are measured in it (the table's base scene when none is given).
+    units : {"program", "si"}
+        The record's unit system (reported as ``units`` in the result's dict).
+    """
+
+    time_factor: float
+    velocity_factor: float
+    medium_scene: Scene
+    units: str = "program"
+
+    @classmethod
+    def for_record(cls, units: str, table, medium: Scene | None = None) -> "RecordMapping":
+        """The mapping of a record in ``units`` (of the medium ``medium``, if given) onto ``table``.
+
+        Parameters
+        ----------
+        units : {"program", "si"}
+            Units of the record (signal, impulse, features, noise).
+        table : minefinder.tables.Table
+            The calibration table (program units of its base scene).
+        medium : minefinder.scene.Scene, optional
+            The record's medium, in ``units``; mapped onto the table's base scene by the exact scaling of the
+            chain's dynamics. Without it a program-unit record is taken as the table's own medium and an SI
+            record as the table's medium in SI.
+
+        Raises
+        ------
+        EstimateError
+            If ``units`` is unknown or differs from the medium's (``parameter="units"``), or the medium's
+            contact exponent differs from the table's (``parameter="scene"``).
+        """
+        if units not in UNITS:
+            raise EstimateError(f"units must be one of {', '.join(map(repr, UNITS))}, got {units!r}",
+                                parameter="units")
+        if medium is not None:
+            if medium.units != units:
+                raise EstimateError(f"units {units!r} do not match the scene's units {medium.units!r}",
+                                    parameter="units")
+            base = table.base_scene
+            if medium.chain.exponent != base.chain.exponent:
+                raise EstimateError(f"the scene's exponent {medium.chain.exponent:g} differs from the table's "
+                                    f"{base.chain.exponent:g}", parameter="scene")
+            src, dst = medium.scales(), base.scales()
+            return cls(dst.time / src.time, dst.velocity / src.velocity, medium, units)
+        if units == "si":
+            from ..units import PROGRAM
+
+            return cls(1.0 / PROGRAM.time_s, 1.0 / PROGRAM.velocity_m_s, table.base_scene, units)
+        return cls(1.0, 1.0, table.base_scene, units)
+
+    def to_table(self, t, v):
+        """Times and velocities of the record (scalars or arrays; None passes through) in the table's units."""
+        return (None if t is None else t * self.time_factor, None if v is None else v * self.velocity_factor)
+
+    def depth_m(self, depth: float) -> float:
+        """Centre of the top grain to the centre of grain ``depth`` at equilibrium, in metres of the medium."""
+        return self.medium_scene.depth_in_metres(depth)
+
+    def from_table(self, estimate_dict: dict) -> dict:
+        """A copy of :meth:`Estimate.to_dict` output with times and velocities in the record's units, depths in
+        metres of the record's medium, and ``units`` added."""
+        d = dict(estimate_dict)
+        for k in _VELOCITY_FIELDS:
+            if d.get(k) is not None:
+                d[k] = d[k] / self.velocity_factor
+        for k in _TIME_FIELDS:
+            if d.get(k) is not None:
+                d[k] = d[k] / self.time_factor
+        if d.get("depth") is not None:
+            d["depth_m"] = self.depth_m(d["depth"])
+            d["depth_m_interval"] = [self.depth_m(x) for x in d["depth_interval"]]
+        d["units"] = self.units
+        return d
+
+
+@dataclass(frozen=True)
+class RecordEstimate:
+    """An estimate of a record in its own units.
+
+    Attributes
+    ----------
+    estimate : Estimate
+        The estimate in the table's units (for :meth:`Estimate.summary` and plotting).
+    record : dict
+        The estimate in the record's units (the ``minefinder estimate --json`` object).
+    mapping : RecordMapping
+        The mapping used.
+    table : minefinder.tables.Table
+        The table used.
+    t, v : ndarray, shape (M,), or None
+        The record in the table's units (None when only features were given).
+    """
+
+    estimate: Estimate
+    record: dict
+    mapping: RecordMapping
+    table: object
+    t: np.ndarray | None = None
+    v: np.ndarray | None = None
+
+
+def estimate_record(signal, vi: float, *, table=None, exponent: float = 2.5, units: str = "program",
+                    medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
+                    posterior: bool = False) -> RecordEstimate:
+    """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
+
+    Parameters
+    ----------
+    signal : Signal, SimulationResult or (t, v)
+        The record in ``units`` (a :class:`~minefinder.signal_io.Signal` declaring SI needs ``units="si"``).
+    vi : float
+        Impulse velocity in ``units``.
+    table : Table, path or None
+        Calibration table; ``None`` uses the shipped table for ``exponent``.
+    exponent : float
+        Contact-law exponent selecting the shipped table.
+    units : {"program", "si"}
+        Units of ``signal``, ``vi`` and ``noise``.
+    medium : minefinder.scene.Scene, optional
+        The record's medium (see :meth:`RecordMapping.for_record`).
+    noise : float, optional
+        Noise standard deviation of the record in ``units``; estimated when omitted.
+    false_alarm : float
+        False-alarm probability of a detection over the record.
+    posterior : bool
+        Include the depth posterior grid in ``record``.
+
+    Returns
+    -------
+    RecordEstimate
+    """
+    vi = positive(vi, "vi", error=EstimateError, parameter="vi")
+    if noise is not None:
+        noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
+    tab = _load(table, exponent)
+    mapping = RecordMapping.for_record(units, tab, medium)
+    sig = as_signal(signal)
+    if sig.units != "program" and sig.units != units:
+        raise EstimateError(f"the signal is in {sig.units!r} units, not {units!r}", parameter="units")
+    t, v = mapping.to_table(sig.t, sig.v)
+    est = estimate((t, v), mapping.to_table(None, vi)[1], table=tab, noise=mapping.to_table(None, noise)[1],
+                   false_alarm=false_alarm)
+    return RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
+
+
+def estimate_record_from_features(peak_velocity: float, arrival_time: float, vi: float, *, table=None,
+                                  exponent: float = 2.5, units: str = "program", medium=None,
+                                  noise: float | None = None, posterior: bool = False) -> RecordEstimate:
+    """:func:`~minefinder.inversion.estimate_from_features` of features in a record's own units and medium.
+
+    Parameters
+    ----------
+    peak_velocity, arrival_time : float
+        Signed leading-peak velocity and its time, in ``units``.
+    vi : float
+        Impulse velocity in ``units``.
+    table, exponent, units, medium, posterior
+        As for :func:`estimate_record`.
+    noise : float, optional
+        Standard error of ``peak_velocity`` in ``units`` (default 2 % of it).
+
+    Returns
+    -------
+    RecordEstimate
+        With ``t`` and ``v`` None.
+    """
+    peak_velocity = number(peak_velocity, "peak_velocity", error=EstimateError, parameter="vr")
+    arrival_time = number(arrival_time, "arrival_time", error=EstimateError, parameter="tr")
+    vi = positive(vi, "vi", error=EstimateError, parameter="vi")
+    if noise is not None:
+        noise = positive(noise, "noise", error=EstimateError, parameter="noise")
+    tab = _load(table, exponent)
+    mapping = RecordMapping.for_record(units, tab, medium)
+    arrival, velocity = mapping.to_table(arrival_time, peak_velocity)
+    est = estimate_from_features(velocity, arrival, mapping.to_table(None, vi)[1], table=tab,
+                                 velocity_sigma=mapping.to_table(None, noise)[1])
+    return RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab)

@@ -1,0 +1,108 @@
+"""House style of minefinder's figures: axis labels, the paper's exponents, colours, and the atomic save.
+
+Quantities are in the paper's program units (length 1e-5 m, time 1.0102e-3 s, velocity ≈ 9.9e-3 m/s);
+velocity is positive upward, as everywhere in minefinder.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MinefinderError
+
+#: Exponents the founding paper states (Hong & Kim), by contact exponent n; used to annotate plots.
+PAPER_VALUES = {
+    2.5: {"alpha": 0.250, "beta": 0.167, "alpha_plus_beta": 0.417},
+    3.0: {"alpha_plus_beta": 0.378},
+}
+#: How each law is named on plots.
+LAW_LABELS = {"alpha": "α", "beta": "β", "alpha_plus_beta": "α+β"}
+_LAW_YLABELS = {"alpha": r"$v(d)/v_i$", "beta": r"$|v_b/v(d_i)|$", "alpha_plus_beta": r"$|v_r|/v_i$"}
+_LAW_MARKERS = {"alpha": "o", "beta": "^", "alpha_plus_beta": "s"}
+TIME_LABEL = "time t (program units, 1.0102 ms)"
+VELOCITY_LABEL = "velocity of grain 1, up > 0 (program units)"
+DEPTH_LABEL = "depth d (grain index from the top)"
+
+
+
+def _axes(ax, figsize=(7.0, 4.2)):
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    _, ax = plt.subplots(figsize=figsize, layout="constrained")
+    return ax
+
+
+def _paper_values(exponent) -> dict:
+    for n, vals in PAPER_VALUES.items():
+        if exponent is not None and math.isclose(float(exponent), n, abs_tol=1e-9):
+            return vals
+    return {}
+
+
+def _vi_colors(n):
+    import matplotlib as mpl
+
+    cmap = mpl.colormaps["viridis"]
+    return [cmap(x) for x in np.linspace(0.1, 0.8, max(n, 1))]
+
+
+def _t_quantile(confidence, dof):
+    if not dof or dof <= 0:
+        return float("nan")
+    from scipy import stats
+
+    return float(stats.t.ppf(0.5 + 0.5 * confidence, dof))
+
+
+def _fmt_ci(value, ci):
+    if value is None:
+        return "n/a"
+    if ci is None or any(c is None or not math.isfinite(c) for c in ci):
+        return f"{value:.3f}"
+    return f"{value:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+
+
+def save_figure(fig, out, *, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``out`` atomically (format from the suffix) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    out : path
+        Destination; its directory must exist. The suffix picks the format (``.png``, ``.pdf``, ``.svg``...).
+    dpi : int
+        Resolution of raster formats.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    MinefinderError
+        An output format matplotlib cannot write.
+    OSError
+        The file cannot be written (missing directory, permissions); nothing is left behind.
+    """
+    import matplotlib.pyplot as plt
+
+    from .._atomic import atomic_path
+
+    out = Path(out)
+    fmt = out.suffix.lower().lstrip(".")
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        plt.close(fig)
+        raise MinefinderError(f"cannot write a figure to {str(out)!r}: unknown format {fmt or '(no suffix)'!r} "
+                              f"(use one of {', '.join(sorted(supported))})")
+    try:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+    finally:
+        plt.close(fig)
+    return out

@@ -1,0 +1,325 @@
+"""Pictures of a surface signal and of an estimate made from it: the record, the echo, the depth posterior."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import SignalError
+from ._style import DEPTH_LABEL, TIME_LABEL, VELOCITY_LABEL, _axes
+from .table import as_table
+
+def _echo_scale(signal_max, echo_max):
+    """Power of ten that makes an echo about as tall as a fifth of the signal (1 if it already is)."""
+    if echo_max <= 0 or signal_max <= 0 or echo_max >= 0.05 * signal_max:
+        return 1.0
+    return 10.0 ** math.floor(math.log10(0.2 * signal_max / echo_max))
+
+
+def plot_signal(t, v, pristine=None, echo=None, estimate=None, ax=None, *, echo_scale=None, truth=None,
+                yscale="symlog", title=None):
+    """The surface signal with the pristine response, the echo and the detected arrival.
+
+    Parameters
+    ----------
+    t, v : array_like, shape (M,)
+        Sample times and top-grain velocity (program units, positive upward).
+    pristine : array_like, shape (M,), optional
+        The pristine chain's response (dashed).
+    echo : array_like, shape (M,), optional
+        ``v - pristine`` (or any echo); drawn scaled by ``echo_scale``.
+    estimate : minefinder.inversion.Estimate, optional
+        Marks the fitted leading-peak arrival and the estimate's depth in the legend.
+    echo_scale : float, optional
+        Factor the echo is drawn with; default: a power of ten chosen so it is visible beside the signal
+        (only with ``yscale="linear"``; on the symlog scale it is drawn as is).
+    truth : float, optional
+        True depth, quoted in the legend.
+    yscale : {"symlog", "linear"}
+        The record spans the impulse (``vᵢ``) and echoes 10–1000 times smaller: symlog shows both.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax)
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    ax.plot(t, v, color="k", lw=0.9, label="surface signal")
+    if pristine is not None:
+        ax.plot(t, np.asarray(pristine, dtype=float), color="0.55", lw=1.2, ls="--", label="pristine response")
+    if echo is not None:
+        echo = np.asarray(echo, dtype=float)
+        if echo_scale is None:
+            echo_scale = 1.0 if yscale == "symlog" else _echo_scale(np.max(np.abs(v)), np.max(np.abs(echo)))
+        lab = "echo = signal − pristine" + ("" if echo_scale == 1 else f" (×{echo_scale:g})")
+        ax.plot(t, echo * echo_scale, color="tab:red", lw=1.0, alpha=0.85, label=lab)
+    if yscale == "symlog":
+        floor = _noise_floor(v if echo is None else echo)
+        top = float(np.nanmax(np.abs(v)))
+        # a noisy record leaves less than two decades above its noise: a linear scale then shows more
+        if floor < 0.02 * top:
+            ax.set_yscale("symlog", linthresh=floor, linscale=0.8)
+            _symlog_ticks(ax, floor, top)
+    _mark_arrival(ax, estimate, truth)
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(VELOCITY_LABEL)
+    ax.axhline(0, color="0.8", lw=0.6, zorder=0)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def _noise_floor(y):
+    """A symlog linear threshold: above the record's noise (5 σ, robust), at least 1e-4 of its largest value."""
+    a = np.asarray(y, dtype=float)
+    a = a[np.isfinite(a)]
+    top = float(np.max(np.abs(a))) if a.size else 0.0
+    if top == 0:
+        return 1e-6
+    d = np.diff(a)
+    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0) if d.size > 2 else 0.0
+    return float(max(5.0 * sigma, top * 1e-4))
+
+
+def _symlog_ticks(ax, linthresh, top):
+    """Decade ticks ±10^k above ``linthresh`` and 0 (matplotlib's default crowds the linear band)."""
+    k0 = math.ceil(math.log10(linthresh) + 0.3)
+    k1 = math.ceil(math.log10(top))
+    from matplotlib import ticker
+
+    dec = [10.0**k for k in range(k0, k1 + 1)]
+    ax.set_yticks([-x for x in reversed(dec)] + [0.0] + dec)
+    ax.yaxis.set_major_formatter(ticker.FuncFormatter(
+        lambda y, _: "0" if y == 0 else f"{'−' if y < 0 else ''}$10^{{{round(math.log10(abs(y)))}}}$"))
+    ax.yaxis.set_minor_locator(ticker.NullLocator())
+
+
+def _mark_arrival(ax, estimate, truth=None):
+    if estimate is None:
+        return
+    if estimate.detected and estimate.arrival_time is not None:
+        lab = f"detected arrival t = {estimate.arrival_time:.3f}"
+        if estimate.depth is not None:
+            lo, hi = estimate.depth_interval
+            lab += f"\n→ depth {estimate.depth:.1f} [{lo:.1f}, {hi:.1f}] (90 %)"
+        if truth is not None:
+            lab += f"; true {truth:g}"
+        ax.axvline(estimate.arrival_time, color="tab:blue", lw=1.0, ls=":", label=lab)
+    else:
+        ax.text(0.02, 0.04, f"no echo detected (statistic {estimate.detection_statistic:.2f} < "
+                f"{estimate.detection_threshold:.2f})", transform=ax.transAxes, fontsize=8, color="tab:blue")
+
+
+def plot_echo(t, echo, estimate=None, model=None, ax=None, *, window=None, truth=None, title=None):
+    """The echo around its arrival with the table's model echo, the arrival and its depth interval in time.
+
+    Parameters
+    ----------
+    t, echo : array_like, shape (M,)
+        Sample times and echo (signal minus pristine response).
+    estimate : Estimate, optional
+        The detection to mark. With ``model`` its fitted echo is overlaid and its depth interval is drawn as
+        the band of arrival times it corresponds to.
+    model : minefinder.table_model.TableModel, optional
+        ``table_model(table)`` of the table the estimate used.
+    window : (float, float), optional
+        Time range shown; default: 1.5 time units before to 2.5 after the arrival (the whole record without
+        a detection).
+    truth : float, optional
+        True depth: its model arrival time is marked.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax)
+    t = np.asarray(t, dtype=float)
+    echo = np.asarray(echo, dtype=float)
+    if window is not None and not window[0] < window[1]:
+        raise SignalError(f"echo window {window} is empty")
+    detected = estimate is not None and estimate.detected and estimate.arrival_time is not None
+    if window is None:
+        window = (estimate.arrival_time - 2.0, estimate.arrival_time + 2.5) if detected else (t[0], t[-1])
+    sel = (t >= window[0]) & (t <= window[1])
+    ax.plot(t[sel], echo[sel], color="tab:red", lw=0.9, label="echo = signal − pristine")
+    if detected and model is not None and estimate.depth is not None:
+        vi = estimate.vi
+        fit = model.echo(vi, estimate.depth, estimate.mass_ratio, t[sel])
+        ax.plot(t[sel], fit, color="tab:blue", lw=1.3, alpha=0.8,
+                label=f"table echo, depth {estimate.depth:.1f}, mass ratio {estimate.mass_ratio:.2f}")
+        lo, hi = estimate.depth_interval
+        t_lo, _ = model.features(vi, lo, estimate.mass_ratio)
+        t_hi, _ = model.features(vi, hi, estimate.mass_ratio)
+        ax.axvspan(float(t_lo), float(t_hi), color="tab:blue", alpha=0.18, lw=0,
+                   label=f"90 % depth interval [{lo:.1f}, {hi:.1f}] as arrival time")
+        if truth is not None:
+            t_true, _ = model.features(vi, truth, estimate.mass_ratio)
+            ax.axvline(float(t_true), color="tab:green", lw=1.0, ls="--", label=f"true depth {truth:g}")
+    if detected:
+        ax.plot([estimate.arrival_time], [estimate.peak_velocity], "o", ms=6, mfc="none", mec="tab:blue",
+                label=f"leading peak v_r = {estimate.peak_velocity:+.3e} at t = {estimate.arrival_time:.3f}")
+    if estimate is not None and estimate.noise_sigma > 0:
+        ax.axhspan(-2 * estimate.noise_sigma, 2 * estimate.noise_sigma, color="0.85", lw=0, zorder=0,
+                   label=f"±2σ noise (σ = {estimate.noise_sigma:.2g})")
+    if estimate is not None and not detected:
+        ax.text(0.02, 0.04, f"no echo detected (statistic {estimate.detection_statistic:.2f} < "
+                f"{estimate.detection_threshold:.2f})", transform=ax.transAxes, fontsize=8)
+    ax.axhline(0, color="0.7", lw=0.6, zorder=0)
+    ax.set_xlim(*window)
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel("echo velocity (program units)")
+    # room below the echo for the legend, so it hides neither the leading peak nor the fit
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo - 0.45 * (hi - lo), hi)
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_posterior(estimate, ax=None, *, truth=None, title=None):
+    """Posterior density of the depth with its median, 90 % interval and the power-law depth.
+
+    Parameters
+    ----------
+    estimate : minefinder.inversion.Estimate
+    truth : float, optional
+        True depth (green line).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        With a note instead of a curve when the estimate has no posterior (nothing detected, no fit).
+    """
+    ax = _axes(ax)
+    ax.set_xlabel(DEPTH_LABEL)
+    ax.set_ylabel("posterior density (1/grain)")
+    if title:
+        ax.set_title(title)
+    if estimate is None or estimate.posterior_depth is None or estimate.depth is None:
+        why = "no echo detected" if estimate is None or not estimate.detected else (estimate.message or "no depth")
+        ax.text(0.5, 0.5, f"no posterior: {why}", transform=ax.transAxes, ha="center", va="center")
+        ax.set_yticks([])
+        return ax
+    d = np.asarray(estimate.posterior_depth, dtype=float)
+    p = np.asarray(estimate.posterior_pdf, dtype=float)
+    lo, hi = estimate.depth_interval
+    ax.plot(d, p, color="tab:blue", lw=1.4, label="posterior")
+    inside = (d >= lo) & (d <= hi)
+    ax.fill_between(d[inside], p[inside], color="tab:blue", alpha=0.25, lw=0,
+                    label=f"90 % interval [{lo:.2f}, {hi:.2f}]")
+    ax.axvline(estimate.depth, color="tab:blue", lw=1.0, label=f"median {estimate.depth:.2f}")
+    if truth is not None:
+        ax.axvline(truth, color="tab:green", lw=1.2, ls="--", label=f"true depth {truth:g}")
+    span = max(hi - lo, 1.0)
+    left, right = min(lo, truth if truth is not None else lo) - 2 * span, \
+        max(hi, truth if truth is not None else hi) + 2 * span
+    pl = estimate.depth_powerlaw
+    if pl is not None and math.isfinite(pl):
+        if left - 10 * span < pl < right + 10 * span:
+            left, right = min(left, pl - span), max(right, pl + span)
+            ax.axvline(pl, color="tab:orange", lw=1.0, ls="-.", label=f"paper's power law: {pl:.1f}")
+        else:   # far off: say so in the legend rather than squash the posterior
+            ax.plot([], [], " ", label=f"paper's amplitude-only\npower law: {pl:.1f} (off scale)")
+    ax.set_xlim(max(left, d[0] - span), min(right, d[-1] + span))
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    return ax
+
+
+def signal_report(t, v, vi, *, table=None, exponent=2.5, estimate=None, noise=None, truth=None, title=None,
+                  fig=None):
+    """Three panels: the record with the pristine response, the echo with its fit, the depth posterior.
+
+    Parameters
+    ----------
+    t, v : array_like, shape (M,)
+        The recorded surface signal (program units).
+    vi : float
+        Impulse velocity.
+    table : Table, path or None
+        Calibration table (default: the shipped one for ``exponent``).
+    estimate : Estimate, optional
+        Computed with :func:`minefinder.inversion.estimate` when not given.
+    noise : float, optional
+        Passed to ``estimate`` when it is computed here.
+    truth : float, optional
+        True depth, for synthetic records.
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from ..inversion import estimate as run_estimate
+    from ..table_model import table_model
+
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    tab = as_table(table, exponent)
+    model = table_model(tab)
+    if estimate is None:
+        estimate = run_estimate((t, v), vi, table=tab, noise=noise)
+    return estimate_figure(t, v, model.pristine_curve(vi, t), estimate, model=model, truth=truth, title=title,
+                           fig=fig)
+
+
+def estimate_figure(t, v, pristine, estimate, *, model=None, truth=None, title=None, fig=None):
+    """The three panels of :func:`signal_report` from a record, its pristine response and an estimate.
+
+    Parameters
+    ----------
+    t, v, pristine : array_like, shape (M,)
+        Record and the pristine response subtracted from it (NaN where unknown).
+    estimate : Estimate
+    model : TableModel, optional
+        ``table_model(table)``: adds the fitted table echo, the depth interval as arrival times and the wall
+        echo's time.
+    truth : float, optional
+        True depth.
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    pristine = np.asarray(pristine, dtype=float)
+    if pristine.shape != t.shape or v.shape != t.shape:
+        raise SignalError(f"signal, time and pristine arrays differ in shape: {t.shape}, {v.shape}, "
+                          f"{pristine.shape}")
+    echo = v - pristine
+    vi = estimate.vi
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(11, 7.5), layout="constrained")
+    gs = fig.add_gridspec(2, 2)
+    a = fig.add_subplot(gs[0, :])
+    b = fig.add_subplot(gs[1, 0])
+    c = fig.add_subplot(gs[1, 1])
+    plot_signal(t, v, pristine=pristine, echo=echo, estimate=estimate, truth=truth, ax=a, title="surface signal")
+    if model is not None:
+        wall = float(np.interp(math.log(vi), model.log_vi, model.wall_echo_time))
+        if wall <= t[-1]:
+            a.axvline(wall, color="0.4", lw=0.8, ls="-.", label=f"bottom-wall echo (t = {wall:.2f})")
+            a.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    plot_echo(t, echo, estimate=estimate, model=model, ax=b, truth=truth,
+              title="echo and the table's fit" if model is not None else "echo")
+    plot_posterior(estimate, ax=c, truth=truth, title="depth posterior")
+    head = title or f"vᵢ = {vi:g}, contact exponent n = {estimate.exponent:g}"
+    if estimate.detected and estimate.depth is not None:
+        lo, hi = estimate.depth_interval
+        head += (f" — {estimate.reflector} reflector at depth {estimate.depth:.1f} [{lo:.1f}, {hi:.1f}], "
+                 f"SNR {estimate.snr:.3g}")
+    elif estimate.detected:
+        head += f" — echo detected (SNR {estimate.snr:.3g}), no depth: {estimate.message}"
+    else:
+        head += " — no echo detected"
+    fig.suptitle(head, fontsize=10)
+    return fig

@@ -1,0 +1,90 @@
+"""Pictures of the chain itself: the velocity waveform down the chain at chosen times."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SignalError
+from ._style import _axes, _vi_colors
+
+def snapshot_times(t, times=None, count=6):
+    """Indices of the snapshots nearest to ``times`` (default: ``count`` spread over the record).
+
+    Raises
+    ------
+    SignalError
+        A requested time outside the snapshots' range, or no snapshots.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise SignalError("snapshots: no snapshot times")
+    if times is None:
+        # skip t = 0 (only grain 1 moves) and spread over the rest
+        picks = np.linspace(t[0], t[-1], count + 1)[1:] if t.size > 1 else t
+    else:
+        picks = np.atleast_1d(np.asarray(times, dtype=float))
+        step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        bad = [x for x in picks if not np.isfinite(x) or x < t[0] - step / 2 or x > t[-1] + step / 2]
+        if bad:
+            raise SignalError(f"snapshot time {bad[0]:g} lies outside the snapshots' range "
+                              f"[{t[0]:g}, {t[-1]:g}]")
+    idx = [int(np.argmin(np.abs(t - x))) for x in picks]
+    return list(dict.fromkeys(idx))
+
+
+def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=False, impurities=(),
+                   offset=None, count=6, title=None):
+    """The velocity waveform along the chain at chosen times.
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Snapshot times.
+    v_grains : array_like, shape (K, N)
+        Velocity of every grain (positive upward) at each snapshot.
+    times : sequence of float, optional
+        Times to draw (the nearest snapshot each); default ``count`` spread over the record.
+    grains : (int, int), optional
+        1-based range of grains shown (default all).
+    downward : bool
+        Draw the downward velocity ``-v`` (a down-going pulse then points up, as in the paper's Fig. 1a).
+    impurities : sequence of (first, last)
+        Grain ranges to shade.
+    offset : float, optional
+        Shift successive snapshots vertically by this much (a waterfall); default 0 (overlaid).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+
+    Raises
+    ------
+    SignalError
+        Shapes that do not match, or times outside the record.
+    """
+    ax = _axes(ax, figsize=(8.0, 4.2))
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v_grains, dtype=float)
+    if v.ndim != 2 or v.shape[0] != t.size:
+        raise SignalError(f"snapshots: velocities of shape {v.shape} do not match {t.size} snapshot times")
+    idx = snapshot_times(t, times, count)
+    n = v.shape[1]
+    g = np.arange(1, n + 1)
+    lo, hi = grains if grains else (1, n)
+    sel = (g >= lo) & (g <= hi)
+    sign = -1.0 if downward else 1.0
+    colors = _vi_colors(len(idx))
+    for k, i in enumerate(idx):
+        shift = (offset or 0.0) * k
+        ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0, label=f"t = {t[i]:.2f}")
+    for first, last in impurities:
+        ax.axvspan(first - 0.5, last + 0.5, color="tab:orange", alpha=0.3, lw=0,
+                   label=f"impurity grains {first}–{last}")
+    ax.axhline(0, color="0.8", lw=0.6, zorder=0)
+    ax.set_xlim(lo, hi)
+    ax.set_xlabel("grain index (1 = top)")
+    ax.set_ylabel(("downward velocity −v" if downward else "velocity v, up > 0") + " (program units)")
+    ax.legend(loc="upper right", fontsize=8, ncol=2 if len(idx) > 4 else 1, framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return ax

@@ -1,0 +1,167 @@
+"""The accuracy-cost study's figure, drawn from the study's summary (it measures nothing itself)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, tolerance: float):
+    """The accuracy-cost study's figure: frontier, convergence, scaling, Gear's energy drift and, with a
+    downstream section, the depth error against the table's cost and per case.
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`minefinder.bench.run_accuracy_cost`'s result: ``rows`` (the CSV rows), ``info["orders"]``,
+        ``series`` (energy curves: label → (t, (E - E₀)/E₀)), ``recommendation``, ``downstream``, ``profile``
+        and ``machine["cpu"]``.
+    methods : sequence of str
+        Integrators drawn, in legend order.
+    target_echo_error : float
+        Echo error / vᵢ marked on the frontier panel.
+    tolerance : float
+        The downstream "good" tolerance in grains, marked on panel (e).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two rows of panels, three with downstream rows.
+    """
+    import matplotlib
+
+    # A file-only figure: no display is needed or wanted.
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = summary["rows"]
+    colors = {"verlet": "tab:blue", "gear3": "tab:orange", "srkn4": "tab:green", "auto": "black"}
+    fwd = [r for r in rows if r["section"] == "forward" and r["seconds"] != "" and math.isfinite(r["echo_error"])]
+    v0 = min(r["velocity"] for r in fwd)
+    down = [r for r in rows if r["section"] == "downstream"]
+    fig, axes = plt.subplots(3 if down else 2, 2, figsize=(12, 14.5 if down else 9.5))
+
+    ax = axes[0, 0]
+    this = [r for r in fwd if r["velocity"] == v0]
+    for m in methods:
+        pts = sorted((r["seconds"], r["echo_error"]) for r in this if r["method"] == m)
+        ax.loglog(*zip(*pts), "o-", color=colors[m], label=m, ms=4)
+    front = sorted((r["seconds"], r["echo_error"]) for r in this if r["frontier"] == 1)
+    ax.loglog(*zip(*front), "-", color="grey", lw=7, alpha=0.3, label="frontier", zorder=0)
+    auto = [r for r in this if r["method"] == "auto"]
+    if auto:
+        ax.loglog(auto[0]["seconds"], auto[0]["echo_error"], "*", color="black", ms=14,
+                  label=f"current default ({auto[0]['label'].split('(')[1].rstrip(')')})")
+    rec = summary["recommendation"]
+    ax.axhline(target_echo_error, color="red", ls=":", lw=1, label=f"echo error {target_echo_error:g}")
+    ax.set_xlabel("compute seconds (signal run, best of repeats)")
+    ax.set_ylabel("echo error  max|echo - echo_ref| / v_i")
+    ax.set_title(f"(a) accuracy vs cost: N = {this[0]['grains']}, impurity at {this[0]['depth']}, v_i = {v0:g}",
+                 fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+
+    ax = axes[0, 1]
+    styles = ["-", "--", ":"]
+    vels = sorted({r["velocity"] for r in fwd})
+    for i, vi in enumerate(vels):
+        for m in methods:
+            pts = sorted((r["dt_fraction"], r["echo_error"]) for r in fwd if r["velocity"] == vi and r["method"] == m)
+            order = summary["info"]["orders"][(m, vi)]["order"]
+            ax.loglog(*zip(*pts), styles[i % 3], marker="o", ms=3, color=colors[m],
+                      label=f"{m}, v_i = {vi:g} (order {order:.2f})")
+    ax.axvline(rec["fraction"], color="black", ls="-.", lw=1,
+               label=f"recommended {rec['method']} at {rec['fraction']:g}")
+    ax.set_xlabel("dt / stability limit")
+    ax.set_ylabel("echo error / v_i")
+    ax.set_title("(b) convergence; dashed/dotted: top contacts open", fontsize=10)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+
+    ax = axes[1, 0]
+    scal = [r for r in rows if r["section"] == "scaling"]
+    big = max(r["grains"] for r in scal)
+    for name, mk, what in (("N window+cone", "o-", f"vs N, impurity at {scal[0]['depth']}, shortcuts on"),
+                           ("N none", "s--", f"vs N, impurity at {scal[0]['depth']}, shortcuts off"),
+                           ("depth", "^-", f"vs impurity depth, N = {big}, shortcuts on")):
+        key = "depth" if name == "depth" else "grains"
+        pts = sorted((r[key], r["seconds"]) for r in scal if r["series"] == name)
+        ax.loglog(*zip(*pts), mk, label=what)
+    ax.set_xlabel("N (grains)  or  impurity depth (grains)")
+    ax.set_ylabel("compute seconds (srkn4 default step)")
+    ax.set_title("(c) scaling: with shortcuts cost follows depth, not N", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+
+    ax = axes[1, 1]
+    gear_styles = iter(["--", "-", ":", "-."])
+    for label, (t, rel) in summary["series"].items():
+        m = label.split()[0]
+        ax.plot(t, rel, color=colors.get(m, "grey"), lw=1.2 if m == "gear3" else 0.8,
+                ls=next(gear_styles) if m == "gear3" else "-", label=label)
+    ax.set_xlabel("time")
+    ax.set_ylabel("(E(t) - E(0)) / E(0)")
+    ax.set_yscale("symlog", linthresh=1e-11)
+    ax.set_title("(d) energy over a long run: Gear drifts, Verlet/srkn4 bounded", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+
+    if down:
+        downstream_panels(axes[2, 0], axes[2, 1], down, summary.get("downstream") or {}, tolerance=tolerance)
+
+    fig.suptitle(f"minefinder bench accuracy-cost ({summary['profile']}) on {summary['machine']['cpu']}",
+                 fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def downstream_panels(ax_cost, ax_cases, down: list[dict], ds: dict, *, tolerance: float) -> None:
+    """(e) depth error against calibration seconds per table setting; (f) each case's error against depth."""
+    from matplotlib.ticker import NullFormatter
+
+    floor = 1e-4     # errors are plotted on a log axis: an exact estimate would vanish
+    cheapest = (ds.get("cheapest") or {}).get("table_setting")
+    colors = [f"C{i % 10}" for i in range(len(down))]
+    best = down[0]
+    for r, color in zip(down, colors):
+        sec = r["calibration_seconds"]
+        med, mx = max(r["depth_error_median"], floor), max(r["depth_error_max"], floor)
+        mark = "o" if r["good"] else "X"
+        ax_cost.plot([sec, sec], [med, mx], "-", color=color, lw=1.2, alpha=0.7)
+        ax_cost.plot(sec, med, mark, color=color, ms=7,
+                     label=r["table_setting"] + ("" if r["good"] else " (not good)"))
+        ax_cost.plot(sec, mx, "v", color=color, ms=6, mfc="none")
+        if r["table_setting"] == cheapest:
+            ax_cost.plot(sec, med, "*", color="black", ms=18, mfc="none", zorder=5)
+    ax_cost.plot([], [], "v", color="grey", mfc="none", label="max over cases (filled: median)")
+    ax_cost.plot([], [], "*", color="black", mfc="none", ms=12, label=f"cheapest good: {cheapest}")
+    ax_cost.axhline(best["depth_error_max"] + tolerance, color="grey", ls=":", lw=1,
+                    label=f"reference's max + {tolerance:g} grain")
+    ax_cost.set_xscale("log")
+    ax_cost.set_yscale("log")
+    ax_cost.xaxis.set_minor_formatter(NullFormatter())
+    ax_cost.set_xlabel("calibration CPU seconds (serial, 1 job)")
+    ax_cost.set_ylabel("|estimated depth - truth| (grains)")
+    ax_cost.set_title(f"(e) downstream: depth error of estimate vs table cost ({len(best['case_errors'])} cases;\n"
+                      f"good = every case within {tolerance:g} grain of the reference table's error)",
+                      fontsize=10)
+    ax_cost.legend(fontsize=7, loc="upper right", ncol=2)
+    ax_cost.grid(True, which="both", alpha=0.3)
+
+    for r, color in zip(down, colors):
+        order = np.argsort(r["case_depths"])
+        d = r["case_depths"][order]
+        e = np.maximum(np.abs(r["case_errors"][order]), floor)
+        if r is best:   # a wide halo underneath: cheaper tables that agree with it draw on top
+            ax_cases.plot(d, e, "-", color=color, lw=5, alpha=0.35, label=r["table_setting"], zorder=1)
+        else:
+            ax_cases.plot(d, e, "-" if r["good"] else "--", marker=".", color=color, lw=0.9, ms=4,
+                          label=r["table_setting"], zorder=2)
+    ax_cases.set_xscale("log")
+    ax_cases.set_yscale("log")
+    ax_cases.xaxis.set_minor_formatter(NullFormatter())
+    ax_cases.set_xlabel("true impurity depth (grains)")
+    ax_cases.set_ylabel("|estimated depth - truth| (grains)")
+    ax_cases.set_title("(f) each case (wide: the reference table; dashed: not good)", fontsize=10)
+    ax_cases.legend(fontsize=7, ncol=2)
+    ax_cases.grid(True, which="both", alpha=0.3)
