@@ -12,21 +12,30 @@ Notes
   pick a format from the file name (``matplotlib.savefig``, ``numpy.savez``) behave as for the target.
 * The new file gets the permission bits of the file it replaces, or ``0o666 & ~umask`` for a new file
   (not the ``0o600`` of :func:`tempfile.mkstemp`).
-* If the target is a symbolic link, the link itself is replaced by a regular file.
-* These helpers raise plain :class:`OSError` (and re-raise whatever the caller's code raised); turning
-  that into a typed :mod:`minefinder.errors` exception is the caller's job.
+* A target that is a symbolic link or a directory is refused (:class:`~minefinder.errors.OutputError`):
+  renaming over a link would silently replace the user's link, following it would bypass it. A target that
+  is an existing device or FIFO (``/dev/null``, a pipe) is written *through*: opened and written in place,
+  never renamed over (that would delete the device node); a FIFO without a reader is refused, not waited on.
+* Failures raise :class:`OSError` naming the *target* (never the temporary file) and re-raise whatever the
+  caller's code raised; turning an ``OSError`` into a typed error is the caller's job.
+* :func:`check_outputs` checks every output of a command before any work: its directory exists, it is not a
+  link or a directory, and it is neither an input nor another output (same resolved path or same inode).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]
+from ._validate import shown
+from .errors import OutputError
+
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_outputs"]
 
 # The process umask can only be read by setting it; do it once, at import time (single-threaded).
 _UMASK = os.umask(0o022)
@@ -68,6 +77,48 @@ def _target_mode(target: Path) -> int:
         return 0o666 & ~_UMASK
 
 
+def _renamed(exc: OSError, target: Path) -> OSError:
+    """``exc`` naming the user's ``target`` instead of whatever file the failing call was given."""
+    return OSError(exc.errno, exc.strerror or str(exc), str(target))
+
+
+def _through_kind(target: Path) -> str | None:
+    """``None`` for an absent or regular target; ``"device"`` or ``"fifo"`` to write through; else refuse."""
+    try:
+        st = os.lstat(target)
+    except (FileNotFoundError, NotADirectoryError):
+        return None     # creating the temporary file will say what is missing
+    except OSError as exc:
+        raise _renamed(exc, target) from None
+    if stat.S_ISLNK(st.st_mode):
+        raise OSError(errno.ELOOP, "is a symbolic link; refusing to replace it (give the file it points to, or "
+                      "another name)", str(target))
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "is a directory; give a file name", str(target))
+    if stat.S_ISREG(st.st_mode):
+        return None
+    if stat.S_ISCHR(st.st_mode):
+        return "device"
+    if stat.S_ISFIFO(st.st_mode):
+        return "fifo"
+    raise OutputError(f"{shown(str(target), 200)} is a block device or socket; refusing to write to it")
+
+
+@contextlib.contextmanager
+def _write_through(target: Path, kind: str) -> Iterator[Path]:
+    if kind == "fifo":   # a pipe without a reader would block forever: refuse instead
+        try:
+            fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError:
+            raise OutputError(f"{shown(str(target), 200)} is a FIFO with no reader; refusing to wait for one"
+                              ) from None
+        os.close(fd)   # the reader stays; the caller reopens it blocking
+    try:
+        yield target
+    except OSError as exc:
+        raise _renamed(exc, target) from None
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path that is renamed onto `path` when the ``with`` block succeeds.
@@ -76,7 +127,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     its name to a library (``np.savez``, ``fig.savefig``, ...), and may overwrite it freely.  On normal
     exit the file is ``fsync``-ed and atomically renamed onto `path`; if the block raises (any
     exception, including ``KeyboardInterrupt``) or the rename fails, the temporary file is removed,
-    `path` is left as it was, and the exception propagates.
+    `path` is left as it was, and the exception propagates.  An existing device or FIFO at `path` is
+    yielded itself (written through, nothing renamed).
 
     Parameters
     ----------
@@ -86,13 +138,18 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     Yields
     ------
     pathlib.Path
-        Temporary file in the same directory as `path`, with the same suffix.
+        Temporary file in the same directory as `path`, with the same suffix (or `path` itself for a
+        device or FIFO).
 
     Raises
     ------
+    OutputError
+        `path` is a block device or socket, or a FIFO without a reader.
     OSError
-        If the temporary file cannot be created (missing or read-only directory, ...) or the rename
-        fails (for example `path` is an existing directory).
+        `path` is a symbolic link (``ELOOP``) or a directory (``EISDIR``): callers turn it into their typed
+        error naming the path.
+        If the temporary file cannot be created (missing or read-only directory, ...), written, or the
+        rename fails; the error names `path`.
 
     Examples
     --------
@@ -100,24 +157,94 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     ...     fig.savefig(tmp)
     """
     target = Path(os.fspath(path))
+    kind = _through_kind(target)
+    if kind is not None:
+        with _write_through(target, kind) as through:
+            yield through
+        return
     directory = target.parent
     stem = target.stem[:_MAX_PREFIX_STEM]
     mode = _target_mode(target)
-    with tempfile.NamedTemporaryFile(
-        mode="wb", dir=directory, prefix=f".{stem}.", suffix=f".tmp{target.suffix}", delete=False
-    ) as handle:
-        tmp = Path(handle.name)
     try:
-        yield tmp
-        _fsync_file(tmp)  # before chmod: the final mode may be read-only
-        with contextlib.suppress(OSError):  # chmod may be unsupported (some network file systems)
-            os.chmod(tmp, mode)
-        os.replace(tmp, target)
+        with tempfile.NamedTemporaryFile(
+            mode="wb", dir=directory, prefix=f".{stem}.", suffix=f".tmp{target.suffix}", delete=False
+        ) as handle:
+            tmp = Path(handle.name)
+    except OSError as exc:
+        raise _renamed(exc, target) from None
+    try:
+        try:
+            yield tmp
+            _fsync_file(tmp)  # before chmod: the final mode may be read-only
+            with contextlib.suppress(OSError):  # chmod may be unsupported (some network file systems)
+                os.chmod(tmp, mode)
+            if _through_kind(target) is not None:   # became a device or FIFO meanwhile: never rename over it
+                raise OutputError(f"{shown(str(target), 200)} changed into a device or FIFO while writing")
+            os.replace(tmp, target)
+        except OSError as exc:
+            raise _renamed(exc, target) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
     _fsync_dir(directory)
+
+
+def _identity(path: Path):
+    """What a path names, for "same file" checks: (device, inode) if it exists, else its resolved path."""
+    try:
+        st = os.stat(path)
+        return ("inode", st.st_dev, st.st_ino), stat.S_ISCHR(st.st_mode)
+    except OSError:
+        return ("path", os.path.realpath(path)), False
+
+
+def check_outputs(outputs: Mapping[str, object], inputs: Mapping[str, object] | None = None) -> None:
+    """Refuse, before any work, outputs that cannot be written safely.
+
+    Parameters
+    ----------
+    outputs : mapping
+        Parameter name (the Python argument, e.g. ``"out"``) → output path (``str`` keeps a trailing
+        separator visible) or None (not given).
+    inputs : mapping, optional
+        Parameter name → input path or None.
+
+    Raises
+    ------
+    OutputError
+        With ``parameter`` naming the output at fault: a path ending in a separator or naming a directory, a
+        symbolic link, a missing directory or one that is not a directory, or the same file (resolved path or
+        inode; character devices excepted) as an input or as another output.
+    """
+    seen: dict = {}
+    for role, p in (inputs or {}).items():
+        if p is not None:
+            seen.setdefault(_identity(Path(os.fspath(p)))[0], ("input", role, p))
+    for role, p in outputs.items():
+        if p is None:
+            continue
+        raw = os.fspath(p)
+        q = shown(raw, 200)
+        if raw.endswith(("/", os.sep)) or (os.altsep and raw.endswith(os.altsep)):
+            raise OutputError(f"{q} names a directory; give a file name", parameter=role)
+        target = Path(raw)
+        parent = target.parent
+        if not parent.is_dir():
+            why = "does not exist" if not os.path.lexists(parent) else "is not a directory"
+            raise OutputError(f"cannot write {q}: directory {shown(str(parent), 200)} {why}", parameter=role)
+        try:
+            _through_kind(target)
+        except OutputError as exc:
+            raise OutputError(str(exc), parameter=role) from None
+        except OSError as exc:
+            raise OutputError(f"{q} {exc.strerror}", parameter=role) from None
+        key, is_device = _identity(target)
+        if key in seen and not is_device:
+            kind, other, other_path = seen[key]
+            raise OutputError(f"{q} is the same file as the {kind} {shown(os.fspath(other_path), 200)} "
+                              f"({other.replace('_', ' ')}); refusing to overwrite it", parameter=role)
+        seen[key] = ("output", role, p)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:

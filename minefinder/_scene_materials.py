@@ -1,6 +1,9 @@
-"""Grain masses and Hertz coefficients of a scene from its ``material`` entries (before validation)."""
+"""Grain masses and Hertz coefficients of a scene from its ``material`` entries (before validation), and the
+supported ranges of a scene's dimensionless numbers (checked after validation)."""
 
 from __future__ import annotations
+
+import math
 
 from . import materials as mat
 from ._validate import positive
@@ -62,5 +65,89 @@ def apply_materials(chain: dict, impurities: list, units: str, default_diameter:
             raw["mass"] = float(system.from_si(mat.sphere_mass(kind, imp_m), "mass"))
             raw.setdefault("contact_coefficient", a_units(mat.hertz_coefficient(kind, imp_m, kind, imp_m)))
             raw.setdefault("host_contact_coefficient", a_units(mat.hertz_coefficient(kind, imp_m, host, d_m)))
+        elif isinstance(raw, dict) and raw.get("diameter") is not None:
+            raise SceneError(f"impurity[{i}].diameter needs impurity[{i}].material (it sets the mass through "
+                             "the material's density)")
         out.append(raw)
     return chain, out
+
+
+def refuse_orphan_materials(chain, impurities) -> None:
+    """Refuse material entries that only take effect with a chain material (they would be silently ignored)."""
+    if isinstance(chain, dict) and chain.get("wall_material") is not None:
+        raise SceneError("chain.wall_material needs chain.material (the wall's law is derived from the grains' "
+                         "material); give chain.wall_contact_coefficient instead")
+    for i, raw in enumerate(impurities if isinstance(impurities, list) else []):
+        if isinstance(raw, dict):
+            for key in ("material", "diameter"):
+                if raw.get(key) is not None:
+                    raise SceneError(f"impurity[{i}].{key} needs chain.material (the host's), or give "
+                                     f"impurity[{i}].mass and contact coefficients")
+
+
+#: Supported ranges of a scene's dimensionless numbers. Outside them the automatic step, the duration or the
+#: force arithmetic degenerate (overflow, underflow, all digits lost) long before any physics does.
+WINDOWS = {
+    "exponent": (2.0, 10.0),        # n
+    "velocity": (1e-10, 1e4),       # vᵢ / (L/τ)
+    "ratio": (1e-6, 1e6),           # impurity masses and contact coefficients over the chain's
+    "magnitude": (1e-100, 1e100),   # any dimensional input or scale (m, a, g, F, L, τ, D) in its own units
+    "sample": (1e-7, 1e6),          # sample interval / τ
+    "dt": (1e-9, 1e3),              # solver.dt / τ
+    "damping": (0.0, 1e4),          # γ·τ / m
+    "duration": (0.0, 1e12),        # duration / τ
+}
+
+
+def _window(kind: str, value: float, what: str) -> None:
+    lo, hi = WINDOWS[kind]
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise SceneError(f"{what} = {value:.3g}, outside the supported range [{lo:g}, {hi:g}]")
+
+
+def _safe(f):
+    try:
+        return float(f())
+    except (OverflowError, ZeroDivisionError, ValueError):
+        return math.inf
+
+
+def check_physics(scene) -> None:
+    """Refuse a scene whose dimensionless numbers leave :data:`WINDOWS`, naming the fields involved.
+
+    Dimensional inputs and scales must lie within ``WINDOWS["magnitude"]`` in their own units; the rest are
+    ratios, so program and SI scenes get the same limits. The scales: force F = m·g + top_load, static
+    overlap L = (F/(n·a))^(1/(n-1)), time τ = √(m·L/F); unloaded, L = (m·vᵢ²/a)^(1/(n+1)) and τ = L/vᵢ.
+    """
+    ch, vi = scene.chain, scene.impulse.velocity
+    n, m, a = ch.exponent, ch.mass, ch.contact_coefficient
+    _window("exponent", n, "chain.exponent")
+    force = _safe(lambda: m * ch.gravity + ch.top_load)
+    if force > 0:
+        L = _safe(lambda: (force / (n * a)) ** (1.0 / (n - 1.0)))
+        tau = _safe(lambda: math.sqrt(m * L / force))
+    else:
+        L = _safe(lambda: (m * vi * vi / a) ** (1.0 / (n + 1.0)))
+        tau = _safe(lambda: L / vi)
+    for key in ("mass", "contact_coefficient", "diameter", "gravity", "top_load"):
+        if getattr(ch, key) > 0:
+            _window("magnitude", getattr(ch, key), f"chain.{key}")
+    fields = "chain.mass, chain.gravity, chain.top_load and chain.contact_coefficient"
+    if force > 0:
+        _window("magnitude", force, "the static force per grain, chain.mass·chain.gravity + chain.top_load,")
+    _window("magnitude", L, f"the static overlap scale L (from {fields})")
+    _window("magnitude", tau, f"the time scale τ (from {fields})")
+    _window("velocity", _safe(lambda: vi * tau / L), "impulse.velocity over the chain's sound velocity scale L/τ")
+    _window("damping", _safe(lambda: ch.damping * tau / m), "chain.damping·τ/chain.mass")
+    if ch.wall_contact_coefficient is not None:
+        _window("ratio", ch.wall_contact_coefficient / a, "chain.wall_contact_coefficient / chain.contact_coefficient")
+    for i, imp in enumerate(scene.impurities):
+        _window("ratio", imp.mass / m, f"impurity[{i}].mass / chain.mass")
+        for key in ("contact_coefficient", "host_contact_coefficient"):
+            if getattr(imp, key) is not None:
+                _window("ratio", getattr(imp, key) / a, f"impurity[{i}].{key} / chain.contact_coefficient")
+    _window("sample", _safe(lambda: scene.sensor.sample_interval / tau), "sensor.sample_interval / τ")
+    if scene.sensor.duration != "auto":
+        _window("duration", _safe(lambda: scene.sensor.duration / tau), "sensor.duration / τ")
+    if scene.solver.dt != "auto":
+        _window("dt", _safe(lambda: scene.solver.dt / tau), "solver.dt / τ")

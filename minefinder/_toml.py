@@ -5,30 +5,21 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from pathlib import Path
 
-#: Largest TOML file read (bytes): scenes and specs are a few kB; anything far larger is not one.
-MAX_TOML_BYTES = 1_000_000
+from ._limits import MAX_TOML_BYTES, read_regular
+from ._validate import shown
 
 
 def read_toml_file(path, what: str, error: type[Exception]) -> dict:
-    """Parse the TOML file ``path``; a missing, non-regular, oversized, non-UTF-8 or malformed file raises
-    ``error`` naming ``what``."""
-    path = Path(path)
-    if not path.is_file():
-        raise error(f"{what} file {str(path)!r} does not exist or is not a file")
-    size = path.stat().st_size
-    if size > MAX_TOML_BYTES:
-        raise error(f"{what} file {str(path)!r} is {size} bytes; the limit is {MAX_TOML_BYTES} bytes")
+    """Parse the TOML file ``path``; a missing, non-regular (device, FIFO), oversized (above
+    :data:`~minefinder._limits.MAX_TOML_BYTES`), unreadable, non-UTF-8 or malformed file raises ``error``
+    naming ``what`` and the file."""
+    raw = read_regular(path, MAX_TOML_BYTES, f"{what} file", error)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_TOML_BYTES + 1)
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise error(f"{what} file {str(path)!r} is not UTF-8 text") from None
-    except OSError as exc:
-        raise error(f"cannot read {what} file {str(path)!r}: {exc.strerror or exc}") from None
-    return read_toml_text(text, f"{what} file {str(path)!r}", error)
+        raise error(f"{what} file {shown(str(path), 200)} is not UTF-8 text") from None
+    return read_toml_text(text, f"{what} file {shown(str(path), 200)}", error)
 
 
 def read_toml_text(text: str, what: str, error: type[Exception]) -> dict:
@@ -38,7 +29,7 @@ def read_toml_text(text: str, what: str, error: type[Exception]) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{what} is not valid TOML: {exc}") from None
+        raise error(f"{what} is not valid TOML: {shown(str(exc), 200)[1:-1]}") from None
     except RecursionError:
         raise error(f"{what} is not valid TOML: nested too deeply") from None
 

@@ -44,3 +44,8 @@ class EstimateError(MinefinderError):
 
 class LimitError(MinefinderError):
     """A run or an input would exceed a size limit (memory, work, file size); the message gives the numbers."""
+
+
+class OutputError(MinefinderError):
+    """An output path cannot be written safely (a symbolic link, a directory, an input, another output, a
+    missing directory); the message names the path."""

@@ -6,11 +6,12 @@ An archive is an ``.npz`` with ``t`` (K,), ``u`` (K, N), ``v`` (K, N) and ``scen
 from __future__ import annotations
 
 import zipfile
-from pathlib import Path
 
 import numpy as np
 
 from ._atomic import atomic_path
+from ._limits import (MAX_SNAPSHOT_ARRAY_BYTES, MAX_SNAPSHOT_FILE_BYTES, members_bytes, npz_members, open_regular,
+                      size_text)
 from .errors import MinefinderError, SignalError
 
 
@@ -48,21 +49,33 @@ def read_snapshots(path) -> dict:
         A missing, unreadable or malformed file (the message names it and the problem).
     """
     name = str(path)
-    if not Path(path).is_file():
-        raise SignalError(f"snapshots file {name!r} does not exist or is not a file")
+    fh = open_regular(path, MAX_SNAPSHOT_FILE_BYTES, "snapshots file", SignalError)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if not hasattr(z, "files"):
-                raise SignalError(f"{name!r} is not a snapshots archive (a single .npy array, not an .npz)")
-            missing = [k for k in ("t", "v") if k not in z.files]
-            if missing:
-                raise SignalError(f"{name!r} is not a snapshots archive (no array {missing[0]!r})")
-            data = {k: z[k] for k in z.files}
+        with fh:
+            members = npz_members(fh, f"snapshots file {name!r}", SignalError)
+            if members_bytes(members) > MAX_SNAPSHOT_ARRAY_BYTES:
+                raise SignalError(f"snapshots file {name!r} holds {size_text(members_bytes(members))} of arrays; "
+                                  f"the limit is {size_text(MAX_SNAPSHOT_ARRAY_BYTES)}")
+            data = _load(fh, name)
     except SignalError:
         raise
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise SignalError(f"{name!r} is not a readable snapshots archive ({msg})") from None
+    return _checked(data, name)
+
+
+def _load(fh, name):
+    with np.load(fh, allow_pickle=False) as z:
+        if not hasattr(z, "files"):
+            raise SignalError(f"{name!r} is not a snapshots archive (a single .npy array, not an .npz)")
+        missing = [k for k in ("t", "v") if k not in z.files]
+        if missing:
+            raise SignalError(f"{name!r} is not a snapshots archive (no array {missing[0]!r})")
+        return {k: z[k] for k in z.files}
+
+
+def _checked(data, name):
     t, v = np.asarray(data["t"]), np.asarray(data["v"])
     if t.ndim != 1 or v.ndim != 2 or v.shape[0] != t.size or t.size == 0:
         raise SignalError(f"{name!r}: snapshots need t of shape (K,) and v of shape (K, N), got {t.shape} and "

@@ -43,14 +43,15 @@ from pathlib import Path
 import numpy as np
 
 from ._atomic import atomic_path
+from ._limits import MAX_TABLE_ARRAY_BYTES, MAX_TABLE_FILE_BYTES, members_bytes, npz_members, open_regular, size_text
+from ._table_checks import FEATURES, MAX_JSON_CHARS, check_contents, check_headers, check_meta
+from ._validate import shown
 from .errors import SceneError, TableError
 from .scene import Scene
 from .table_laws import TableLaws
 
 SCHEMA_VERSION = 1
 FORMAT = "minefinder-table"
-FEATURES = ("onset_time", "peak_time", "peak_velocity", "max_abs", "backscatter_ratio", "backscatter_velocity",
-            "backscatter_time")
 #: Arrays of the archive and their dtypes on disk.
 _ARRAYS = {
     "vi": np.float64, "depth": np.int64, "mass_ratio": np.float64, "pristine_v": np.float32,
@@ -229,26 +230,37 @@ def _jsonable(obj):
     return obj
 
 
-def make_table(meta: dict, fits: dict, arrays: dict) -> Table:
+def make_table(meta: dict, fits: dict, arrays: dict, *, name: str = "") -> Table:
     """Build a :class:`Table` from metadata (must hold ``base_scene`` TOML text), fits and arrays.
 
     Arrays are converted to the on-disk dtypes (float32 for ``pristine_v`` and ``template``) so a table in
-    memory equals the same table after a save/load round trip.
+    memory equals the same table after a save/load round trip. The metadata schema, the shapes and the
+    contents are validated (``name`` is the file, for messages).
     """
+    name = shown(name, 200) if name else "(in memory)"
+    if not isinstance(meta, dict):
+        raise TableError(f"table {name} metadata must be an object")
+    if not isinstance(fits, dict):
+        raise TableError(f"table {name} fits must be an object, got {shown(fits)}")
+    sizes = check_meta(meta, name)
     missing = [k for k in _ARRAYS if k not in arrays]
     if missing:
-        raise TableError(f"table is missing array {missing[0]!r}")
+        raise TableError(f"table {name} is missing array {missing[0]!r}")
     try:
         scene = Scene.from_toml_string(meta["base_scene"])
     except (KeyError, TypeError, SceneError) as exc:
-        raise TableError(f"table metadata has no valid base scene: {exc}") from None
+        raise TableError(f"table {name} metadata has no valid base scene: {exc}") from None
+    check_headers({k: (np.shape(a), np.asarray(a).dtype) for k, a in arrays.items()}, sizes, scene.chain.grains,
+                  _ARRAYS, name)
     conv = {}
-    for name, dtype in _ARRAYS.items():
-        a = np.array(arrays[name], dtype=dtype, copy=True)
-        if name == "pristine_v":     # float32 on disk, float64 for arithmetic
+    for key, dtype in _ARRAYS.items():
+        a = np.array(arrays[key], dtype=dtype, copy=True)
+        if key == "pristine_v":     # float32 on disk, float64 for arithmetic
             a = a.astype(np.float64)
-        conv[name] = a
-    return Table(meta=_jsonable(meta), fits=_jsonable(fits), base_scene=scene, **conv)
+        conv[key] = a
+    table = Table(meta=_jsonable(meta), fits=_jsonable(fits), base_scene=scene, **conv)
+    check_contents(table, name)
+    return table
 
 
 def save_table(table: Table, path) -> Path:
@@ -275,49 +287,66 @@ def save_table(table: Table, path) -> Path:
 def load_table(path) -> Table:
     """Read a table written by :func:`save_table`.
 
+    The file must be a regular file of at most :data:`~minefinder._limits.MAX_TABLE_FILE_BYTES`; its array
+    headers are checked against the metadata, and their total size against
+    :data:`~minefinder._limits.MAX_TABLE_ARRAY_BYTES`, before any array is read.
+
     Raises
     ------
     TableError
-        Missing file, a file that is not a minefinder table, a corrupt archive or an unknown schema version.
+        Missing or non-regular file, a file that is not a minefinder table, a corrupt archive, an unknown
+        schema version, metadata or arrays that break the schema (the message names the field).
     """
-    path = Path(path)
-    name = str(path)
-    if not path.is_file():
-        raise TableError(f"table file {name!r} does not exist or is not a file")
+    name = shown(str(path), 200)
+    fh = open_regular(path, MAX_TABLE_FILE_BYTES, "table file", TableError)
     try:
-        z = np.load(path, allow_pickle=False)
-        if not isinstance(z, np.lib.npyio.NpzFile):
-            raise TableError(f"{name!r} is not a calibration table (a single .npy array, not an .npz)")
-        with z:
-            if "meta" not in z.files:
-                raise TableError(f"{name!r} is not a minefinder calibration table (no 'meta' entry)")
-            meta = _parse_json(z["meta"], name, "meta")
-            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-                raise TableError(f"{name!r} is not a minefinder calibration table (unknown format)")
-            version = meta.get("schema_version")
-            if version != SCHEMA_VERSION:
-                raise TableError(f"table {name!r} has schema version {version!r}; this minefinder reads "
-                                 f"version {SCHEMA_VERSION} (rebuild it with `minefinder calibrate`)")
-            fits = _parse_json(z["fits"], name, "fits") if "fits" in z.files else {}
-            missing = [k for k in _ARRAYS if k not in z.files]
-            if missing:
-                raise TableError(f"table {name!r} is incomplete: no array {missing[0]!r}")
-            arrays = {k: z[k] for k in _ARRAYS}
+        with fh:
+            members = npz_members(fh, f"table {name}", TableError)
+            total = members_bytes(members)
+            if total > MAX_TABLE_ARRAY_BYTES:
+                raise TableError(f"table {name} holds {size_text(total)} of arrays once decompressed; the limit "
+                                 f"is {size_text(MAX_TABLE_ARRAY_BYTES)}")
+            for key in ("meta", "fits"):
+                if key in members and members[key][1].itemsize > 4 * MAX_JSON_CHARS:
+                    raise TableError(f"table {name} has a {key} entry of {size_text(members[key][1].itemsize)}")
+            z = np.load(fh, allow_pickle=False)
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise TableError(f"{name} is not a calibration table (a single .npy array, not an .npz)")
+            with z:
+                if "meta" not in z.files:
+                    raise TableError(f"{name} is not a minefinder calibration table (no 'meta' entry)")
+                meta = _parse_json(z["meta"], name, "meta")
+                if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                    raise TableError(f"{name} is not a minefinder calibration table (unknown format)")
+                version = meta.get("schema_version")
+                if version != SCHEMA_VERSION:
+                    raise TableError(f"table {name} has schema version {shown(version)}; this minefinder reads "
+                                     f"version {SCHEMA_VERSION} (rebuild it with `minefinder calibrate`)")
+                fits = _parse_json(z["fits"], name, "fits") if "fits" in z.files else {}
+                sizes = check_meta(meta, name)
+                try:
+                    grains = Scene.from_toml_string(meta["base_scene"]).chain.grains
+                except SceneError as exc:
+                    raise TableError(f"table {name} metadata has no valid base scene: {exc}") from None
+                check_headers(members, sizes, grains, _ARRAYS, name)
+                arrays = {k: z[k] for k in _ARRAYS}
     except TableError:
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise TableError(f"{name!r} is not a readable calibration table ({msg})") from None
-    return make_table(meta, fits, arrays)
+        if "pickle" in msg.lower():   # numpy's guess for a file that is neither an .npz nor an .npy
+            raise TableError(f"{name} is not a minefinder table (not an .npz archive of arrays)") from None
+        raise TableError(f"{name} is not a readable calibration table ({shown(msg, 120)[1:-1]})") from None
+    return make_table(meta, fits, arrays, name=str(path))
 
 
 def _parse_json(entry, name, what):
     if entry.dtype.kind != "U" or entry.ndim != 0:
-        raise TableError(f"{name!r} is not a minefinder calibration table ({what!r} is not a string)")
+        raise TableError(f"{name} is not a minefinder calibration table ({what!r} is not a string)")
     try:
         return json.loads(str(entry[()]))
     except ValueError:
-        raise TableError(f"table {name!r} has corrupt {what} (not JSON)") from None
+        raise TableError(f"table {name} has corrupt {what} (not JSON)") from None
 
 
 # -- shipped defaults ---------------------------------------------------------------------------------------

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from minefinder import _atomic
-from minefinder._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+from minefinder._atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
+from minefinder.errors import OutputError
 
 
 def listing(directory: Path) -> list[str]:
@@ -76,3 +77,84 @@ def test_atomic_permissions(tmp_path: Path) -> None:
     atomic_write_bytes(readonly, b"new")  # replacing a read-only file works (directory is writable)
     assert readonly.read_bytes() == b"new"
     assert stat.S_IMODE(readonly.stat().st_mode) == 0o444
+
+
+# -- outputs that are not plain files ------------------------------------------------------------------------
+def test_symlink_target_is_refused_and_kept(tmp_path: Path) -> None:
+    (tmp_path / "precious").write_bytes(b"keep")
+    os.symlink("precious", tmp_path / "link")
+    with pytest.raises(OSError, match="symbolic link"):
+        atomic_write_bytes(tmp_path / "link", b"new")
+    assert os.readlink(tmp_path / "link") == "precious" and (tmp_path / "precious").read_bytes() == b"keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "precious"]
+
+
+def test_directory_target_is_refused(tmp_path: Path) -> None:
+    (tmp_path / "d").mkdir()
+    with pytest.raises(IsADirectoryError, match="directory"):
+        atomic_write_bytes(tmp_path / "d", b"x")
+
+
+def test_fifo_with_reader_is_written_through(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    fd = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)     # a reader exists: the writer streams into the pipe
+    try:
+        atomic_write_bytes(fifo, b"through the pipe")
+        got.append(os.read(fd, 100))
+    finally:
+        os.close(fd)
+    assert got == [b"through the pipe"] and stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]
+
+
+def test_fifo_without_reader_is_refused_not_waited_on(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(OutputError, match="no reader"):
+        atomic_write_bytes(fifo, b"x")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def test_errors_name_the_target_not_the_temporary_file(tmp_path: Path) -> None:
+    with pytest.raises(OSError) as exc:
+        atomic_write_bytes(tmp_path / "missing" / "out.csv", b"x")
+    assert exc.value.filename == str(tmp_path / "missing" / "out.csv") and ".tmp" not in str(exc.value)
+
+
+def test_char_device_is_written_through_and_enospc_names_it(tmp_path: Path) -> None:
+    dev = tmp_path / "full"
+    try:
+        os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 7))      # a clone of /dev/full, in tmp_path
+    except OSError as exc:
+        pytest.skip(f"cannot create a device node here ({exc})")
+    with pytest.raises(OSError) as exc:
+        atomic_write_bytes(dev, b"x" * 100_000)
+    assert exc.value.filename == str(dev) and "space" in exc.value.strerror.lower()
+    assert stat.S_ISCHR(os.lstat(dev).st_mode) and os.lstat(dev).st_rdev == os.makedev(1, 7)
+
+
+@pytest.mark.parametrize("outputs,inputs,match", [
+    ({"out": "s.toml"}, {"scene": "s.toml"}, "same file as the input"),
+    ({"out": "sub/../s.toml"}, {"scene": "s.toml"}, "same file as the input"),
+    ({"out": "hard.toml"}, {"scene": "s.toml"}, "same file as the input"),
+    ({"out": "x.npz", "snapshots": "x.npz"}, {}, "same file as the output"),
+    ({"out": "new/"}, {}, "names a directory"),
+    ({"out": "missing/x.csv"}, {}, "does not exist"),
+    ({"out": "s.toml/x.csv"}, {}, "not a directory"),
+])
+def test_check_outputs_refuses(tmp_path: Path, monkeypatch, outputs, inputs, match) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.toml").write_text("x")
+    (tmp_path / "sub").mkdir()
+    os.link(tmp_path / "s.toml", tmp_path / "hard.toml")
+    with pytest.raises(OutputError, match=match) as exc:
+        check_outputs(outputs, inputs)
+    assert exc.value.parameter in outputs
+
+
+def test_check_outputs_accepts_fresh_names_and_shared_devices(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    check_outputs({"out": "a.csv", "snapshots": "b.npz"}, {"scene": "s.toml", "table": None})
+    check_outputs({"out": os.devnull, "snapshots": os.devnull})      # only looked at, never written

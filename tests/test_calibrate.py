@@ -64,7 +64,7 @@ def test_parse_grid_errors(text):
     (dict(depths=(0, 50)), ">= 1"),
     (dict(mass_ratios=(1.0,)), "no impurity"),
     (dict(mass_ratios=(0.0,)), "> 0"),
-    (dict(count=0), "impurity count must be >= 1"),
+    (dict(count=0), r"calibration.count \(impurity grains\) must be >= 1"),
     (dict(template_dt=0.003), "multiple of the sample"),
     (dict(method="rk4"), "method"),
     (dict(fit_depth_min=900, fit_depth_max=40), "depth range"),
@@ -96,7 +96,7 @@ def test_spec_toml_round_trip_and_digest(tmp_path):
     ("[other]\n", "unknown spec section"),
     ("[calibration]\ntemplate = { width = 1 }\n", "unknown key calibration.template.width"),
     ("[calibration\n", "not valid TOML"),
-    ("[calibration]\nvi = [0.1, 'x']\n", "not a number"),
+    ("[calibration]\nvi = [0.1, 'x']\n", "vi value must be a number"),
     ("[scene.chain]\ngrains = -5\n", "base scene"),
 ])
 def test_spec_file_errors(text, match):
@@ -301,7 +301,7 @@ def test_cli_text_summary(tmp_path, capsys):
     (["--vi", "-0.1"], "vi must be > 0"),
     (["--depths", "50:100:-5"], "step"),
     (["--depths", "50:300:50"], "beyond the chain"),
-    (["--backend", "mpi"], "unknown backend"),
+    (["--backend", "mpi"], "'mpi' is not one of 'serial', 'loky', 'threads', 'dask'"),
     (["--n-jobs", "0"], "n_jobs"),
     (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler: a scheduler address needs backend='dask'"),
     (["--spec", "missing.toml"], "does not exist"),
@@ -339,3 +339,98 @@ def test_cli_out_directory_missing(tmp_path, capsys):
     rc = run(["calibrate", "--out", str(tmp_path), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith("error: --out: ") and "is a directory" in err and "\n" not in err
+
+
+# -- the checkpoint directory: locked by its run, every result stamped with its spec -----------------------------
+def test_checkpoint_lock_refuses_a_second_sweep_naming_the_first(tmp_path):
+    parts = tmp_path / "t.npz.parts"
+    first = sweep.Checkpoint(parts, "a" * 64)
+    try:
+        for resume in (False, True):      # neither a fresh start nor a resume may join a live sweep
+            with pytest.raises(CalibrationError) as exc:
+                sweep.Checkpoint(parts, "b" * 64 if not resume else "a" * 64, resume=resume)
+            msg = str(exc.value)
+            assert f"pid {os.getpid()}" in msg and "running" in msg and "interrupted" not in msg
+        assert parts.is_dir() and (parts / "manifest.json").is_file()      # the refusals removed nothing
+    finally:
+        first.release()
+
+
+def test_checkpoint_lock_of_a_dead_process_is_taken_over(tmp_path):
+    parts = tmp_path / "t.npz.parts"
+    code = ("import sys, os; from minefinder.calibrate import sweep; c = sweep.Checkpoint(sys.argv[1], 'a' * 64); "
+            "c.save('pristine-000', {'x': [1.0]}); os.kill(os.getpid(), 9)")
+    subprocess.run([sys.executable, "-c", code, str(parts)], check=False)     # killed with the lock held
+    assert (parts / "lock").is_file() and json.loads((parts / "lock").read_text())["pid"] != os.getpid()
+    ck = sweep.Checkpoint(parts, "a" * 64, resume=True)
+    try:
+        assert ck.load("pristine-000")["x"].tolist() == [1.0]
+    finally:
+        ck.release()
+
+
+def test_checkpoints_of_another_spec_are_never_loaded(tmp_path):
+    parts = tmp_path / "t.npz.parts"
+    ck = sweep.Checkpoint(parts, "a" * 64)
+    ck.save("point-000-0000-000", {"x": [1.0]})
+    ck.release()
+    # a foreign result slipped in under this spec's manifest (two runs raced on one directory)
+    foreign = sweep.Checkpoint(tmp_path / "other.parts", "b" * 64)
+    foreign.save("point-000-0001-000", {"x": [2.0]})
+    foreign.release()
+    os.replace(foreign.path("point-000-0001-000"), parts / "point-000-0001-000.npz")
+    ck = sweep.Checkpoint(parts, "a" * 64, resume=True)
+    try:
+        assert ck.load("point-000-0000-000")["x"].tolist() == [1.0]
+        with pytest.raises(CalibrationError, match="another calibration spec"):
+            ck.load("point-000-0001-000")
+    finally:
+        ck.release()
+    with pytest.raises(CalibrationError, match="different calibration spec"):
+        sweep.Checkpoint(parts, "b" * 64, resume=True)
+
+
+@pytest.mark.parametrize("manifest,match", [(None, "no manifest.json"), ("{not json", "corrupt"),
+                                            ("[1, 2]", "corrupt")])
+def test_damaged_manifest_is_named_as_such(tmp_path, manifest, match):
+    parts = tmp_path / "t.npz.parts"
+    parts.mkdir()
+    np.savez(parts / "pristine-000.npz", x=np.zeros(3))
+    if manifest is not None:
+        (parts / "manifest.json").write_text(manifest)
+    with pytest.raises(CalibrationError, match=match):
+        sweep.Checkpoint(parts, "a" * 64, resume=True)
+
+
+def test_grids_above_the_limit_are_refused_before_they_are_built():
+    import time as _time
+
+    t0 = _time.perf_counter()
+    for text in ("0.01:0.1:1000000000g", "1:1e12:1", "20:180:1e-9"):
+        with pytest.raises(CalibrationError, match="limit"):
+            parse_grid(text, "vi")
+    assert _time.perf_counter() - t0 < 1.0
+    for text in ("10.5", "20.5,40.5", "20:60:7.5"):      # depths are whole grains: never rounded silently
+        with pytest.raises(CalibrationError, match="not an integer"):
+            parse_grid(text, "depths", integer=True)
+    assert parse_grid("20:950:5g", "depths", integer=True)[0] == 20     # the documented geometric rounding
+
+
+@pytest.mark.parametrize("line,field", [('fit = { depth_min = "a" }', "calibration.fit.depth_min"),
+                                        ('fit = { mass_ratio = "a" }', "calibration.fit.mass_ratio"),
+                                        ('template = { dt = "a" }', "calibration.template.dt"),
+                                        ("count = 10000000000000000000000000000000000000000", "calibration.count"),
+                                        ("solver = { dt = 1e-300 }", "solver.dt"),
+                                        ("template = { dt = 1e-300 }", "template"),
+                                        ("mass_ratios = [1e308]", "mass"),
+                                        ("vi = [5e-324]", "velocity")])
+def test_spec_values_are_checked_with_their_names(line, field):
+    text = f"[calibration]\ndepths = [20, 40]\n{line}\n[scene.chain]\ngrains = 100\n"
+    with pytest.raises(CalibrationError, match=field.replace(".", r"\.")):
+        CalibrationSpec.from_toml_string(text)
+
+
+@pytest.mark.parametrize("text", ["calibration = [1, 2]\n", "scene = 5\n", "[calibration]\nscene = 5\n"])
+def test_spec_of_the_wrong_shape_is_one_error(text):
+    with pytest.raises(CalibrationError):
+        CalibrationSpec.from_toml_string(text)

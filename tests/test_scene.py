@@ -44,8 +44,14 @@ def test_contract_example_parses():
 
 
 def test_optional_sections_default():
-    sc = Scene.from_toml_string("[impulse]\nvelocity = 0.05\n")
+    sc = Scene.from_toml_string("[chain]\n[impulse]\nvelocity = 0.05\n")
     assert sc.chain == Chain() and sc.impurities == () and sc.chain.damping == 0.0
+
+
+@pytest.mark.parametrize("text", ["", "# nothing\n", 'units = "program"\n', "[impulse]\nvelocity = 0.05\n"])
+def test_a_scene_needs_a_chain_section(text):
+    with pytest.raises(SceneError, match=r"\[chain\]"):
+        Scene.from_toml_string(text)
 
 
 @pytest.mark.parametrize("text,field", [
@@ -78,7 +84,7 @@ def test_optional_sections_default():
 ])
 def test_bad_scenes_name_the_field(text, field):
     with pytest.raises(SceneError) as exc:
-        Scene.from_toml_string(text)
+        Scene.from_toml_string(text if "[chain]" in text else "[chain]\n" + text)
     msg = str(exc.value)
     assert field in msg and "\n" not in msg
 
@@ -101,5 +107,5 @@ def test_toml_round_trip(grains, exponent, vi, depth, duration):
 
 
 def test_method_aliases():
-    sc = Scene.from_toml_string('[solver]\nmethod = "blanes-moan"')
+    sc = Scene.from_toml_string('[chain]\n[solver]\nmethod = "blanes-moan"')
     assert sc.solver.method == "srkn4"

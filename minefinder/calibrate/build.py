@@ -10,18 +10,22 @@ from __future__ import annotations
 import contextlib
 import datetime
 import math
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
+from .._atomic import check_outputs
+from .._validate import shown
 from ..echo import BOTTOM_GUARD
+from ..forward import budget
 from ..errors import CalibrationError
 from ..tables import FEATURES as TABLE_FEATURES
 from ..tables import FORMAT, SCHEMA_VERSION, make_table, save_table
 from . import sweep
 from .fits import fit_table
-from .runs import Plan, make_plan, run_point, run_pristine
+from .runs import Plan, _solver, make_plan, run_point, run_pristine
 from .spec import CalibrationSpec
 
 
@@ -40,7 +44,8 @@ def parts_directory(out) -> Path:
 
 
 def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str = "loky", n_jobs: int = -1,
-              scheduler: str | None = None, progress=None, keep_parts: bool = False):
+              scheduler: str | None = None, progress=None, keep_parts: bool = False,
+              max_memory: float | None = None):
     """Run the sweep of ``spec``, checkpointing every run, and write the table to ``out``.
 
     Parameters
@@ -57,78 +62,114 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
     progress : callable or None
         ``progress(done, total, fresh)`` after every finished run: runs done of ``total`` (checkpointed ones
         included) and ``fresh`` of them computed in this call (None: no reports).
+    max_memory : float, optional
+        Memory limit of one run (bytes; default :data:`minefinder._limits.DEFAULT_MAX_MEMORY`), checked for the
+        longest run before any checkpoint exists.
+
+    Raises
+    ------
+    CalibrationError, OutputError, LimitError
+        A bad output, a run above the limits, a directory in use by a running calibration (naming its
+        process), checkpoints of another spec. Nothing is left behind unless a run finished (then
+        ``--resume`` continues).
 
     Returns
     -------
     minefinder.tables.Table
     """
     sweep.validate_backend(backend, n_jobs, scheduler)
+    check_table_output(out)
     out = Path(out)
-    if not out.parent.is_dir():
-        raise CalibrationError(f"cannot write {str(out)!r}: directory {str(out.parent)!r} does not exist",
-                               parameter="out")
-    if out.is_dir():
-        raise CalibrationError(f"{str(out)!r} is a directory, not a table file", parameter="out")
     t_start = time.perf_counter()
     plan = make_plan(spec)
+    with budget.limits(max_memory=max_memory):   # the longest run must fit before any checkpoint exists
+        budget.check(spec.base_scene.with_(impurities=(spec.impurity(spec.depths[-1], spec.mass_ratios[0]),),
+                                           impulse={"velocity": spec.vi[-1]}, solver=_solver(spec, plan),
+                                           sensor={"sample_interval": spec.sample_interval,
+                                                   "duration": plan.pristine_duration}))
     fresh = 0
     client_cm = sweep.dask_client(scheduler, n_jobs) if backend == "dask" else contextlib.nullcontext()
     # Connect first: an unreachable scheduler must fail before a checkpoint directory exists.
-    with client_cm as client:
+    with client_cm as client, budget.limits(max_memory=max_memory):
         ckpt = sweep.Checkpoint(parts_directory(out), spec.digest(), resume=resume,
                                 description=f"minefinder calibrate -> {out.name}")
-        sweep.warm_kernels(spec.exponent, spec.method)
-        done = ckpt.keys()
-        V, D, M = spec.grid_shape
-        report = sweep.SweepReport(spec.n_runs, len(done & _all_keys(spec)), progress)
-        # phase 1: pristine runs (every impurity run needs its vᵢ's pristine signals)
-        pristine: dict[int, dict] = {}
-        todo = []
-        for i in range(V):
-            r = ckpt.load(_pristine_key(i)) if _pristine_key(i) in done else None
-            if r is None:
-                todo.append(sweep.Task(_pristine_key(i), run_pristine, (spec, plan, i)))
-            else:
-                pristine[i] = r
-        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-            ckpt.save(key, r)
-            pristine[int(key.split("-")[1])] = r
-            fresh += 1
-            report.advance(fresh)
-        # phase 2: impurity runs, deepest (longest) first so the last tasks are short ones
-        points: dict[tuple, dict] = {}
-        todo = []
-        for j in reversed(range(D)):
-            depth = spec.depths[j]
-            m = int(math.floor(plan.run_duration(spec, depth) / spec.sample_interval + 1e-9)) + 1
-            probe = spec.probe(depth)
-            for i in range(V):
-                p = pristine[i]
-                probe_v = None if probe is None else p["probes"][plan.probes.index(probe), :m].copy()
-                top = p["top"][:m].copy()
-                inc = float(p["leading_peak"][depth - 1])
-                bottom = float(p["bottom_echo_time"])
-                for k in range(M):
-                    key = _point_key(i, j, k)
-                    r = ckpt.load(key) if key in done else None
-                    if r is None:
-                        todo.append(sweep.Task(key, run_point, (spec, plan, i, j, k, top, probe_v, inc, bottom)))
-                    else:
-                        points[(i, j, k)] = r
-        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-            ckpt.save(key, r)
-            _, i, j, k = key.split("-")
-            points[(int(i), int(j), int(k))] = r
-            fresh += 1
-            report.advance(fresh)
-    seconds = time.perf_counter() - t_start
-    build = {"seconds": seconds, "backend": backend, "n_jobs": sweep.effective_jobs(n_jobs) if backend != "serial"
-             else 1, "runs": spec.n_runs, "runs_this_session": fresh, "resumed": len(done) > 0}
-    table = assemble_table(spec, plan, pristine, points, build=build)
-    save_table(table, out)
-    if not keep_parts:
+        try:
+            table, fresh, done = _sweep(spec, plan, ckpt, backend, n_jobs, client, progress)
+            build = {"seconds": time.perf_counter() - t_start, "backend": backend,
+                     "n_jobs": sweep.effective_jobs(n_jobs) if backend != "serial" else 1, "runs": spec.n_runs,
+                     "runs_this_session": fresh, "resumed": len(done) > 0}
+            table = assemble_table(spec, plan, *table, build=build)
+            save_table(table, out)
+        except BaseException:
+            ckpt.release(remove_if_created=True)     # a start that saved nothing leaves nothing behind
+            raise
+    if keep_parts:
+        ckpt.release()
+    else:
         ckpt.remove()
     return table
+
+
+def check_table_output(out) -> None:
+    """Refuse a table output that is a link, a directory, a device or a FIFO, or whose directory is missing.
+
+    A table is written beside its checkpoint directory ``<out>.parts``, so it must be a regular file path.
+    """
+    check_outputs({"out": out})
+    p = Path(out)
+    if os.path.lexists(p) and not p.is_file():
+        raise CalibrationError(f"{shown(str(p), 200)} is not a regular file (a device or FIFO): a table is "
+                               "written beside its checkpoints, give a file name", parameter="out")
+
+
+def _sweep(spec, plan, ckpt, backend, n_jobs, client, progress):
+    """Run what ``ckpt`` lacks; returns ``((pristine, points), fresh, done)``."""
+    fresh = 0
+    sweep.warm_kernels(spec.exponent, spec.method)
+    done = ckpt.keys()
+    V, D, M = spec.grid_shape
+    report = sweep.SweepReport(spec.n_runs, len(done & _all_keys(spec)), progress)
+    # phase 1: pristine runs (every impurity run needs its vᵢ's pristine signals)
+    pristine: dict[int, dict] = {}
+    todo = []
+    for i in range(V):
+        r = ckpt.load(_pristine_key(i)) if _pristine_key(i) in done else None
+        if r is None:
+            todo.append(sweep.Task(_pristine_key(i), run_pristine, (spec, plan, i)))
+        else:
+            pristine[i] = r
+    for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+        ckpt.save(key, r)
+        pristine[int(key.split("-")[1])] = r
+        fresh += 1
+        report.advance(fresh)
+    # phase 2: impurity runs, deepest (longest) first so the last tasks are short ones
+    points: dict[tuple, dict] = {}
+    todo = []
+    for j in reversed(range(D)):
+        depth = spec.depths[j]
+        m = int(math.floor(plan.run_duration(spec, depth) / spec.sample_interval + 1e-9)) + 1
+        probe = spec.probe(depth)
+        for i in range(V):
+            p = pristine[i]
+            probe_v = None if probe is None else p["probes"][plan.probes.index(probe), :m].copy()
+            top = p["top"][:m].copy()
+            inc = float(p["leading_peak"][depth - 1])
+            bottom = float(p["bottom_echo_time"])
+            for k in range(M):
+                key = _point_key(i, j, k)
+                r = ckpt.load(key) if key in done else None
+                if r is None:
+                    todo.append(sweep.Task(key, run_point, (spec, plan, i, j, k, top, probe_v, inc, bottom)))
+                else:
+                    points[(i, j, k)] = r
+    for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+        ckpt.save(key, r)
+        _, i, j, k = key.split("-")
+        points[(int(i), int(j), int(k))] = r
+        fresh += 1
+        report.advance(fresh)
+    return (pristine, points), fresh, done
 
 
 def _all_keys(spec: CalibrationSpec) -> set[str]:

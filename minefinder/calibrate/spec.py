@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from .._toml import read_toml_file, read_toml_text, toml_inline, toml_tables, toml_value
-from .._validate import number, positive, positive_int
+from .._limits import MAX_GRID_POINTS, MAX_RUNS, MAX_TABLE_ARRAY_BYTES, MAX_TEMPLATE_SAMPLES, size_text
+from .._validate import number, positive, positive_int, shown
 from ..errors import CalibrationError, SceneError
 from ..scene import Impurity, Scene
 
@@ -47,49 +48,65 @@ def parse_grid(value, name: str, *, integer: bool = False) -> tuple:
                 if len(parts) != 3:
                     raise ValueError
                 start, stop = float(parts[0]), float(parts[1])
+                if not (math.isfinite(start) and math.isfinite(stop)):
+                    raise CalibrationError(f"{name}: grid bounds must be finite in {shown(text)}")
                 if parts[2].lower().endswith("g"):
-                    count = int(parts[2][:-1])
-                    if count < 1 or start <= 0 or stop <= 0:
-                        raise CalibrationError(f"{name}: a geometric grid {text!r} needs positive bounds and "
-                                               "a count >= 1")
+                    count = float(parts[2][:-1])
+                    if not count.is_integer() or count < 1 or start <= 0 or stop <= 0:
+                        raise CalibrationError(f"{name}: a geometric grid {shown(text)} needs positive bounds and "
+                                               "a whole count >= 1")
+                    _check_count(count, name, text)
+                    count = int(count)
                     values = list(np.geomspace(start, stop, count)) if count > 1 else [start]
+                    if integer:    # the documented rounding of a geometric integer grid
+                        values = [round(v) for v in values]
                 else:
                     step = float(parts[2])
-                    if not step > 0:
-                        raise CalibrationError(f"{name}: grid step must be > 0 in {text!r}")
+                    if not (step > 0 and math.isfinite(step)):
+                        raise CalibrationError(f"{name}: grid step must be > 0 in {shown(text)}")
                     if stop < start:
-                        raise CalibrationError(f"{name}: empty grid {text!r} (stop < start)")
-                    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-                    values = [start + i * step for i in range(count)]
+                        raise CalibrationError(f"{name}: empty grid {shown(text)} (stop < start)")
+                    count = math.floor((stop - start) / step + 1e-9) + 1
+                    _check_count(count, name, text)
+                    values = [start + i * step for i in range(int(count))]
             else:
                 values = [float(p) for p in text.split(",") if p.strip()]
+                _check_count(len(values), name, text)
         except CalibrationError:
             raise
-        except ValueError:
-            raise CalibrationError(f"{name}: cannot parse grid {value!r} (use a,b,c or start:stop:step or "
+        except (ValueError, OverflowError):
+            raise CalibrationError(f"{name}: cannot parse grid {shown(value)} (use a,b,c or start:stop:step or "
                                    "start:stop:Ng)") from None
     elif isinstance(value, (int, float)) and not isinstance(value, bool):
         values = [value]
     elif isinstance(value, (list, tuple, np.ndarray)):
         values = list(value)
+        _check_count(len(values), name, "the list")
     else:
-        raise CalibrationError(f"{name}: expected a list or a grid string, got {value!r}")
+        raise CalibrationError(f"{name}: expected a list or a grid string, got {shown(value)}")
     if len(values) == 0:
         raise CalibrationError(f"{name}: empty grid")
     out = []
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise CalibrationError(f"{name}: not a number: {v!r}")
-        v = float(v)
-        if not math.isfinite(v):
-            raise CalibrationError(f"{name}: not finite: {v!r}")
+        v = number(v, f"{name} value", error=CalibrationError)
         if integer:
-            r = round(v)
-            if abs(v - r) > 1e-6 and not isinstance(value, str):
-                raise CalibrationError(f"{name}: not an integer: {v!r}")
-            v = int(r)
+            if abs(v - round(v)) > 1e-6:
+                raise CalibrationError(f"{name}: not an integer: {v:g}")
+            v = int(round(v))
         out.append(v)
     return tuple(sorted(set(out)))
+
+
+def _key(k) -> str:
+    """A TOML key as a message shows it: bare if it is a plain identifier, else quoted and truncated."""
+    return k if isinstance(k, str) and k.isidentifier() and len(k) <= 60 else shown(k)
+
+
+def _check_count(count: float, name: str, text: str) -> None:
+    """Refuse a grid of more than MAX_GRID_POINTS values before building it."""
+    if not count <= MAX_GRID_POINTS:
+        raise CalibrationError(f"{name}: {shown(text)} has {count:.3g} values; the limit is {MAX_GRID_POINTS} "
+                               "per grid")
 
 
 @dataclass(frozen=True)
@@ -165,36 +182,68 @@ class CalibrationSpec:
             raise CalibrationError(f"mass ratios must be > 0, got {self.mass_ratios[0]:g}")
         if any(abs(m - 1.0) < 1e-12 for m in self.mass_ratios):
             raise CalibrationError("mass ratio 1 is no impurity (its echo is zero)")
-        count = positive_int(self.count, "impurity count", error=CalibrationError)
+        count = positive_int(self.count, "calibration.count (impurity grains)", error=CalibrationError)
         object.__setattr__(self, "count", count)
         n = self.base_scene.chain.grains
         if self.depths[0] < 1:
             raise CalibrationError(f"depths must be >= 1, got {self.depths[0]}")
         if self.depths[-1] + count - 1 > n:
-            raise CalibrationError(f"depth {self.depths[-1]} with {count} impurity grains lies beyond the chain "
-                                   f"of {n} grains (deepest allowed depth: {n - count + 1})")
-        for key in ("sample_interval", "template_dt", "template_length"):
-            positive(getattr(self, key), key, error=CalibrationError)
-        number(self.template_pre, "template_pre", error=CalibrationError, minimum=0.0, maximum=self.template_length,
-               strict_max=True)
+            raise CalibrationError(f"depth {self.depths[-1]} with calibration.count = {count:.6g} impurity grains "
+                                   f"lies beyond the chain of {n} grains (deepest allowed depth: "
+                                   f"{max(n - count + 1, 0):.6g})")
+        for key, toml in (("sample_interval", "sample_interval"), ("template_dt", "template.dt"),
+                          ("template_length", "template.length")):
+            positive(getattr(self, key), f"calibration.{toml}", error=CalibrationError)
+        number(self.template_pre, "calibration.template.pre", error=CalibrationError, minimum=0.0,
+               maximum=self.template_length, strict_max=True)
         for key in ("template_dt", "template_pre"):
             ratio = getattr(self, key) / self.sample_interval
             if abs(ratio - round(ratio)) > 1e-6:
                 raise CalibrationError(f"{key} = {getattr(self, key):g} must be a multiple of the sample "
                                        f"interval {self.sample_interval:g}")
         if self.method not in ("srkn4", "verlet", "gear3"):
-            raise CalibrationError(f"method must be srkn4, verlet or gear3, got {self.method!r}")
+            raise CalibrationError(f"calibration.solver.method must be srkn4, verlet or gear3, got "
+                                   f"{shown(self.method)}")
         if self.dt != "auto":
-            positive(self.dt, "dt", error=CalibrationError)
-        object.__setattr__(self, "backscatter_offset", positive_int(self.backscatter_offset, "backscatter_offset",
+            positive(self.dt, "calibration.solver.dt", error=CalibrationError)
+        object.__setattr__(self, "backscatter_offset", positive_int(self.backscatter_offset,
+                                                                    "calibration.backscatter_offset",
                                                                     error=CalibrationError))
+        for key, toml in (("fit_depth_min", "fit.depth_min"), ("fit_depth_max", "fit.depth_max"),
+                          ("fit_mass_ratio", "fit.mass_ratio"), ("reference_vi", "fit.reference_vi")):
+            positive(getattr(self, key), f"calibration.{toml}", error=CalibrationError)
         if not (0 < self.fit_depth_min < self.fit_depth_max):
-            raise CalibrationError("the fit depth range needs 0 < depth_min < depth_max")
-        positive(self.fit_mass_ratio, "fit mass ratio", error=CalibrationError)
-        positive(self.reference_vi, "reference vi", error=CalibrationError)
+            raise CalibrationError("the fit depth range needs 0 < calibration.fit.depth_min < "
+                                   "calibration.fit.depth_max")
         for key in ("contact_ratio", "host_contact_ratio"):
             if getattr(self, key) is not None:
-                positive(getattr(self, key), f"impurity {key.replace('_', ' ')}", error=CalibrationError)
+                positive(getattr(self, key), f"calibration.impurity_{key}", error=CalibrationError)
+        self._check_size()
+
+    def _check_size(self) -> None:
+        """Refuse a sweep above the documented limits, and grid corners the simulator would refuse, before
+        any run (or checkpoint directory) exists."""
+        if self.n_runs > MAX_RUNS:
+            raise CalibrationError(f"the grids ask for {self.n_runs} runs; the limit is {MAX_RUNS}")
+        if self.template_samples > MAX_TEMPLATE_SAMPLES:
+            raise CalibrationError(f"calibration.template length / dt = {self.template_samples:.3g} samples; the "
+                                   f"limit is {MAX_TEMPLATE_SAMPLES}")
+        v, d, m = self.grid_shape
+        size = 4.0 * v * d * m * self.template_samples
+        if size > MAX_TABLE_ARRAY_BYTES:
+            raise CalibrationError(f"the table's templates would take {size_text(size)}; the limit is "
+                                   f"{size_text(MAX_TABLE_ARRAY_BYTES)}")
+        solver = {"method": self.method, "dt": self.dt}
+        for vi in (self.vi[0], self.vi[-1]):
+            for ratio in (self.mass_ratios[0], self.mass_ratios[-1]):
+                try:
+                    self.base_scene.with_(impurities=(self.impurity(self.depths[-1], ratio),),
+                                          impulse={"velocity": vi}, solver=solver,
+                                          sensor={"sample_interval": self.sample_interval, "duration": "auto"}
+                                          if self.base_scene.chain.gravity > 0 or self.base_scene.chain.top_load > 0
+                                          else {"sample_interval": self.sample_interval})
+                except SceneError as exc:
+                    raise CalibrationError(f"the run at vi = {vi:g}, mass ratio {ratio:g}: {exc}") from None
 
     def impurity(self, depth: int, ratio: float) -> Impurity:
         """The grid's impurity at ``depth`` with mass ratio ``ratio`` (and the spec's contact law)."""
@@ -285,23 +334,28 @@ class CalibrationSpec:
             raise CalibrationError("a calibration spec must be a TOML table")
         unknown = sorted(set(data) - {"calibration", "scene"})
         if unknown:
-            raise CalibrationError(f"unknown spec section {unknown[0]!r} (known: calibration, scene)")
-        cal = dict(data.get("calibration", {}))
+            raise CalibrationError(f"unknown spec section {shown(unknown[0])} (known: calibration, scene)")
+        cal = data.get("calibration", {})
         if not isinstance(cal, dict):
-            raise CalibrationError("[calibration] must be a table")
+            raise CalibrationError(f"[calibration] must be a table, got {shown(cal)}")
+        cal = dict(cal)
         known = {"exponent", "vi", "depths", "mass_ratios", "count", "sample_interval", "backscatter_offset",
                  "solver", "template", "fit", "scene", "impurity_contact_ratio", "impurity_host_contact_ratio"}
         bad = sorted(set(cal) - known)
         if bad:
-            raise CalibrationError(f"unknown key calibration.{bad[0]} (known: {', '.join(sorted(known))})")
+            raise CalibrationError(f"unknown key calibration.{_key(bad[0])} (known: {', '.join(sorted(known))})")
         scene_path = overrides.pop("scene", None)
         try:
             if scene_path is not None:
                 base = Scene.from_toml(scene_path)
             elif "scene" in cal:
+                if not isinstance(cal["scene"], str):
+                    raise CalibrationError(f"calibration.scene must be a scene file name, got {shown(cal['scene'])}")
                 p = Path(cal["scene"])
                 base = Scene.from_toml(p if p.is_absolute() or base_dir is None else base_dir / p)
             elif "scene" in data:
+                if not isinstance(data["scene"], dict):
+                    raise CalibrationError(f"[scene] must be a table (an inline scene), got {shown(data['scene'])}")
                 base = Scene.from_dict(data["scene"])
             else:
                 base = Scene()
@@ -328,10 +382,11 @@ class CalibrationSpec:
                                       "mass_ratio": "fit_mass_ratio", "reference_vi": "reference_vi"})):
             table = cal.get(sub, {})
             if not isinstance(table, dict):
-                raise CalibrationError(f"calibration.{sub} must be a table")
+                raise CalibrationError(f"calibration.{sub} must be a table, got {shown(table)}")
             bad = sorted(set(table) - set(mapping))
             if bad:
-                raise CalibrationError(f"unknown key calibration.{sub}.{bad[0]} (known: {', '.join(mapping)})")
+                raise CalibrationError(f"unknown key calibration.{sub}.{_key(bad[0])} (known: "
+                                       f"{', '.join(mapping)})")
             for k, attr in mapping.items():
                 if k in table:
                     kwargs[attr] = table[k]

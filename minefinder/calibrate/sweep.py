@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path, atomic_write_text
+from .._validate import shown
 from ..errors import CalibrationError
 
 BACKENDS = ("serial", "loky", "threads", "dask")
@@ -42,6 +43,7 @@ _JOBLIB_NAMES = {"loky": "loky", "threads": "threading", "dask": "dask"}
 #: Seconds to wait for a dask scheduler before calling it unreachable.
 SCHEDULER_TIMEOUT = 10.0
 MANIFEST = "manifest.json"
+LOCK = "lock"
 
 
 @dataclass(frozen=True)
@@ -160,10 +162,13 @@ def run_tasks(tasks: Iterable[Task], *, backend: str = "loky", n_jobs: int = -1,
 
 
 class Checkpoint:
-    """A directory of finished results, one atomically written ``.npz`` per task key.
+    """A directory of finished results, one atomically written ``.npz`` per task key, locked by its run.
 
-    ``manifest.json`` records the digest of the spec the results belong to, so a resume can never mix results
-    of two different sweeps.
+    ``manifest.json`` records the digest of the spec the results belong to, and every result stores it too
+    (``__digest__``), so a resume can never mix results of two different sweeps. While a sweep runs it holds
+    an exclusive lock (``fcntl.flock``) on ``<directory>/lock``, which records its PID, host and start time:
+    a second sweep on the same directory is refused naming that process; a lock whose holder died (even by
+    ``kill -9``) is released by the kernel and simply taken over.
 
     Parameters
     ----------
@@ -181,28 +186,98 @@ class Checkpoint:
     def __init__(self, directory, digest: str, *, resume: bool = False, description: str = ""):
         self.directory = Path(directory)
         self.digest = digest
-        manifest = self.directory / MANIFEST
-        if self.directory.exists() and not self.keys():
-            # nothing finished yet (e.g. a sweep killed during its first run): nothing to lose, start afresh
-            self.remove()
-        if self.directory.exists():
-            if not resume:
-                raise CalibrationError(f"{str(self.directory)!r} holds checkpoints of an interrupted calibration: "
-                                       "resume it (resume=True), or delete the directory", parameter="resume")
+        self._lock_fd, self._made_lock = None, False
+        self.created = not self.directory.exists()
+        if self.created:
             try:
-                found = json.loads(manifest.read_text(encoding="utf-8")).get("digest")
-            except (OSError, ValueError, AttributeError):
-                found = None
-            if found != digest:
-                raise CalibrationError(f"{str(self.directory)!r} holds checkpoints of a different calibration "
-                                       "spec; delete it or write the table elsewhere", parameter="out")
-            for stale in self.directory.glob(".*.tmp*"):      # left behind by a kill during a write
-                with contextlib.suppress(OSError):
-                    stale.unlink()
-        else:
-            self.directory.mkdir(parents=True)
-            atomic_write_text(manifest, json.dumps({"digest": digest, "description": description,
+                self.directory.mkdir()
+            except FileExistsError:          # another run made it first: the lock decides
+                self.created = False
+            except OSError as exc:
+                raise CalibrationError(f"cannot create {shown(str(self.directory), 200)}: "
+                                       f"{exc.strerror or exc}", parameter="out") from None
+        try:
+            self._lock(description)
+            self._adopt(resume, description)
+        except BaseException:
+            self.release(remove_if_created=True)
+            raise
+
+    def _lock(self, description: str) -> None:
+        import fcntl
+        import socket
+
+        lock_path = self.directory / LOCK
+        for _ in range(3):
+            made = not os.path.lexists(lock_path)
+            try:
+                fd = os.open(lock_path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+            except OSError as exc:
+                raise CalibrationError(f"cannot lock {shown(str(self.directory), 200)}: {exc.strerror or exc}",
+                                       parameter="out") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = _holder(fd)
+                os.close(fd)
+                raise CalibrationError(
+                    f"{shown(str(self.directory), 200)} is in use by a running calibration (pid "
+                    f"{holder.get('pid', '?')} on {holder.get('host', '?')}, started {holder.get('started', '?')}); "
+                    "wait for it to finish or stop it", parameter="out") from None
+            try:
+                same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:        # the previous holder finished and removed the directory
+                same = False
+            if same:
+                self._lock_fd, self._made_lock = fd, made
+                info = {"pid": os.getpid(), "host": socket.gethostname(), "digest": self.digest,
+                        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "description": description}
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, json.dumps(info).encode(), 0)
+                return
+            os.close(fd)
+            self.directory.mkdir(exist_ok=True)
+        raise CalibrationError(f"cannot lock {shown(str(self.directory), 200)}: it keeps being removed",
+                               parameter="out")
+
+    def _adopt(self, resume: bool, description: str) -> None:
+        manifest = self.directory / MANIFEST
+        keys = self.keys()
+        if not keys:
+            # nothing finished yet (a fresh directory, or a sweep killed during its first run): start afresh
+            for p in self.directory.iterdir():
+                if p.name != LOCK:
+                    with contextlib.suppress(OSError):
+                        shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+            atomic_write_text(manifest, json.dumps({"digest": self.digest, "description": description,
                                                     "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, indent=1))
+            return
+        where = shown(str(self.directory), 200)
+        if not resume:
+            raise CalibrationError(f"{where} holds checkpoints of an interrupted calibration: resume it "
+                                   "(resume=True), or delete the directory", parameter="resume")
+        try:
+            text = manifest.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise CalibrationError(f"{where} holds checkpoints but no {MANIFEST} (not written by minefinder, or "
+                                   "damaged): delete the directory", parameter="out") from None
+        except OSError as exc:
+            raise CalibrationError(f"cannot read {where}/{MANIFEST}: {exc.strerror or exc}", parameter="out"
+                                   ) from None
+        try:
+            found = json.loads(text)
+        except ValueError:
+            found = None
+        if not isinstance(found, dict) or not isinstance(found.get("digest"), str):
+            raise CalibrationError(f"{where}/{MANIFEST} is corrupt (not a minefinder manifest): delete the "
+                                   "directory", parameter="out")
+        if found["digest"] != self.digest:
+            raise CalibrationError(f"{where} holds checkpoints of a different calibration spec (digest "
+                                   f"{found['digest'][:12]}, this spec {self.digest[:12]}); delete it or write the "
+                                   "table elsewhere", parameter="out")
+        for stale in self.directory.glob(".*.tmp*"):      # left behind by a kill during a write
+            with contextlib.suppress(OSError):
+                stale.unlink()
 
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
@@ -212,28 +287,63 @@ class Checkpoint:
         return {p.stem for p in self.directory.glob("*.npz") if not p.name.startswith(".")}
 
     def save(self, key: str, result: dict) -> None:
-        """Write ``result`` (a dict of arrays and scalars) atomically."""
+        """Write ``result`` (a dict of arrays and scalars) atomically, stamped with the sweep's digest."""
         arrays = {k: np.asarray(v) for k, v in result.items()}
         with atomic_path(self.path(key)) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, **arrays)
+                np.savez(fh, __digest__=np.array(self.digest), **arrays)
 
     def load(self, key: str) -> dict | None:
-        """The stored result, or None if it is missing or unreadable (then it is deleted and rerun)."""
+        """The stored result, or None if it is missing or unreadable (then it is deleted and rerun).
+
+        Raises
+        ------
+        CalibrationError
+            The result belongs to another sweep (its digest differs): two runs' checkpoints were mixed.
+        """
         path = self.path(key)
         try:
             with np.load(path, allow_pickle=False) as z:
-                return {k: (z[k][()] if z[k].ndim == 0 else z[k]) for k in z.files}
+                out = {k: (z[k][()] if z[k].ndim == 0 else z[k]) for k in z.files}
         except FileNotFoundError:
             return None
         except Exception:            # noqa: BLE001 - any damage means: run it again
             with contextlib.suppress(OSError):
                 path.unlink()
             return None
+        if str(out.pop("__digest__", "")) != self.digest:
+            raise CalibrationError(f"checkpoint {shown(str(path), 200)} belongs to another calibration spec (or "
+                                   "an older minefinder): delete the directory and start again", parameter="out")
+        return out
 
     def remove(self) -> None:
-        """Delete the directory (after the table has been written)."""
+        """Delete the directory (after the table has been written) and release the lock."""
         shutil.rmtree(self.directory, ignore_errors=True)
+        self.release()
+
+    def release(self, *, remove_if_created: bool = False) -> None:
+        """Release the lock; with ``remove_if_created``, first delete a directory this run made and filled
+        with nothing (so a refused or failed start leaves nothing behind)."""
+        if remove_if_created and self.created and self._lock_fd is not None and not self.keys():
+            shutil.rmtree(self.directory, ignore_errors=True)
+        elif remove_if_created and self.created and self._lock_fd is None:
+            with contextlib.suppress(OSError):
+                os.rmdir(self.directory)
+        elif remove_if_created and self._made_lock and self._lock_fd is not None:
+            with contextlib.suppress(OSError):    # a refused start on someone else's directory: leave it as it was
+                (self.directory / LOCK).unlink()
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+
+def _holder(fd) -> dict:
+    """The lock holder's record (pid, host, started), or {} while it is being written."""
+    try:
+        info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
 
 
 class SweepReport:

@@ -13,6 +13,13 @@ def err(message: str) -> None:
     print(message, file=sys.stderr)
 
 
+def gib(value: float | None) -> float | None:
+    """A ``--max-memory`` value in GiB as bytes (None stays None: the default limit)."""
+    from .._validate import positive
+
+    return None if value is None else positive(value, "max memory (GiB)", parameter="max_memory") * 2.0**30
+
+
 def emit_json(obj) -> None:
     """Write one JSON object to stdout (non-finite numbers become ``null``: strict JSON)."""
     print(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False))

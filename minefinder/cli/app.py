@@ -8,6 +8,7 @@ library inside their functions, so ``--help`` loads neither numba nor matplotlib
 from __future__ import annotations
 
 import sys
+import warnings
 from typing import Annotated, Optional
 
 import typer
@@ -52,7 +53,30 @@ app.add_typer(plot.plot_app, name="plot")
 
 
 def run(argv: list[str] | None = None) -> int:
-    """Run the CLI on ``argv`` and return the exit code; errors become one line on stderr and code 2."""
+    """Run the CLI on ``argv`` and return the exit code; errors become one line on stderr and code 2.
+
+    numpy runtime warnings (overflow, invalid value) never reach stderr in Python's two-line form: after
+    an error they are dropped (the error says what is wrong), after a success each distinct one is one line
+    ``warning: numerical: …``.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        code = _run(argv)
+    if code == 0:
+        for text in dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)):
+            err(f"warning: numerical: {_one_line(text)}")
+    for w in caught:       # anything else keeps Python's own handling
+        if not issubclass(w.category, RuntimeWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    return code
+
+
+def _one_line(text: str, limit: int = 500) -> str:
+    text = " ".join(str(text).split("\n"))
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _run(argv: list[str] | None) -> int:
     try:
         rv = app(args=argv, prog_name="minefinder", standalone_mode=False)
     except typer.Exit as exc:
@@ -69,9 +93,15 @@ def run(argv: list[str] | None = None) -> int:
     except MinefinderError as exc:
         err(f"error: {error_line(exc)}")
         return 2
-    except OSError as exc:
-        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
-        err(f"error: {exc.strerror or exc}{where}")
+    except OSError as exc:   # the writers name the user's path; anything else says what failed at least
+        where = f": {_one_line(repr(str(exc.filename)), 200)}" if getattr(exc, "filename", None) else ""
+        err(f"error: {_one_line(exc.strerror or str(exc) or type(exc).__name__)}{where}")
+        return 2
+    except MemoryError:
+        err("error: out of memory (a limit of this machine or of RLIMIT_AS; see --max-memory)")
+        return 2
+    except RecursionError:
+        err("error: input nested too deeply")
         return 2
     except KeyboardInterrupt:
         err("error: interrupted")
@@ -81,7 +111,7 @@ def run(argv: list[str] | None = None) -> int:
 
 def error_line(exc: MinefinderError) -> str:
     """The one line printed for a library error: its message, with the flag named when it is about one."""
-    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    text = _one_line(str(exc), 2000) if str(exc) else type(exc).__name__
     parameter = getattr(exc, "parameter", None)
     if parameter:
         flag = "--" + parameter.replace("_", "-")

@@ -11,7 +11,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._output import emit_json, err
+from ._output import emit_json, err, gib
+from .options import GRID_HELP, Backend
 from .progress import sweep_bar
 
 table_app = typer.Typer(help="Inspect calibration tables.", no_args_is_help=True, rich_markup_mode=None)
@@ -31,28 +32,47 @@ def build_spec(spec: Path | None = None, *, scene: Path | None = None, exponent:
 
 
 def calibrate_command(
-    out: Annotated[Path, typer.Option("--out", "-o", help="Table file to write (.npz).", show_default=False)],
+    out: Annotated[str, typer.Option("--out", "-o", metavar="<path>", help="Table file to write (.npz).",
+                                     show_default=False)],
     spec: Annotated[Optional[Path], typer.Option("--spec", help="Calibration spec (TOML).")] = None,
     scene: Annotated[Optional[Path], typer.Option("--scene", help="Base scene (TOML): the medium.")] = None,
     exponent: Annotated[Optional[float], typer.Option("--exponent", help="Contact exponent n.")] = None,
-    vi: Annotated[Optional[str], typer.Option("--vi", help="Impulses: 0.01,0.05,0.1 or a:b:Ng.")] = None,
-    depths: Annotated[Optional[str], typer.Option("--depths", help="Depths: 50:900:50, a,b,c or a:b:Ng.")] = None,
+    vi: Annotated[Optional[str], typer.Option("--vi", help="Impulses (program units): a list 0.01,0.05,0.1; "
+                                              "a:b:s (a to b inclusive in steps of s); or a:b:Ng (N values "
+                                              "spaced geometrically, e.g. 0.005:0.2:6g).")] = None,
+    depths: Annotated[Optional[str], typer.Option("--depths", help="Depths (grain index of the shallowest "
+                                                  "impurity grain): " + GRID_HELP)] = None,
     impurity_mass: Annotated[Optional[str], typer.Option("--impurity-mass", help="Impurity mass(es), e.g. 0.5 "
                                                          "or 0.25,0.5,2.")] = None,
     impurity_count: Annotated[Optional[int], typer.Option("--impurity-count", help="Impurity grains.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Finish an interrupted run from <out>.parts/.")] = False,
     n_jobs: Annotated[int, typer.Option("--n-jobs", "-j", help="Workers (-1: all cores).")] = -1,
-    backend: Annotated[str, typer.Option("--backend", help="serial, loky, threads or dask.")] = "loky",
+    backend: Annotated[Backend, typer.Option("--backend", help="Where the runs execute (dask: with "
+                                             "--scheduler, or a local cluster).")] = Backend.loky,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="dask scheduler address "
                                                      "(tcp://host:8786); default: a local cluster.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the table summary as JSON.")] = False,
+    max_memory: Annotated[Optional[float], typer.Option(help="Memory limit of one run in GiB (checked for the "
+                                                        "longest run before any work).  [default: 8, or a third "
+                                                        "of the RAM if less]", show_default=False)] = None,
 ):
-    """Sweep the simulator over (vi, depth, impurity mass) and write a calibration table."""
+    """Sweep the simulator over (vi, depth, impurity mass) and write a calibration table.
+
+    Grids (--vi, --depths, --impurity-mass) are a list a,b,c; a:b:s, from a to b inclusive in steps of s
+    (50:900:50 is 50, 100, ..., 900); or a:b:Ng, N values spaced geometrically from a to b (20:950:24g:
+    24 depths from 20 to 950, rounded to whole grains).
+    """
     from ..calibrate import calibrate
     from ..calibrate.sweep import validate_backend
 
+    from .._atomic import check_outputs
+    from ..calibrate.build import check_table_output
+
+    backend = backend.value
     validate_backend(backend, n_jobs, scheduler)      # before any work
+    check_outputs({"out": out}, {"spec": spec, "scene": scene, "spec's scene": _spec_scene(spec)})
+    check_table_output(out)
     the_spec = build_spec(spec, scene=scene, exponent=exponent, vi=vi, depths=depths, impurity_mass=impurity_mass,
                           impurity_count=impurity_count)
     if not quiet:
@@ -61,7 +81,7 @@ def calibrate_command(
             f"({backend}, n_jobs = {n_jobs})")
     with sweep_bar(not quiet) as progress:
         table = calibrate(the_spec, out, resume=resume, backend=backend, n_jobs=n_jobs, scheduler=scheduler,
-                          progress=progress)
+                          progress=progress, max_memory=gib(max_memory))
     build = table.meta.get("build", {})
     if not quiet:
         err(f"wrote {out} ({build.get('runs_this_session', 0)} runs this session, {build.get('seconds', 0):.1f} s)")
@@ -69,6 +89,18 @@ def calibrate_command(
         emit_json(table.summary())
     else:
         print("\n".join(format_summary(table, out)))
+
+
+def _spec_scene(spec: Path | None):
+    """The scene file a spec names (``[calibration] scene = "..."``), if any (for the same-file check)."""
+    if spec is None:
+        return None
+    from .._toml import read_toml_file
+    from ..errors import CalibrationError
+
+    cal = read_toml_file(spec, "spec", CalibrationError).get("calibration")
+    name = cal.get("scene") if isinstance(cal, dict) else None
+    return (Path(spec).parent / name) if isinstance(name, str) else None
 
 
 @table_app.command("show")
@@ -101,6 +133,14 @@ def _val(x) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.4f}"
 
 
+def _fit_range(s) -> str:
+    """The depths the fits used (the grid inside the fit window), e.g. ``100-900 (17 grid depths)``."""
+    used = s.depths_used
+    if not used:
+        return f"none of the grid inside the fit window {s.depth_min:g}-{s.depth_max:g}"
+    return f"{min(used):g}-{max(used):g} ({len(used)} grid depths)"
+
+
 def format_summary(tab, path) -> list[str]:
     """Readable lines describing a table (``table show`` and the end of ``calibrate``)."""
     m, laws, ch = tab.meta, tab.laws, tab.base_scene.chain
@@ -121,8 +161,7 @@ def format_summary(tab, path) -> list[str]:
         return lines
     level = f"{100 * s.confidence:g} % CI"
     lines += [
-        f"fits        least squares in log-log, depths {s.depth_min:g}-{s.depth_max:g} "
-        f"({len(s.depths_used)} grid depths), mass ratio {s.mass_ratio:g}, {level}",
+        f"fits        least squares in log-log, depths {_fit_range(s)}, mass ratio {s.mass_ratio:g}, {level}",
         f"  alpha       {_val(laws.alpha)}  {_ci(laws.alpha_ci)}   v(d)/vi = A d^-alpha, vi = {s.reference_vi:g}",
         f"  beta        {_val(laws.beta)}  {_ci(laws.beta_ci)}   v_b/v = B d^-beta, vi = {s.reference_vi:g}",
         f"  alpha+beta  {_val(laws.alpha_plus_beta)}  {_ci(laws.alpha_plus_beta_ci)}   "
