@@ -19,8 +19,10 @@ Echo error: ``max_t |echo(t) - echo_ref(t)| / vᵢ`` over the record, the echo b
 signal of the *same* solver setting; the signal error ``max_t |v(t) - v_ref(t)| / vᵢ`` is shown beside it (the
 two differ: most of an integrator's phase error is common to signal and twin and cancels in the echo).
 
-Also: ns per grain force evaluation of the kernel against an exact-sqrt loop measured in the same run, and two
-``minefinder simulate`` processes with a fresh ``NUMBA_CACHE_DIR`` (the second must load, not compile).
+Also: ns per grain force evaluation of the kernel against an exact-sqrt loop measured in the same run; two
+``minefinder simulate`` processes with a fresh ``NUMBA_CACHE_DIR`` (the second must load, not compile); whole
+processes end to end (the benchmark scene minus a 10-grain scene, against the Verlet loop as a process); the
+start-up of ``simulate``, ``estimate`` and ``--help``; the per-run overhead of a calibration sweep.
 
 Run: ``python benchmarks/bench_simulate.py [--repeats 3] [--out benchmarks/results/simulate.md]``.
 """
@@ -31,6 +33,8 @@ import argparse
 import hashlib
 import json
 import os
+import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -144,10 +148,149 @@ def cli_cache_check(sc, work: Path):
         idx = index_files()
         runs.append({"what": f"minefinder simulate, process {i}", "seconds": wall,
                      "kernel_seconds": summary["wall_time"], "command_seconds": summary["total_seconds"],
+                     "compile_seconds": summary["compile_seconds"],
+                     "announced": "compiling kernels" in p.stderr,
                      "index_files": len(idx), "data_files": len(list(cache.rglob("*.nbc"))),
                      "index_unchanged": (idx == before) if before is not None else None})
         before = idx
     return runs
+
+
+# -- whole processes -------------------------------------------------------------------------------------------
+
+_VERLET_PROCESS = """
+import sys
+sys.path.insert(0, {bench_dir!r})
+from bench_simulate import baseline, scene
+from minefinder.scene import paper_scene
+grains, twin = int(sys.argv[1]), sys.argv[2] == "twin"
+sc = scene() if grains > 10 else paper_scene(depth=5, velocity=0.05, grains=10).with_(sensor={{"duration": 38.0}})
+baseline(sc)
+if twin:
+    baseline(sc.pristine())
+"""
+
+
+def process_seconds(cmd, env=None):
+    """(wall seconds, CPU seconds of the child: user + system) of one process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        raise RuntimeError(f"{cmd} failed: {p.stderr[-500:]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), p
+
+
+def best_process(cmd, repeats, env=None):
+    """Fastest (by CPU) of ``repeats`` runs: (wall, cpu, completed process)."""
+    return min((process_seconds(cmd, env) for _ in range(repeats)), key=lambda x: x[1])
+
+
+def median_process(cmd, repeats, env=None):
+    """Median wall and CPU seconds of ``repeats`` runs, and the CPU seconds' standard error of the median."""
+    runs = [process_seconds(cmd, env) for _ in range(repeats)]
+    cpu = np.array([r[1] for r in runs])
+    return (float(np.median([r[0] for r in runs])), float(np.median(cpu)),
+            float(1.25 * cpu.std(ddof=1) / np.sqrt(cpu.size)))
+
+
+def end_to_end(sc, work: Path, repeats):
+    """Whole `minefinder simulate` processes on the benchmark scene minus the same on a 10-grain scene, against
+    the plain Verlet loop run as a process the same way (the start-up both pay cancels in the difference)."""
+    exe = [sys.executable, "-m", "minefinder"]
+    big, small = work / "big.toml", work / "small.toml"
+    big.write_text(sc.to_toml(), encoding="utf-8")
+    small.write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).with_(sensor={"duration": DURATION})
+                     .to_toml(), encoding="utf-8")
+    out = work / "e2e.csv"
+    verlet = [sys.executable, "-c", _VERLET_PROCESS.format(bench_dir=str(Path(__file__).resolve().parent))]
+    rows = []
+    for label, flags, twin in (("signal only", [], "signal"), ("signal + echo (pristine twin)", ["--echo"], "twin")):
+        mf, vl = {}, {}
+        for _ in range(repeats):     # interleaved, so a burst of load hits every command alike
+            for n, path, g in (("big", big, GRAINS), ("small", small, 10)):
+                mf.setdefault(n, []).append(process_seconds(
+                    exe + ["simulate", str(path), "--out", str(out), "-q", "--json"] + flags)[:2])
+                vl.setdefault(n, []).append(process_seconds(verlet + [str(g), twin])[:2])
+        row = {"what": label}
+        for k, i in (("wall", 0), ("cpu", 1)):
+            for name, d in (("mf", mf), ("verlet", vl)):
+                big_s, small_s = (np.array([r[i] for r in d[n]]) for n in ("big", "small"))
+                row[f"{name}_{k}"] = float(np.median(big_s) - np.median(small_s))
+                row[f"{name}_{k}_err"] = float(1.25 * np.hypot(big_s.std(ddof=1), small_s.std(ddof=1))
+                                               / np.sqrt(repeats))
+            row[f"ratio_{k}"] = row[f"verlet_{k}"] / row[f"mf_{k}"]
+        # the ratio's range from the standard errors of the two medians' differences
+        lo = (row["verlet_cpu"] - row["verlet_cpu_err"]) / (row["mf_cpu"] + row["mf_cpu_err"])
+        hi = (row["verlet_cpu"] + row["verlet_cpu_err"]) / max(row["mf_cpu"] - row["mf_cpu_err"], 1e-9)
+        row["ratio_cpu_range"] = (lo, hi)
+        mf = {n: (None, float(np.median([r[1] for r in d]))) for n, d in mf.items()}
+        vl = {n: (None, float(np.median([r[1] for r in d]))) for n, d in vl.items()}
+        row["mf_small_cpu"], row["verlet_small_cpu"] = mf["small"][1], vl["small"][1]
+        rows.append(row)
+    return rows
+
+
+def startup(work: Path, repeats):
+    """Process time of `simulate` on a 10-grain scene, `estimate` of its record and `--help`; whether each
+    imported numba."""
+    exe = [sys.executable, "-X", "importtime", "-m", "minefinder"]
+    small = work / "tiny.toml"
+    small.write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).to_toml(), encoding="utf-8")
+    sig = work / "paper.csv"
+    paper = work / "paper.toml"
+    paper.write_text(paper_scene(depth=500, velocity=0.1).to_toml(), encoding="utf-8")
+    subprocess.run([sys.executable, "-m", "minefinder", "simulate", str(paper), "--out", str(sig), "-q"],
+                   check=True)
+    cmds = {"minefinder --help": ["--help"],
+            "minefinder simulate (10 grains)": ["simulate", str(small), "--out", str(work / "t.csv"), "-q"],
+            "minefinder estimate (paper chain record, vᵢ = 0.1)": ["estimate", str(sig), "--vi", "0.1"]}
+    rows = []
+    for name, args in cmds.items():
+        wall, cpu, p = best_process(exe + args, repeats)
+        rows.append({"what": name, "wall": wall, "cpu": cpu,
+                     "numba": any(re.search(r"\|\s+numba$", line.rstrip()) for line in p.stderr.splitlines())})
+    return rows
+
+
+def calibration_overhead(repeats):
+    """CPU time of a serial calibration sweep against its kernel CPU time (the kernel entry timed in place)."""
+    import dataclasses
+
+    from minefinder.calibrate import CalibrationSpec, calibrate
+    from minefinder.forward import _kernels as K
+    from minefinder.tables import shipped_table_dir
+
+    full = CalibrationSpec.from_toml(shipped_table_dir() / "paper-n2.5.toml")
+    spec = dataclasses.replace(full, vi=(0.05,), depths=full.depths[::2])
+    kernel = [0.0]
+    real = K.advance
+
+    def timed(*a):
+        t0 = time.thread_time()
+        r = real(*a)
+        kernel[0] += time.thread_time() - t0
+        return r
+
+    best = None
+    K.advance = timed
+    try:
+        with tempfile.TemporaryDirectory(prefix="mf-cal-") as tmp:
+            calibrate(spec, Path(tmp) / "warm.npz", backend="serial", n_jobs=1, progress=False)
+            for i in range(repeats):
+                kernel[0] = 0.0
+                t0, w0 = time.thread_time(), time.perf_counter()
+                calibrate(spec, Path(tmp) / f"t{i}.npz", backend="serial", n_jobs=1, progress=False)
+                cpu, wall = time.thread_time() - t0, time.perf_counter() - w0
+                if best is None or cpu < best["cpu"]:
+                    best = {"runs": spec.n_runs, "cpu": cpu, "wall": wall, "kernel": kernel[0]}
+    finally:
+        K.advance = real
+    best["overhead"] = (best["cpu"] - best["kernel"]) / best["kernel"]
+    best["per_run_ms"] = 1e3 * (best["cpu"] - best["kernel"]) / best["runs"]
+    return best
 
 
 def md_table(header, rows):
@@ -245,6 +388,14 @@ def main(argv=None):
     print("# CLI processes with a fresh NUMBA_CACHE_DIR", file=sys.stderr)
     with tempfile.TemporaryDirectory(prefix="mf-bench-") as work:
         cli = cli_cache_check(sc, Path(work))
+    print("# whole processes: end to end, start-up", file=sys.stderr)
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="mf-bench-") as work:
+        e2e = end_to_end(sc, Path(work), max(R, 7))   # differences of ~1 s processes: more repeats
+        boot = startup(Path(work), R)
+    load_after = os.getloadavg()
+    print("# calibration overhead", file=sys.stderr)
+    cal = calibration_overhead(R)
 
     # -- report -------------------------------------------------------------------------------------------
     d = rows[2]
@@ -286,14 +437,46 @@ def main(argv=None):
          f"({'within' if ok_kernel else 'NOT within'} the bar of {KERNEL_BAR:g}×): one fused kick-drift-force "
          "pass per srkn4 stage.", "",
          "## A second CLI process reuses the numba cache", "",
-         md_table(["process", "wall seconds", "kernel seconds", "command seconds", "cache index files",
-                   "cache data files", "index files unchanged"],
-                  [[c["what"], g(c["seconds"]), g(c.get("kernel_seconds")), g(c.get("command_seconds")),
-                    c["index_files"], c["data_files"], g(c.get("index_unchanged"))] for c in cli]), "",
+         md_table(["process", "wall seconds", "kernel seconds", "compile (or load) seconds", "command seconds",
+                   "announced 'compiling kernels'", "cache index files", "cache data files", "index files unchanged"],
+                  [[c["what"], g(c["seconds"]), g(c.get("kernel_seconds")), g(c.get("compile_seconds")),
+                    g(c.get("command_seconds")), g(c.get("announced")), c["index_files"], c["data_files"],
+                    g(c.get("index_unchanged"))] for c in cli]), "",
          f"- `import minefinder` compiles nothing ({cli[0]['index_files']} cache files after the import); the first "
          f"`simulate` process compiles and writes the cache ({cli[1]['seconds']:.1f} s), the second loads it "
          f"({cli[2]['seconds']:.1f} s; index files {'unchanged' if cli[2]['index_unchanged'] else 'CHANGED'}): "
-         f"{'reused' if ok_cache else 'NOT reused'}.", ""]
+         f"{'reused' if ok_cache else 'NOT reused'}.", "",
+         "## End to end: whole processes", "",
+         f"Each command run as its own process {max(R, 7)} times, interleaved; medians of CPU time (user + system of "
+         f"the child; wall time beside it), ± the standard error of the difference. Load average {load_before[0]:.1f} before, {load_after[0]:.1f} after, on "
+         f"{machine['usable_cores']} cores: wall times are inflated by other processes, CPU times much less. "
+         f"Seconds are the {GRAINS}-grain benchmark scene minus the same command on a 10-grain scene (start-up, "
+         "imports and kernel loading cancel); the baseline is the plain Verlet loop above run as a process the "
+         "same way.", "",
+         md_table(["run", "minefinder CPU s", "Verlet CPU s", "× (CPU)", "minefinder wall s", "Verlet wall s",
+                   "× (wall)", "10-grain process CPU s (minefinder / Verlet)"],
+                  [[r["what"], f"{r['mf_cpu']:.3f} ± {r['mf_cpu_err']:.3f}",
+                    f"{r['verlet_cpu']:.3f} ± {r['verlet_cpu_err']:.3f}",
+                    f"{r['ratio_cpu']:.1f} ({r['ratio_cpu_range'][0]:.0f}–{r['ratio_cpu_range'][1]:.0f})", g(r["mf_wall"]),
+                    g(r["verlet_wall"]), f"{r['ratio_wall']:.1f}",
+                    f"{r['mf_small_cpu']:.2f} / {r['verlet_small_cpu']:.2f}"] for r in e2e]), "",
+         f"- End to end, `minefinder simulate` is **{e2e[0]['ratio_cpu']:.1f}×** (CPU; range "
+         f"{e2e[0]['ratio_cpu_range'][0]:.0f}–{e2e[0]['ratio_cpu_range'][1]:.0f}×) faster than the Verlet process "
+         f"for the signal, {e2e[1]['ratio_cpu']:.1f}× with `--echo` (aim ≥ {SPEEDUP_AIM:g}×). A 10-grain "
+         f"process costs {e2e[0]['mf_small_cpu']:.2f} s CPU: a difference of tens of milliseconds is near the "
+         "resolution of whole-process timing on a shared machine.", "",
+         "## Start-up", "",
+         md_table(["command", "CPU seconds", "wall seconds", "imports numba"],
+                  [[b["what"], g(b["cpu"]), g(b["wall"]), g(b["numba"])] for b in boot]), "",
+         "## Calibration: per-run overhead", "",
+         f"A serial sweep of {cal['runs']} runs (the shipped n = 2.5 spec at vᵢ = 0.05, every other depth), "
+         f"CPU seconds of the sweep against CPU seconds inside the kernel entry (timed in place), best of {R}:", "",
+         md_table(["runs", "sweep CPU s", "kernel CPU s", "overhead / kernel", "overhead per run (ms)",
+                   "sweep wall s"],
+                  [[cal["runs"], g(cal["cpu"]), g(cal["kernel"]), f"{100 * cal['overhead']:.1f} %",
+                    f"{cal['per_run_ms']:.2f}", g(cal["wall"])]]), "",
+         f"- Per-run Python overhead is **{100 * cal['overhead']:.1f} %** of kernel time (aim ≤ 10 %); wall time "
+         "adds the checkpoint's fsync per run.", ""]
     text = "\n".join(L)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -39,7 +39,7 @@ def scene_file(tmp_path):
 def test_simulate_writes_csv_and_json(scene_file, tmp_path, capsys):
     out = tmp_path / "signal.csv"
     snap = tmp_path / "snap.npz"
-    rc = run(["simulate", str(scene_file), "--out", str(out), "--json", "--snapshots", str(snap), "-q"])
+    rc = run(["simulate", str(scene_file), "--out", str(out), "--json", "--echo", "--snapshots", str(snap), "-q"])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     for key in ("grain_steps", "wall_time", "method", "dt", "first_echo"):
@@ -57,7 +57,7 @@ def test_simulate_writes_csv_and_json(scene_file, tmp_path, capsys):
 
 def test_simulate_shipped_example(tmp_path, capsys):
     out = tmp_path / "s.csv"
-    assert run(["simulate", str(EXAMPLES / "paper_scene.toml"), "--out", str(out), "--json", "-q"]) == 0
+    assert run(["simulate", str(EXAMPLES / "paper_scene.toml"), "--out", str(out), "--json", "--echo", "-q"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert 13.5 < summary["first_echo"]["onset_time"] < 14.5
 
@@ -103,10 +103,79 @@ def test_second_cli_call_reuses_numba_cache(scene_file, tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     cmd = [sys.executable, "-m", "minefinder", "simulate", str(scene_file), "--out", str(tmp_path / "a.csv"),
            "-q"]
-    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    first = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+    assert "compiling kernels (once" in first.stderr        # a cold cache is announced
     index = sorted((tmp_path / "cache").rglob("*.nbi"))
     assert index, "numba wrote no cache"
     stamp = {p: p.stat().st_mtime_ns for p in index}
-    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    second = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+    assert "compiling" not in second.stderr
     assert sorted((tmp_path / "cache").rglob("*.nbi")) == index
     assert all(p.stat().st_mtime_ns == stamp[p] for p in index)   # nothing recompiled
+
+
+@pytest.fixture
+def kernel_calls(monkeypatch):
+    """Count calls of the kernel's entry point (each call integrates a chain; -q runs one call per run)."""
+    from minefinder.forward import _kernels as K
+
+    calls = []
+    real = K.advance
+
+    def counting(*args):
+        calls.append(args[0])
+        return real(*args)
+
+    monkeypatch.setattr(K, "advance", counting)
+    return calls
+
+
+def test_default_simulate_runs_the_kernel_once(scene_file, tmp_path, capsys, kernel_calls):
+    """No pristine twin unless the echo is asked for; --json keeps its first_echo key (null)."""
+    assert run(["simulate", str(scene_file), "--out", str(tmp_path / "s.csv"), "-q"]) == 0
+    assert len(kernel_calls) == 1
+    assert run(["simulate", str(scene_file), "--out", str(tmp_path / "s.csv"), "--json", "-q"]) == 0
+    assert len(kernel_calls) == 2
+    summary = json.loads(capsys.readouterr().out)
+    assert "first_echo" in summary and summary["first_echo"] is None and summary["echo_searched"] is False
+    assert summary["compile_seconds"] >= 0 and summary["warnings"] == []
+
+
+def test_echo_runs_a_short_surface_twin_with_the_same_echo(scene_file, tmp_path, capsys, kernel_calls):
+    from minefinder.echo import first_echo, predicted_bottom_onset
+    from minefinder.forward import pristine_twin, simulate
+    from minefinder.scene import Scene
+
+    assert run(["simulate", str(scene_file), "--out", str(tmp_path / "s.csv"), "--json", "--echo", "-q"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert len(kernel_calls) == 2
+    res = simulate(Scene.from_toml(scene_file))
+    full_twin = pristine_twin(res)                   # every sensor, the whole record
+    bottom = predicted_bottom_onset(res.model.round_trip_time())
+    expected = first_echo(res.t, res.v, full_twin.v, bottom_onset=bottom)
+    got = summary["first_echo"]
+    assert got["onset_time"] == expected["onset_time"] and got["polarity"] == expected["polarity"]
+    assert got["peak_velocity"] == pytest.approx(expected["peak_velocity"], rel=1e-9)
+
+
+def test_cold_kernel_cache_is_announced(scene_file, tmp_path, capsys, monkeypatch):
+    import minefinder.forward as F
+
+    monkeypatch.setattr(F, "kernels_ready", lambda: False)
+    assert run(["simulate", str(scene_file), "--out", str(tmp_path / "s.csv"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "compiling kernels (once, about 10 s)" in err and "compiling the kernels" in err
+
+
+def test_commands_that_do_not_simulate_load_no_numba():
+    """`--help`, `units` and building a chain model never import numba (it costs about a second of start-up)."""
+    code = ("import sys; from minefinder.cli import run; from minefinder.scene import paper_scene; "
+            "from minefinder.forward import ChainModel, resolve_solver; "
+            f"rc = run(['units', {str(EXAMPLES / 'paper_scene.toml')!r}]); "
+            "sc = paper_scene(depth=500); resolve_solver(sc, ChainModel.from_scene(sc)); "
+            "print('NUMBA', 'numba' in sys.modules, rc, file=sys.stderr)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert "NUMBA False 0" in p.stderr, p.stderr[-2000:]
+    p = subprocess.run([sys.executable, "-X", "importtime", "-m", "minefinder", "--help"], capture_output=True,
+                       text=True)
+    assert p.returncode == 0 and "numba" not in p.stderr

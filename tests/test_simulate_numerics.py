@@ -193,3 +193,93 @@ def test_chain_lengths(grains):
     assert np.all(np.isfinite(res.v))
     if grains == 10_000:
         assert res.max_window < 2000   # the light cone kept the deep chain out
+
+
+# -- the contact dashpot --------------------------------------------------------------------------------
+
+DAMPED = SMOOTH.with_(chain={"damping": 5.0})
+
+
+@pytest.mark.parametrize("method,dts", [("verlet", [2e-3, 1e-3, 5e-4]), ("srkn4", [8e-3, 4e-3, 2e-3]),
+                                        ("gear3", [2e-3, 1e-3, 5e-4])])
+def test_damped_chain_converges_at_second_order(method, dts):
+    """The dashpot is split off (Strang) and solved by the implicit midpoint rule: 2nd order in dt (a dashpot
+    evaluated with the velocity of another stage is 1st order: γ_eff ≈ γ·(1 + 7.4·dt))."""
+    slope, errs = _order(method, dts, DAMPED)
+    assert slope > 1.85, (slope, errs)
+
+
+@pytest.mark.parametrize("gamma", [150.0, 200.0, 1000.0])
+def test_large_damping_never_adds_energy(gamma):
+    sc = paper_scene(depth=300, velocity=0.05).with_(chain={"grains": 400, "damping": gamma},
+                                                     sensor={"duration": 4.0})
+    method, dt, _ = resolve_solver(sc)
+    m_min = float(sc.masses().min())
+    assert dt * 4.0 * gamma / m_min <= 1.0 + 1e-12           # the automatic step resolves the dashpot
+    e0 = 0.5 * 0.05**2
+    undamped_dt = resolve_solver(sc.with_(chain={"damping": 0.0}))[1]
+    for step in (dt, undamped_dt):                            # ... and a step 10-100x too large stays stable
+        e = simulate(sc.with_(solver={"method": method, "dt": step}), snapshots=0.05).energy()
+        assert np.all(np.diff(e) <= 1e-12 * e0) and e[0] <= e0 * (1 + 1e-12)
+
+
+def test_undamped_runs_have_no_dashpot_pass():
+    """damping = 0 runs the conservative kernel only (bit-identical to a scene that never mentions it)."""
+    sc = paper_scene(depth=100, velocity=0.05).with_(chain={"grains": 200}, sensor={"duration": 3.0})
+    a = simulate(sc)
+    b = simulate(sc.with_(chain={"damping": 0.0}))
+    assert np.array_equal(a.traces, b.traces) and a.warnings == []
+
+
+# -- tiny impulses and odd regimes ------------------------------------------------------------------------
+
+def test_impulse_too_weak_for_double_precision_is_refused():
+    with pytest.raises(SceneError, match="too weak.*scale the signal"):
+        simulate(paper_scene(depth=300, velocity=1e-11))
+    simulate(paper_scene(depth=300, velocity=2e-10).with_(chain={"grains": 400}, sensor={"duration": 1.0}))
+
+
+@pytest.mark.parametrize("case,needle", [
+    (dict(grains=1, impurities=[]), "single grain"),
+    (dict(exponent=2.0, velocity=3.0), "validated up to"),
+    (dict(gravity=0.0, top_load=1e-3), "validated up to"),
+    (dict(damping=1.0), "second order"),
+])
+def test_scenes_outside_the_validated_regime_carry_a_warning(case, needle):
+    sc = paper_scene(depth=None, velocity=case.get("velocity", 0.05), exponent=case.get("exponent", 2.5))
+    chain = {k: case[k] for k in ("grains", "gravity", "top_load", "damping") if k in case}
+    sc = sc.with_(chain={"grains": 50, **chain}, sensor={"duration": 0.5})
+    res = simulate(sc)
+    assert any(needle in w for w in res.warnings), res.warnings
+    assert simulate(sc.with_(solver={"method": "srkn4", "dt": res.dt})).warnings == []   # explicit step: no claim
+
+
+def test_ordinary_scenes_carry_no_warning():
+    for vi in (0.01, 0.3, 1.0):
+        assert simulate(paper_scene(depth=100, velocity=vi).with_(chain={"grains": 200},
+                                                                   sensor={"duration": 1.0})).warnings == []
+
+
+# -- one kernel, one signature ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("mode,p", list(enumerate([1.5, 2.0, 2.5, 3.0, 1.0])) + [(5, 1.7), (5, 2.9)])
+def test_static_forces_are_bit_identical_to_the_kernels(mode, p, rng):
+    """The model computes F(δ0) in NumPy (no numba at model time); the kernel must see exactly zero force."""
+    from minefinder.forward.model import static_forces
+
+    d0 = 10 ** rng.uniform(-12, 0, 5000)
+    c = 10 ** rng.uniform(0, 5, 5000)
+    f0 = static_forces(d0, c, mode, p)
+    df = np.empty_like(d0)
+    K._force_change(np.zeros(d0.size + 1), d0, c, f0, mode, p, d0.size, df)
+    assert np.all(df == 0.0)
+
+
+def test_every_scene_uses_the_one_kernel_signature():
+    base = small_scene(grains=60, depth=20, velocity=0.05).with_(sensor={"duration": 0.3, "grains": [1, 30]})
+    simulate(base, leading_peaks=True)
+    simulate(base.with_(chain={"damping": 2}, solver={"method": "gear3", "dt": 1e-3}), snapshots=0.1)
+    simulate(base.with_(chain={"exponent": 2.7}, solver={"method": "verlet", "dt": 1e-3}), active_window=False)
+    assert len(K.advance.signatures) == 1
+    assert K.advance.signatures[0] == K.ADVANCE_SIGNATURE.args
+    assert K.cache_is_warm() is True

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._output import emit_json
+from ._output import emit_json, err
 
 
 def demo(
@@ -31,7 +31,7 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
     """
     import numpy as np
 
-    from ..forward import simulate
+    from ..forward import kernels_ready, simulate
     from ..inversion import estimate
     from ..scene import paper_scene
     from ..signal_io import write_signal
@@ -47,6 +47,8 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
     scene = paper_scene(depth=depth, velocity=vi)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if kernels_ready() is False:
+        err("compiling kernels (once, about 10 s)")
     result = simulate(scene)
     signal_path = out_dir / "signal.csv"
     write_signal(signal_path, result.t, result.v)
@@ -68,7 +70,8 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
         f"buried: 5 grains of mass 0.5 at grain {depth} of the paper's Hertz chain (N = {scene.chain.grains}), "
         f"impulse vi = {vi:.4g}",
         f"simulated {result.t[-1]:.2f} time units ({result.method}, dt = {result.dt:.4g}) in "
-        f"{result.wall_time:.3f} s; surface signal in {signal_path}",
+        f"{result.wall_time:.3f} s" + (f" (+ {result.compile_seconds:.1f} s loading or compiling the kernel)"
+                                       if result.compile_seconds > 0.5 else "") + f"; surface signal in {signal_path}",
     ]
     if est.detected and est.depth is not None:
         lo, hi = est.depth_interval

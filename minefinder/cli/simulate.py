@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from ._output import emit_json, err
+from ._output import emit_json, err, gib
 from .options import Units
 from .progress import simulation_bar
 
@@ -17,39 +18,68 @@ SceneArg = Annotated[Path, typer.Argument(help="Scene file (TOML).", show_defaul
 
 def simulate(
     scene_path: SceneArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Signal CSV to write (t,v[,v<grain>...]).")],
-    snapshots: Annotated[Optional[Path], typer.Option(help="Also write snapshots of all grains (.npz).")] = None,
+    out: Annotated[str, typer.Option("--out", "-o", metavar="<path>",
+                                     help="Signal CSV to write (t,v[,v<grain>...]).")],
+    snapshots: Annotated[Optional[str], typer.Option(metavar="<path>",
+                                                     help="Also write snapshots of all grains (.npz).")] = None,
     snapshot_interval: Annotated[float, typer.Option(help="Time between snapshots.")] = 0.5,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout.")] = False,
+    echo: Annotated[bool, typer.Option("--echo", help="Also find the first echo (onset, leading peak, "
+                                                      "polarity) against a pristine twin run: a second, "
+                                                      "shorter simulation.")] = False,
     shortcuts: Annotated[bool, typer.Option("--shortcuts/--no-shortcuts",
                                             help="Integrate only the active window inside the light cone "
                                                  "(--no-shortcuts: the full chain).")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     units: Annotated[Optional[Units], typer.Option(help="Units of the written signal (default: the scene's).",
                                                    show_default=False)] = None,
+    max_memory: Annotated[Optional[float], typer.Option(help="Memory limit of the run in GiB (refused above it "
+                                                        "before anything is allocated).  [default: 8, or a third "
+                                                        "of the RAM if less]", show_default=False)] = None,
 ):
     """Simulate a scene and write the surface signal (velocity of grain 1, positive upward)."""
     summary = run_simulate(scene_path, out, snapshots=snapshots, snapshot_interval=snapshot_interval,
-                           shortcuts=shortcuts, progress=not quiet, units=units.value if units else None)
+                           shortcuts=shortcuts, progress=not quiet, units=units.value if units else None,
+                           max_memory=gib(max_memory), echo=echo,
+                           on_compile=lambda: err("compiling kernels (once, about 10 s)"))
+    for w in summary["warnings"]:
+        err(f"warning: {w}")
     if as_json:
         emit_json(summary)
     else:
-        echo = summary["first_echo"]
+        first = summary["first_echo"]
+        compiled = (f" + {summary['compile_seconds']:.2g} s compiling the kernels"
+                    if summary["kernels_compiled"] else "")
         err(f"wrote {summary['samples']} samples to {out} ({summary['method']}, dt = {summary['dt']:.4g}, "
-            f"{summary['grain_steps']:.3g} grain-steps, {summary['wall_time']:.3g} s)")
-        if echo:
-            err(f"first echo: onset t = {echo['onset_time']:.4f}, leading peak {echo['peak_velocity']:+.4e} "
-                f"at t = {echo['peak_time']:.4f} ({echo['polarity_name']})")
+            f"{summary['grain_steps']:.3g} grain-steps, {summary['wall_time']:.3g} s{compiled})")
+        if first:
+            err(f"first echo: onset t = {first['onset_time']:.4f}, leading peak {first['peak_velocity']:+.4e} "
+                f"at t = {first['peak_time']:.4f} ({first['polarity_name']})")
+        elif echo:
+            err("first echo: none found" if summary["echo_searched"] else
+                "first echo: the scene has no impurity to echo")
 
 
 def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shortcuts=True,
-                 progress=True, units=None) -> dict:
+                 progress=True, units=None, max_memory=None, echo=False, on_compile=None) -> dict:
     """Simulate a scene file, write its signal CSV (and snapshots), return the JSON summary.
 
-    ``units`` ("program" or "si") converts the written signal; default: the scene's own units.
+    ``units`` ("program" or "si") converts the written signal; default: the scene's own units. Every output
+    is checked before the scene is read (never an input, another output, a link or a directory; its
+    directory exists); ``max_memory`` (bytes) bounds the run. ``echo``: also run the pristine twin (only as
+    far as the echo search window, grain 1 only) and report the first echo; otherwise the kernel runs once
+    and ``first_echo`` is null. ``on_compile()`` is called before a run that will compile the kernels (a cold
+    numba cache).
     """
-    from ..echo import first_echo, predicted_bottom_onset
-    from ..forward import pristine_twin, simulate as run
+    from .._atomic import check_outputs
+    from .._validate import positive
+    from ..forward import budget
+
+    check_outputs({"out": out, "snapshots": snapshots}, {"scene_path": scene_path})
+    if snapshots:
+        positive(snapshot_interval, "snapshot interval", parameter="snapshot_interval")
+    from ..echo import first_echo, predicted_bottom_onset, search_end
+    from ..forward import kernels_ready, pristine_twin, simulate as run
     from ..scene import Scene
     from ..signal_io import Signal, write_signal
     from ..snapshots import write_snapshots
@@ -58,21 +88,38 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
     if 1 not in scene.sensor.grains:   # grain 1 is always the `v` column
         scene = scene.with_(sensor={"grains": (1,) + tuple(scene.sensor.grains)})
     t0 = time.perf_counter()
-    with simulation_bar(progress) as bar:
+    with budget.limits(max_memory=max_memory):
+        need = budget.check(scene, snapshots=snapshot_interval if snapshots else None)
+    if need.seconds > 600:
+        err(f"warning: this run needs up to {need.grain_steps:.3g} grain-steps, about {need.seconds / 60:.0f} min")
+    cold = kernels_ready() is False
+    if cold and on_compile is not None:
+        on_compile()
+    with simulation_bar(progress) as bar, budget.limits(max_memory=max_memory):
         result = run(scene, snapshots=snapshot_interval if snapshots else None, active_window=shortcuts,
                      light_cone=shortcuts, progress=bar)
     extra = {f"v{g}": result.trace(g) for g in result.sensors if g != 1}
     signal = Signal(result.t, result.v, units=scene.units, extra=extra or None)
+    fresh = not os.path.lexists(out)
     write_signal(out, signal.converted(units or scene.units))
     if snapshots:
-        write_snapshots(Path(snapshots), result.snapshot_times, result.snapshot_u, result.snapshot_v,
-                        result.scene.to_toml())
+        try:
+            write_snapshots(Path(snapshots), result.snapshot_times, result.snapshot_u, result.snapshot_v,
+                            result.scene.to_toml())
+        except BaseException:     # all outputs or none: the signal written just before goes too
+            if fresh and os.path.isfile(out) and not os.path.islink(out):
+                os.unlink(out)
+            raise
     pristine_seconds = 0.0
-    echo = None
-    if scene.impurities:
+    found = None
+    searched = bool(echo and scene.impurities)
+    if searched:
         t1 = time.perf_counter()
         bottom = predicted_bottom_onset(result.model.round_trip_time()) if scene.chain.bottom == "wall" else None
-        echo = first_echo(result.t, result.v, pristine_twin(result).v, bottom_onset=bottom)
+        # the twin only as far as the search window, only the surface: its light cone is the echo's
+        twin = pristine_twin(result, until=search_end(float(result.t[-1]), bottom), surface_only=True)
+        m = twin.t.size
+        found = first_echo(result.t[:m], result.v[:m], twin.v, bottom_onset=bottom)
         pristine_seconds = time.perf_counter() - t1
     return {
         "out": str(out),
@@ -87,8 +134,12 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
         "max_window": result.max_window,
         "grains": scene.chain.grains,
         "wall_time": result.wall_time,
+        "compile_seconds": result.compile_seconds,
+        "kernels_compiled": cold,
         "total_seconds": time.perf_counter() - t0,
         "pristine_seconds": pristine_seconds,
-        "first_echo": echo,
+        "first_echo": found,
+        "echo_searched": searched,
+        "warnings": list(result.warnings),
         "snapshots": str(snapshots) if snapshots else None,
     }

@@ -11,8 +11,9 @@
 
 from .model import OPENING_FORCE_RATIO, ChainModel
 from .result import SimulationResult
-from .simulate import pristine_twin, simulate
+from .simulate import kernels_ready, pristine_twin, simulate
 from .solver import AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, STABILITY_LIMIT, resolve_duration, resolve_solver
 
 __all__ = ["AUTO_METHOD", "AUTO_SAFETY", "AUTO_SAFETY_OPENING", "OPENING_FORCE_RATIO", "STABILITY_LIMIT",
-           "ChainModel", "SimulationResult", "pristine_twin", "resolve_duration", "resolve_solver", "simulate"]
+           "ChainModel", "SimulationResult", "kernels_ready", "pristine_twin", "resolve_duration", "resolve_solver",
+           "simulate"]

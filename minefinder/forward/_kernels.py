@@ -3,8 +3,9 @@
 Plain arrays in, plain arrays out; all validation, allocation and unit handling lives in
 :mod:`minefinder.forward.simulate`. The integer codes (methods, exponent modes, state layout) live in
 :mod:`minefinder.forward._codes`, which the Python layer reads without importing numba. Nothing here is
-compiled at import time: numba compiles a kernel on its first call and caches the machine code on disk
-(``cache=True``), so later processes reuse it.
+compiled at import time: :func:`prepare` compiles :func:`advance` for its one signature
+(:data:`ADVANCE_SIGNATURE`) or loads it from numba's disk cache (``cache=True``), so later processes reuse it;
+:func:`cache_is_warm` tells beforehand which of the two it will be.
 
 State and conventions (0-based grains ``k = 0 .. N-1``, grain 0 on top):
 
@@ -12,10 +13,14 @@ State and conventions (0-based grains ``k = 0 .. N-1``, grain 0 on top):
   ``u`` has ``N + 1`` entries: ``u[N]`` is the wall (or a free end) and stays 0.
 * contact ``k`` lies below grain ``k`` (between grains k and k+1, or grain N-1 and the wall). Its overlap is
   ``d0[k] + u[k+1] - u[k]`` and its force ``c[k] * max(overlap, 0)**p``; ``f0[k]`` is that force at rest,
-  evaluated by :func:`static_forces` with the very same expression. The kernel integrates the force *change*
+  evaluated by :func:`minefinder.forward.model.static_forces` with the very same floating-point operations. The kernel integrates the force *change*
   ``df[k] = F(overlap) - f0[k]``, so a grain at rest feels exactly zero force (gravity and any top load are
   carried by ``f0`` and never enter the hot loop) and weak impulses are not lost to round-off.
 * The acceleration of grain k is ``(df[k] - df[k-1]) * invm[k]`` with ``df[-1] = 0``.
+* The contact dashpot (``gamma > 0``) is linear in the velocities for given positions. Every method treats
+  it by Strang splitting: half a step of the dashpot, the conservative step, half a step of the dashpot,
+  each dashpot half solved by the implicit midpoint rule (a tridiagonal solve). That is second order in dt
+  and can never add energy, whatever ``gamma * dt / m``; ``df`` holds the conservative forces only.
 
 Exponent modes (``mode``, see :data:`~minefinder.forward._codes.EXPONENT_MODES`): 0: p = 3/2 (Hertz,
 ``d*sqrt(d)``), 1: p = 2, 2: p = 5/2, 3: p = 3, 4: p = 1, 5: any other p (``d**p``, several times slower).
@@ -24,6 +29,8 @@ is off so results do not depend on vector width, which keeps the active window b
 """
 
 from __future__ import annotations
+
+import time
 
 import numba
 import numpy as np
@@ -175,22 +182,57 @@ def _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, kick, drift):
 
 
 @_jit
-def _add_damping(u, v, d0, gamma, w, df):
-    """Add a contact dashpot ``gamma * d(overlap)/dt`` to ``df`` while a contact is closed."""
+def _damp(u, v, invm, d0, c, gamma, w, tau, diag, rhs):
+    """Advance the velocities of grains ``0..w-1`` by ``tau`` under the contact dashpots alone.
+
+    For fixed positions the dashpots are linear: ``m_k dv_k/dt = g_k (v_{k+1} - v_k) - g_{k-1} (v_k - v_{k-1})``
+    with ``g_k = gamma`` on closed contacts, 0 on open ones; grain ``w`` (outside the window, or the wall) keeps
+    its velocity. The implicit midpoint rule makes it a tridiagonal system, diagonally dominant, solved by the
+    Thomas algorithm (``diag``, ``rhs``: scratch of length >= w); second order, and the kinetic energy
+    never grows. The sub- and super-diagonal entries of row k are ``-s_k g_{k-1}`` and ``-s_k g_k`` with
+    ``s_k = tau/2 · invm[k]``.
+    """
+    if w == 0:
+        return
+    half = 0.5 * tau
+    g_above = 0.0
+    s_prev_g = 0.0
+    # forward elimination; diag[k] holds the eliminated diagonal, rhs[k] the eliminated right-hand side
     for k in range(w):
-        if d0[k] + (u[k + 1] - u[k]) > 0.0:
-            df[k] += gamma * (v[k + 1] - v[k])
+        g = gamma if (c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0) else 0.0
+        s = half * invm[k]
+        r = v[k] + s * (g * (v[k + 1] - v[k]) - g_above * (v[k] - (v[k - 1] if k > 0 else 0.0)))
+        if k == w - 1:
+            r += s * g * v[w]          # the implicit half of the dashpot to the fixed grain below
+        b = 1.0 + s * (g_above + g)
+        if k > 0:
+            # row k's sub-diagonal -s·g_above times the previous row's super-diagonal over its pivot
+            m = (s * g_above) / diag[k - 1]
+            b -= m * s_prev_g
+            r += m * rhs[k - 1]
+        diag[k] = b
+        rhs[k] = r
+        s_prev_g = s * g          # minus the super-diagonal of row k
+        g_above = g
+    # back substitution
+    x = rhs[w - 1] / diag[w - 1]
+    v[w - 1] = x
+    for k in range(w - 2, -1, -1):
+        g = gamma if (c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0) else 0.0
+        x = (rhs[k] + half * invm[k] * g * x) / diag[k]
+        v[k] = x
 
 
 @_jit
-def static_forces(d0, c, mode, p):
-    """Contact forces at the static overlaps ``d0``, by the kernel's own expression (shape ``(N,)``)."""
-    n = d0.shape[0]
-    u = np.zeros(n + 1)
-    zero = np.zeros(n)
-    out = np.empty(n)
-    _force_change(u, d0, c, zero, mode, p, n, out)
-    return out
+def _dashpot_accel(u, v, invm, d0, c, gamma, k):
+    """Acceleration of grain ``k`` from the dashpots of its two contacts."""
+    below = 0.0
+    if c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0:
+        below = gamma * (v[k + 1] - v[k])
+    above = 0.0
+    if k > 0 and c[k - 1] > 0.0 and d0[k - 1] + (u[k] - u[k - 1]) > 0.0:
+        above = gamma * (v[k] - v[k - 1])
+    return (below - above) * invm[k]
 
 
 @_jit
@@ -207,13 +249,6 @@ def _kick(v, df, invm, w, kick):
         cur = df[k]
         v[k] += kick * ((cur - prev) * invm[k])
         prev = cur
-
-
-@_jit
-def _forces(u, v, d0, c, f0, mode, p, gamma, w, df):
-    _force_change(u, d0, c, f0, mode, p, w, df)
-    if gamma > 0.0:
-        _add_damping(u, v, d0, gamma, w, df)
 
 
 @_jit
@@ -293,6 +328,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
     drifts = SRKN_DRIFTS * dt
     c0, c1, c3 = GEAR_C[0], GEAR_C[1], GEAR_C[3]
     half_dt2 = 0.5 * dt * dt
+    scratch = np.empty((2, n if gamma > 0.0 else 0))   # the dashpot's tridiagonal solve
     while step < last:
         t0 = step * dt
         # Active window: grow while the front nears its edge; shrink once grains can no longer matter.
@@ -306,20 +342,19 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
             sens_prev[0, s] = v[k]
             if k >= w:
                 sens_prev[1, s] = 0.0
-            elif method == METHOD_GEAR:
-                sens_prev[1, s] = g2[k] / half_dt2
             else:
-                sens_prev[1, s] = _accel(df, invm, k)
+                a0 = g2[k] / half_dt2 if method == METHOD_GEAR else _accel(df, invm, k)
+                if gamma > 0.0:
+                    a0 += _dashpot_accel(u, v, invm, d0, c, gamma, k)
+                sens_prev[1, s] = a0
+        if gamma > 0.0:
+            _damp(u, v, invm, d0, c, gamma, w, 0.5 * dt, scratch[0], scratch[1])
         if method == METHOD_SRKN:
             for i in range(6):
                 _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, kicks[i], drifts[i])
-                if gamma > 0.0:
-                    _add_damping(u, v, d0, gamma, w, df)
             _kick(v, df, invm, w, kicks[6])
         elif method == METHOD_VERLET:
             _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, 0.5 * dt, dt)
-            if gamma > 0.0:
-                _add_damping(u, v, d0, gamma, w, df)
             _kick(v, df, invm, w, 0.5 * dt)
         else:
             # Gear: predict (Taylor), evaluate, correct. v holds the velocity, g2/g3 the scaled derivatives.
@@ -327,7 +362,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                 u[k] += dt * v[k] + g2[k] + g3[k]
                 v[k] += (2.0 * g2[k] + 3.0 * g3[k]) / dt
                 g2[k] += 3.0 * g3[k]
-            _forces(u, v, d0, c, f0, mode, p, gamma, w, df)
+            _force_change(u, d0, c, f0, mode, p, w, df)
             prev = 0.0
             for k in range(w):
                 cur = df[k]
@@ -337,6 +372,8 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                 v[k] += c1 * corr / dt
                 g2[k] += corr
                 g3[k] += c3 * corr
+        if gamma > 0.0:
+            _damp(u, v, invm, d0, c, gamma, w, 0.5 * dt, scratch[0], scratch[1])
         grain_steps += w
         step += 1
         t1 = step * dt
@@ -357,10 +394,10 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                     k = sensors[s]
                     if k >= w:
                         a1 = 0.0
-                    elif method == METHOD_GEAR:
-                        a1 = g2[k] / half_dt2
                     else:
-                        a1 = _accel(df, invm, k)
+                        a1 = g2[k] / half_dt2 if method == METHOD_GEAR else _accel(df, invm, k)
+                        if gamma > 0.0:
+                            a1 += _dashpot_accel(u, v, invm, d0, c, gamma, k)
                     traces[jsample, s] = (h00 * sens_prev[0, s] + h10 * dt * sens_prev[1, s]
                                           + h01 * v[k] + h11 * dt * a1)
             jsample += 1
@@ -396,3 +433,45 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
     istate[IS_GRAIN_STEPS] = grain_steps
     istate[IS_NEXT_SNAP] = jsnap
     return step
+
+
+# -- the one specialisation of the entry point -------------------------------------------------------------
+_f1, _f2, _i1 = numba.float64[::1], numba.float64[:, ::1], numba.int64[::1]
+#: The only signature :func:`advance` is compiled for (argument order of :func:`advance`); the Python layer
+#: passes exactly these types, so a process loads one overload and never compiles a second.
+ADVANCE_SIGNATURE = numba.int64(
+    numba.int64, _f1, _f1, _f1, _f1, _f1, _f1, _f1, _f1, _f1, numba.int64, numba.float64, numba.float64,
+    numba.float64, numba.int64, numba.int64, numba.int64, numba.int64, numba.int64, _f1, numba.float64, _i1,
+    numba.float64, _f2, _f2, numba.int64, _f2, _f2, numba.boolean, _f1, _f1, numba.boolean[::1], _f2, _i1)
+_ENTRY = advance     # the dispatcher itself, whatever a caller's namespace later calls ``advance``
+
+
+def cache_is_warm() -> bool | None:
+    """Whether :func:`prepare` will load :func:`advance` from numba's disk cache (True) or compile it (False).
+
+    Reads numba's cache index for :func:`advance` without loading anything; True also when the kernel is
+    already in this process. None when it cannot tell (a numba without the cache layout this reads).
+    """
+    if _ENTRY.overloads:
+        return True
+    try:
+        cache = _ENTRY._cache
+        index = cache._cache_file._load_index()
+        key = cache._index_key(ADVANCE_SIGNATURE.args, _ENTRY.targetctx.codegen())
+    except Exception:                  # numba internals differ: unknown, not an error
+        return None
+    return key in index
+
+
+def prepare() -> float:
+    """Compile :func:`advance` for :data:`ADVANCE_SIGNATURE`, or load it from the disk cache; seconds spent.
+
+    Further compilation is disabled afterwards, so an argument of another type raises instead of silently
+    compiling a second specialisation.
+    """
+    if _ENTRY.overloads:
+        return 0.0
+    t0 = time.perf_counter()
+    _ENTRY.compile(ADVANCE_SIGNATURE.args)
+    _ENTRY.disable_compile()
+    return time.perf_counter() - t0

@@ -23,6 +23,40 @@ from ._codes import EXPONENT_MODES, MODE_GENERAL
 OPENING_FORCE_RATIO = 15.0
 
 
+def static_forces(d0: np.ndarray, c: np.ndarray, mode: int, p: float) -> np.ndarray:
+    """Contact forces ``c·d0**p`` at the static overlaps, by the kernel's own floating-point operations.
+
+    Parameters
+    ----------
+    d0, c : ndarray, shape (N,)
+        Static overlaps and force coefficients.
+    mode, p : int, float
+        The kernel's exponent mode (:data:`~minefinder.forward._codes.EXPONENT_MODES`) and exponent.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Bit for bit what :mod:`~minefinder.forward._kernels` computes at zero displacement (every operation
+        is a correctly rounded IEEE one, in the kernel's order; the general power goes through the C
+        library's ``pow`` like the kernel's), so a grain at rest feels exactly zero force. NumPy, not numba:
+        building a model loads no kernel.
+    """
+    d = np.maximum(np.asarray(d0, dtype=float) + 0.0, 0.0)
+    if mode == 0:
+        x = d * np.sqrt(d)
+    elif mode == 1:
+        x = d * d
+    elif mode == 2:
+        x = d * d * np.sqrt(d)
+    elif mode == 3:
+        x = d * d * d
+    elif mode == 4:
+        x = d
+    else:
+        x = np.array([math.pow(e, p) for e in d.tolist()])
+    return np.asarray(c, dtype=float) * x - 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class ChainModel:
     """A scene's chain as plain arrays (0-based grains, program units).
@@ -75,9 +109,7 @@ class ChainModel:
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "ChainModel":
-        """The model of ``scene``'s chain, impurities and impulse (compiles the static-force kernel once)."""
-        from . import _kernels as K
-
+        """The model of ``scene``'s chain, impurities and impulse (NumPy only: loads no kernel)."""
         ch = scene.chain
         n = ch.exponent
         p = n - 1.0
@@ -91,7 +123,7 @@ class ChainModel:
             coef[-1] = 0.0
             overlaps[-1] = 0.0
         mode = EXPONENT_MODES.get(p, MODE_GENERAL)
-        static_force = K.static_forces(overlaps, coef, mode, p)
+        static_force = static_forces(overlaps, coef, mode, p)
         # The load one grain's weight (or, without gravity, the top load) puts on a contact sets the scales.
         g = ch.gravity if ch.gravity > 0 else ch.top_load / ch.mass
         tau = characteristic_scales(ch.mass, ch.contact_coefficient, n, g).time if g > 0 else math.nan

@@ -37,9 +37,15 @@ class SimulationResult:
     max_window : int
         Deepest grain ever integrated.
     wall_time : float
-        Seconds spent in the kernel.
+        Seconds spent in the kernel (integrating; compiling or loading it is ``compile_seconds``).
     model : ChainModel
         The chain's arrays the run used.
+    compile_seconds : float
+        Seconds this call spent compiling the kernel, or loading it from numba's disk cache (0 when it was
+        already in the process).
+    warnings : list of str
+        Why the automatic step's accuracy is not guaranteed for this scene (it lies outside the regime in
+        which the step rule was validated); empty for ordinary scenes.
     """
 
     scene: Scene
@@ -59,6 +65,8 @@ class SimulationResult:
     snapshot_u: np.ndarray | None = None
     snapshot_v: np.ndarray | None = None
     model: ChainModel | None = field(default=None, repr=False)
+    compile_seconds: float = 0.0
+    warnings: list = field(default_factory=list)
 
     @property
     def v(self) -> np.ndarray:

@@ -25,9 +25,10 @@ from .. import equilibrium as eq
 from ..errors import SceneError
 from ..scene import Scene
 from . import _codes as C
+from . import budget
 from .model import ChainModel
 from .result import SimulationResult
-from .solver import resolve_duration, resolve_solver
+from .solver import check_resolvable, regime_warnings, resolve_duration, resolve_solver
 
 #: Width of the at-rest guard band and growth step of the active window (grains).
 WINDOW_GUARD = 16
@@ -60,7 +61,9 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     """
     from . import _kernels as K
 
+    budget.check(scene, snapshots=snapshots)   # memory and work from the scene, before anything is allocated
     model = ChainModel.from_scene(scene)
+    check_resolvable(model)
     method, dt, _ = resolve_solver(scene, model)
     duration = resolve_duration(scene, model)
     n = model.grains
@@ -83,9 +86,7 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
         g3[0] = dt**3 / 6.0 * jerk0
         if n > 1:
             g3[1] = -dt**3 / 6.0 * jerk0 * model.masses[0] * invm[1]
-    gamma = scene.chain.damping
-    if gamma > 0:   # the dashpot sees the impulse at t = 0
-        df[0] = gamma * (v[1] - v[0])
+    gamma = float(scene.chain.damping)   # the kernel splits the dashpot off: df holds conservative forces
 
     sensors = np.array([g - 1 for g in scene.sensor.grains], dtype=np.int64)
     traces = np.zeros((n_samples, sensors.size))
@@ -124,15 +125,18 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     istate[C.IS_NEXT_SNAP] = 1 if snapshots is not None else 0
     code = C.METHOD_CODE[method]
 
-    args = (u, v, g2, g3, df, invm, model.overlaps, model.force_coefficient, model.static_force, model.mode,
-            model.p, gamma, dt, n_steps)
-    tail = (n, WINDOW_GUARD, WINDOW_CHUNK, cone_time, duration if use_cone else np.inf, sensors, ds, traces,
-            sens_prev, snap_stride, snaps_u, snaps_v, leading_peaks, peak_v, peak_t, peak_locked, peak_aux, istate)
+    # Exactly the types of the kernel's one signature (_kernels.ADVANCE_SIGNATURE): no second specialisation.
+    args = (int(code), u, v, g2, g3, df, _f64(invm), _f64(model.overlaps), _f64(model.force_coefficient),
+            _f64(model.static_force), int(model.mode), float(model.p), gamma, float(dt), int(n_steps))
+    tail = (int(n), WINDOW_GUARD, WINDOW_CHUNK, _f64(cone_time), float(duration) if use_cone else math.inf,
+            sensors, float(ds), traces, sens_prev, int(snap_stride), snaps_u, snaps_v, bool(leading_peaks), peak_v,
+            peak_t, peak_locked, peak_aux, istate)
+    compile_seconds = K.prepare()
     max_window = 0
     t_start = time.perf_counter()
     chunk = n_steps if not progress else max(1, n_steps // 200)
     while istate[C.IS_STEP] < n_steps:
-        K.advance(code, *args, chunk, *tail)
+        K.advance(*args, int(chunk), *tail)
         max_window = max(max_window, int(min(istate[C.IS_WFRONT], n)))
         if progress:
             progress(int(istate[C.IS_STEP]), n_steps)
@@ -144,7 +148,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
         scene=scene, t=np.arange(n_samples) * ds, traces=traces, sensors=tuple(scene.sensor.grains),
         method=method, dt=dt, n_steps=n_steps, grain_steps=int(istate[C.IS_GRAIN_STEPS]),
         force_evaluations=int(istate[C.IS_GRAIN_STEPS]) * int(C.EVALS_PER_STEP[code]),
-        max_window=max_window, wall_time=wall, model=model)
+        max_window=max_window, wall_time=wall, model=model, compile_seconds=compile_seconds,
+        warnings=regime_warnings(scene, model, method))
     if leading_peaks:
         peak_v, peak_t = _refine_peaks(peak_v, peak_t, peak_aux, dt)
         reached = peak_v > 0
@@ -158,6 +163,23 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     return result
 
 
+def _f64(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writeable C-contiguous float64 array (the kernel's signature), copied only if it is not."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
+def kernels_ready() -> bool | None:
+    """Whether the next :func:`simulate` in this process finds its kernel compiled (in memory or in numba's
+    disk cache) — False: the first call compiles it (about 10 s, once per environment); None: unknown.
+
+    Imports numba (a simulation needs it anyway) but loads and compiles nothing.
+    """
+    from . import _kernels as K
+
+    return K.cache_is_warm()
+
+
 def _refine_peaks(peak_v, peak_t, aux, dt):
     """Sub-step leading peaks: a parabola through the step-end samples before, at and after each maximum."""
     pre, post = aux[1], aux[2]
@@ -169,15 +191,31 @@ def _refine_peaks(peak_v, peak_t, aux, dt):
     return value, np.where(ok, peak_t + off * dt, peak_t)
 
 
-def pristine_twin(result: SimulationResult, *, progress: Callable[[int, int], None] | None = None
-                  ) -> SimulationResult:
+def pristine_twin(result: SimulationResult, *, until: float | None = None, surface_only: bool = False,
+                  progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Simulate ``result``'s scene without impurities, with the same method, step and duration.
 
     The difference of the two surface signals is the echo; using the same step makes it exact to the
     integrator's error *difference*, far below either run's own error.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    until : float, optional
+        Stop at this time instead (time units; e.g. the end of the echo search window): the light cone then
+        integrates only the grains that can still reach the surface by then.
+    surface_only : bool
+        Record grain 1 only (the echo's sensor), not ``result``'s other sensors, so deep sensors do not
+        widen the light cone.
+    progress : callable or None
+        As for :func:`simulate`.
     """
     sc = result.scene
     duration = resolve_duration(sc, result.model)
-    twin = sc.pristine().with_(solver={"method": result.method, "dt": result.dt},
-                               sensor={"duration": duration})
+    if until is not None:
+        duration = min(duration, float(until))
+    sensor = {"duration": duration}
+    if surface_only:
+        sensor["grains"] = (1,)
+    twin = sc.pristine().with_(solver={"method": result.method, "dt": result.dt}, sensor=sensor)
     return simulate(twin, progress=progress)
