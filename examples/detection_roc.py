@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """How reliably does minefinder detect a buried impurity in a noisy record? ROC curves by simulation.
 
-    python examples/detection_roc.py [--quick] [--out docs/figures/detection_roc.png] [--trials N] [--seed S]
+    python examples/detection_roc.py [--quick] [--out PICTURE.png] [--trials N] [--seed S]
 
 For each depth, the paper's chain (Hertz, vᵢ = 0.1) is simulated once with five light grains (mass 0.5) at that
 depth and once without (its pristine twin, same step). Each trial adds fresh white Gaussian noise of standard
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import tempfile
 import time
 from pathlib import Path
 from statistics import NormalDist
@@ -70,12 +71,16 @@ def auc(pfa, pd):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="two depths, two SNRs, 25 trials (seconds)")
-    ap.add_argument("--out", type=Path,
-                    default=Path(__file__).resolve().parents[1] / "docs" / "figures" / "detection_roc.png")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="picture to write (default: docs/figures/detection_roc.png for a full run, a new "
+                         "temporary folder with --quick, so a quick run never overwrites the committed figure)")
     ap.add_argument("--trials", type=int, default=None, help="noisy records per case (default 150; quick 25)")
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--table", type=Path, default=None, help="calibration table (default: the shipped Hertz one)")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = (Path(tempfile.mkdtemp(prefix="detection_roc-")) / "detection_roc.png" if args.quick
+                    else Path(__file__).resolve().parents[1] / "docs" / "figures" / "detection_roc.png")
     depths = (150, 600) if args.quick else (100, 400, 800)
     snrs = (3.0, 5.0) if args.quick else (3.0, 4.0, 5.0, 6.0)
     trials = args.trials or (25 if args.quick else 150)

@@ -2,7 +2,7 @@
 """Regenerate the figures of Hong & Kim, *Power-law behaviors in nonlinearly coupled granular chain under
 gravity*, from minefinder's simulator and its calibration tables, and list the paper's values beside ours.
 
-    python examples/paper_figures.py [--quick] [--out docs/figures] [--tables DIR]
+    python examples/paper_figures.py [--quick] [--out DIR] [--tables DIR]
 
 Writes ``fig1a.png`` … ``fig5.png``, ``table-n2.5.png`` (the laws with their local slopes) and ``README.md``
 (the paper's numbers against ours) into ``--out``. Figs. 1a, 1b, 2, 3a and 4 come from fresh simulations of the
@@ -461,10 +461,15 @@ def write_readme(out, numbers, tables, notes, seconds, quick):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="coarser Fig. 4 and lower-resolution pictures")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "figures")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: docs/figures for a full run, a new temporary folder with --quick, "
+                         "so a quick run never overwrites the committed figures)")
     ap.add_argument("--tables", type=Path, default=None, help="directory of paper-n<n>.npz tables")
     args = ap.parse_args(argv)
     out = args.out
+    if out is None:
+        out = (Path(tempfile.mkdtemp(prefix="paper_figures-")) if args.quick
+               else Path(__file__).resolve().parents[1] / "docs" / "figures")
     out.mkdir(parents=True, exist_ok=True)
     dpi = 70 if args.quick else 110
     t0 = time.perf_counter()

@@ -1,7 +1,9 @@
 """The CSV layout of a surface signal (see :mod:`minefinder.signal_io` for the format).
 
-Reading parses with :func:`numpy.loadtxt` and diagnoses the first bad line only when that fails; writing
-streams blocks of rows into an atomically renamed file.
+The header is the first line and carries the units in its names (``t,v`` program units, ``t_s,v_m_per_s``
+SI), so standard CSV readers need no options; files with a ``# units: ...`` comment before the header are
+still read. Reading parses with :func:`numpy.loadtxt` and diagnoses the first bad line only when that
+fails; writing formats whole blocks of rows at once into an atomically renamed file.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ if TYPE_CHECKING:
     from .signal_io import Signal
 
 _CSV_CHUNK_ROWS = 4096
+#: Suffixes of the SI column names: ``t_s`` (seconds) and ``v_m_per_s``, ``v60_m_per_s`` (metres per second).
+SI_TIME_SUFFIX = "_s"
+SI_VELOCITY_SUFFIX = "_m_per_s"
 
 
 def _data_lines(body: str, first_lineno: int) -> Iterator[tuple[int, str]]:
@@ -96,7 +101,9 @@ def read_csv(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
     if header is None:
         raise fail(name, "no header line 't,v' (the file contains only comments)")
     header_lineno = lineno
-    names = _parse_header(name, header, header_lineno)
+    names, header_units = _parse_header(name, header, header_lineno)
+    if header_units is not None:
+        declared.append((f"header {quote(header)}", header_units))
     resolved_units = resolve_units(name, declared, units)
 
     body = text[pos:] if pos < size else ""
@@ -120,17 +127,37 @@ def read_csv(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
     return columns, resolved_units
 
 
-def _parse_header(name: str, header: str, lineno: int) -> list[str]:
-    names = [c.strip() for c in header.split(",")]
+def _parse_header(name: str, header: str, lineno: int) -> tuple[list[str], str | None]:
+    """Column names of `header` without unit suffixes, and the units the names declare (or None).
+
+    ``t,v[,x...]`` declares nothing (program units unless told otherwise); ``t_s,v_m_per_s[,x_m_per_s...]``
+    declares SI, and every velocity column must then carry the ``_m_per_s`` suffix.
+    """
+    raw_names = [c.strip() for c in header.split(",")]
     shown = quote(header)
-    if _looks_numeric(names[0]):
+    if _looks_numeric(raw_names[0]):
         raise fail(
             name, f"no header line: line {lineno} {shown} is data; expected a header such as 't,v'"
         )
-    if "t" not in names:
-        raise fail(name, f"header {shown} (line {lineno}) has no column 't'; expected 't,v[,...]'")
-    if names[0] != "t":
+    si_time = "t" + SI_TIME_SUFFIX
+    if "t" not in raw_names and si_time not in raw_names:
+        raise fail(name, f"header {shown} (line {lineno}) has no column 't'; expected 't,v[,...]' "
+                         "(or 't_s,v_m_per_s[,...]' in SI)")
+    if raw_names[0] not in ("t", si_time):
         raise fail(name, f"column 't' must be the first column; header is {shown} (line {lineno})")
+    header_units = None
+    names = raw_names
+    if raw_names[0] == si_time:
+        header_units = "si"
+        names = ["t"]
+        for col in raw_names[1:]:
+            if not col.endswith(SI_VELOCITY_SUFFIX) or col == SI_VELOCITY_SUFFIX:
+                raise fail(name, f"column {quote(col)} has no unit suffix {SI_VELOCITY_SUFFIX!r} in the SI "
+                                 f"header {shown} (line {lineno}); name SI columns e.g. 'v_m_per_s'")
+            names.append(col[: -len(SI_VELOCITY_SUFFIX)])
+    elif "v" + SI_VELOCITY_SUFFIX in raw_names:
+        raise fail(name, f"header {shown} (line {lineno}) mixes units: 't' is in program units but "
+                         "'v_m_per_s' in SI; use 't,v' or 't_s,v_m_per_s'")
     if "v" not in names:
         raise fail(name, f"header {shown} (line {lineno}) has no column 'v'; expected 't,v[,...]'")
     seen: set[str] = set()
@@ -143,7 +170,14 @@ def _parse_header(name: str, header: str, lineno: int) -> list[str]:
                 check_name(col)
             except BadSamples as bad:
                 raise fail(name, f"{bad.problem} in header {shown} (line {lineno})") from None
-    return names
+    return names, header_units
+
+
+def header_names(signal: Signal) -> list[str]:
+    """The CSV header names of `signal`: ``t,v,...`` in program units, ``t_s,v_m_per_s,...`` in SI."""
+    if signal.units != "si":
+        return list(signal.columns)
+    return ["t" + SI_TIME_SUFFIX] + [col + SI_VELOCITY_SUFFIX for col in list(signal.columns)[1:]]
 
 
 def _diagnose_rows(
@@ -195,19 +229,23 @@ def header_comment_lines(header_comment: str | None) -> list[str]:
 
 
 def _csv_chunks(signal: Signal) -> Iterator[str]:
-    """Yield the CSV data rows in blocks of text (shortest round-tripping ``repr`` of each float)."""
-    columns = list(signal.columns.values())
-    n = len(signal)
-    for start in range(0, n, _CSV_CHUNK_ROWS):
-        stop = min(start + _CSV_CHUNK_ROWS, n)
-        cells = [list(map(float.__repr__, col[start:stop].tolist())) for col in columns]
-        yield "".join(",".join(row) + "\n" for row in zip(*cells))
+    """Yield the CSV data rows in blocks of text.
+
+    Each value is written as ``repr(float)``, the shortest decimal string that parses back to the same
+    float64, so :func:`numpy.loadtxt` returns the data bit for bit. A whole block is formatted by one
+    ``%`` operation on a row template (no Python loop over rows or cells).
+    """
+    table = np.column_stack(list(signal.columns.values()))
+    row = ",".join(["%r"] * table.shape[1]) + "\n"
+    for start in range(0, table.shape[0], _CSV_CHUNK_ROWS):
+        block = table[start:start + _CSV_CHUNK_ROWS]
+        yield (row * block.shape[0]) % tuple(block.ravel().tolist())
 
 
 def write_csv(target: Path, signal: Signal, comment_lines: list[str]) -> None:
-    head = [f"# units: {signal.units}\n"]
+    """Write the header line first, then `comment_lines` as ``#`` lines, then the data rows."""
+    head = [",".join(header_names(signal)) + "\n"]
     head += [("#" + (" " + line if line else "")) + "\n" for line in comment_lines]
-    head.append(",".join(signal.columns) + "\n")
     with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("".join(head))
         for chunk in _csv_chunks(signal):

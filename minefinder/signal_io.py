@@ -3,17 +3,20 @@
 A *surface signal* is the velocity of grain 1 (the top grain of the chain, positive upward) sampled at
 uniform times.  It is stored either as
 
-* **CSV** (UTF-8 text)::
+* **CSV** (UTF-8 text), header first, so standard tools read it without options
+  (``numpy.genfromtxt(path, names=True, delimiter=",")``, ``csv.DictReader``)::
 
-      # units: program            <- optional metadata comments before the header
-      # any other comment
-      t,v,v2                      <- header: ``t`` first, ``v`` required, more sensor columns optional
-      0,0.0
-      0.001,1.2345678901234567e-05
+      t,v,v60                     <- header: ``t`` first, ``v`` required, more sensor columns optional
+      0.0,-0.1
+      0.002,-0.0999876543210123
       ...
 
-  Lines starting with ``#`` are comments anywhere in the file; a comment ``# units: si`` (or
-  ``program``) before the header declares the unit system.  Blank lines are ignored.
+  The header names carry the units: ``t,v,v60`` are program units, ``t_s,v_m_per_s,v60_m_per_s`` are
+  seconds and metres per second (SI); the suffixes are stripped on reading, so the columns are ``t``,
+  ``v``, ``v60`` either way.  Lines starting with ``#`` are comments anywhere in the file (a free-text
+  comment is written after the header).  Files of earlier versions, with a ``# units: si`` (or
+  ``program``) comment line before a ``t,v`` header, are still read; a declaration that contradicts the
+  header is an error.  Blank lines are ignored.
 
 * **NPZ** (``numpy.savez`` archive) with 1-D arrays ``t`` and ``v``, optionally more 1-D arrays (extra
   sensor columns), a 0-d string array ``units`` and a 0-d string array ``comment``.  Pickled (object)
@@ -47,6 +50,7 @@ from ._signal_checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_co
                              check_units, fail, printable, quote)
 from ._signal_csv import header_comment_lines, read_csv, write_csv
 from ._signal_npz import EMPTY_ZIP_MAGIC, ZIP_MAGIC, read_npz, write_npz
+from ._limits import MAX_SIGNAL_BYTES, read_regular
 from .errors import SignalError
 from .forward.result import SimulationResult
 
@@ -203,8 +207,8 @@ def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Si
     path : str or os.PathLike
         File to read.
     units : {"program", "si"}, optional
-        Expected unit system.  If the file declares units (CSV comment ``# units: si`` or NPZ array
-        ``units``) they must agree; if it does not, this value is used.  Default: the file's
+        Expected unit system.  If the file declares units (CSV header ``t_s,v_m_per_s``, an older
+        CSV's comment ``# units: si`` or NPZ array ``units``) they must agree; if it does not, this value is used.  Default: the file's
         declaration, else ``"program"``.
 
     Returns
@@ -242,16 +246,8 @@ def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Si
 
 
 def _read_bytes(p: Path, name: str) -> bytes:
-    if p.is_dir():
-        raise fail(name, "is a directory, not a signal file")
-    try:
-        return p.read_bytes()
-    except FileNotFoundError:
-        raise fail(name, "no such file") from None
-    except PermissionError:
-        raise fail(name, "permission denied") from None
-    except OSError as exc:
-        raise fail(name, f"cannot read file ({printable(exc.strerror or str(exc))})") from None
+    # Refuse devices, FIFOs (opened without blocking) and files above MAX_SIGNAL_BYTES before reading.
+    return read_regular(p, MAX_SIGNAL_BYTES, "signal file", SignalError)
 
 
 def write_signal(
@@ -282,11 +278,13 @@ def write_signal(
     extra : mapping of str to array_like, shape (n,) each, optional
         Extra sensor columns when `signal_or_t` is the time array.
     header_comment : str, optional
-        Free text stored as ``#`` comment lines before the CSV header (NPZ: array ``comment``).  It
-        must not contain control characters (other than newlines and tabs) or a ``units:`` line.
+        Free text stored as ``#`` comment lines right after the CSV header (NPZ: array ``comment``).
+        It must not contain control characters (other than newlines and tabs) or a ``units:`` line.
+        numpy and pandas (``comment="#"``) skip such lines; ``csv.DictReader`` does not, so leave it
+        out for files meant for tools without comment support.
     units : {"program", "si"}, optional
-        Unit system when `signal_or_t` is the time array (default ``"program"``).  Recorded as
-        ``# units: ...`` (CSV) or array ``units`` (NPZ).
+        Unit system when `signal_or_t` is the time array (default ``"program"``).  Recorded in the
+        CSV header names (``t,v`` or ``t_s,v_m_per_s``) or as array ``units`` (NPZ).
 
     Returns
     -------

@@ -1,12 +1,17 @@
 """Every example runs end to end in its --quick mode (into a temporary directory) and writes what it promises."""
 
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = REPO / "examples"
+#: Committed outputs that a quick run must never touch.
+COMMITTED = ("docs", "benchmarks/results")
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -31,9 +36,22 @@ def shipped():
     return have
 
 
+def committed_state():
+    """``git status`` of the committed outputs and their files' modification times (read-only)."""
+    status = None
+    if shutil.which("git") and (REPO / ".git").exists():
+        status = subprocess.run(["git", "status", "--porcelain", "--", *COMMITTED], cwd=REPO, capture_output=True,
+                                text=True, check=True).stdout
+    stamps = {p: p.stat().st_mtime_ns for d in COMMITTED for p in (REPO / d).rglob("*") if p.is_file()}
+    return status, stamps
+
+
 def test_paper_figures(tmp_path, shipped):
-    out = tmp_path / "figures"
-    stdout = run_example("paper_figures.py", "--out", out, cwd=tmp_path)
+    before = committed_state()
+    stdout = run_example("paper_figures.py", cwd=tmp_path)     # no --out: a quick run picks a temporary folder
+    assert committed_state() == before                          # docs/figures untouched
+    out = Path(re.search(r"wrote (.+)README\.md", stdout).group(1).strip())
+    assert REPO not in out.parents
     names = ["fig1a", "fig1b", "fig2", "fig3a", "fig3b", "fig4", "fig5", "table-n2.5"]
     for name in names:
         png = out / f"{name}.png"
@@ -48,9 +66,11 @@ def test_paper_figures(tmp_path, shipped):
 
 
 def test_detection_roc(tmp_path, shipped):
-    out = tmp_path / "roc.png"
-    stdout = run_example("detection_roc.py", "--out", out, "--trials", 12, cwd=tmp_path)
-    assert is_png(out)
+    before = committed_state()
+    stdout = run_example("detection_roc.py", "--trials", 12, cwd=tmp_path)
+    assert committed_state() == before                          # docs/figures/detection_roc.png untouched
+    out = Path(re.search(r"wrote (.+\.png) in", stdout).group(1))
+    assert is_png(out) and REPO not in out.parents
     assert "AUC" in stdout and "empty records above the threshold" in stdout
 
 
@@ -75,3 +95,21 @@ def test_custom_medium(tmp_path, shipped):
 
     spec = CalibrationSpec.from_toml(out / "spec.toml")
     assert spec.base_scene.chain.grains == 400 and spec.base_scene.chain.top_load == 20.0
+
+
+def test_lab_record_wav_to_depth(tmp_path, shipped):
+    out = tmp_path / "lab"
+    stdout = run_example("lab_record.py", "--out", out, cwd=tmp_path)
+    assert (out / "bench.wav").is_file() and is_png(out / "estimate.png")
+    assert "inside the interval" in stdout and "light reflector" in stdout
+
+
+def test_readme_python_snippet_runs(monkeypatch, capsys, shipped):
+    """The README's Python API snippet runs as written (every name it uses is imported)."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Python API", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(REPO)
+    exec(compile(code, "README.md (Python API)", "exec"), {})
+    out = capsys.readouterr().out
+    assert "depth" in out and "0.3746" in out

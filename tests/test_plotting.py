@@ -167,8 +167,9 @@ def test_save_figure_atomic(tmp_path):
     with pytest.raises(MinefinderError, match="unknown format"):
         plotting.save_figure(fig, tmp_path / "a.xyz")
     fig, _ = plt.subplots()
-    with pytest.raises(OSError):
+    with pytest.raises(MinefinderError, match="does not exist") as exc:
         plotting.save_figure(fig, tmp_path / "missing" / "a.png")
+    assert "missing/a.png" in str(exc.value) and ".tmp" not in str(exc.value)   # the user's name, not ours
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]   # no temporary file left behind
 
 
@@ -255,3 +256,147 @@ def test_cli_plot_import_is_light():
             "print(sorted(m for m in ('matplotlib', 'numba', 'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+# -- legends never cover data; axis labels carry units; a table's own fit range ----------------------------
+
+def _legend_hits(ax, *others):
+    """Labels of the artists (of ``ax`` and its twins) whose visible extent overlaps ``ax``'s legend."""
+    from matplotlib.transforms import Bbox
+
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    legend = ax.get_legend()
+    assert legend is not None
+    box = legend.get_window_extent(renderer)
+    hits = []
+    for axis in (ax, *others):
+        area = axis.get_window_extent(renderer)
+        for art in [*axis.get_lines(), *axis.collections, *axis.patches, *axis.texts]:
+            if not art.get_visible():
+                continue
+            seen = Bbox.intersection(art.get_window_extent(renderer), area)
+            if seen is not None and seen.width > 0 and seen.height > 0 and seen.overlaps(box):
+                hits.append(art.get_label() or type(art).__name__)
+    return hits
+
+
+def _has_units(label: str) -> bool:
+    return "(" in label and label.rstrip().endswith(")")
+
+
+def test_snapshot_and_table_legends_cover_no_data(table):
+    t = np.arange(7) * 0.5
+    v = np.random.default_rng(0).normal(size=(7, 300))
+    ax = plotting.plot_snapshots(t, v, impurities=[(100, 104)])
+    assert _legend_hits(ax) == []
+    assert _has_units(ax.get_xlabel()) and _has_units(ax.get_ylabel())
+    for ax in plotting.table_report(table).axes:
+        assert _legend_hits(ax) == []
+        assert _has_units(ax.get_xlabel()) and _has_units(ax.get_ylabel()), (ax.get_xlabel(), ax.get_ylabel())
+
+
+def fake_bench_summary():
+    """A small accuracy-cost summary with every field the figure draws (no simulation)."""
+    rows = []
+    methods = ("verlet", "gear3", "srkn4")
+    for vi in (0.05, 0.5):
+        for j, m in enumerate(methods):
+            for f in (0.05, 0.1, 0.2, 0.4, 0.8):
+                rows.append(dict(section="forward", seconds=0.01 * (j + 1) / f, echo_error=(f ** (2 + j)) * 1e-2,
+                                 velocity=vi, method=m, frontier=int(m == "srkn4"), label=f"{m} {f}",
+                                 grains=1000, depth=500, dt_fraction=f))
+    rows.append(dict(section="forward", seconds=0.02, echo_error=1e-6, velocity=0.05, method="auto", frontier=0,
+                     label="auto (srkn4 at 0.3)", grains=1000, depth=500, dt_fraction=0.3))
+    for name, xs in (("N window+cone", (1000, 3000, 10000)), ("N none", (1000, 3000, 10000)),
+                     ("depth", (200, 500, 1000, 2000))):
+        for x in xs:
+            rows.append(dict(section="scaling", series=name, grains=x if name != "depth" else 10000,
+                             depth=x if name == "depth" else 500, seconds=1e-5 * x))
+    rows.append(dict(section="drift", grains=1000))
+    tt = np.linspace(0, 2000, 400)
+    wiggle = 3e-10 * np.sin(tt)
+    series = {"gear3 dt=0.001": (tt, -1e-6 * tt), "verlet dt=0.001": (tt, 1e-4 + 0 * tt),
+              "srkn4 dt=0.006": (tt, wiggle)}
+    rng = np.random.default_rng(0)
+    depths = np.geomspace(30, 940, 16)
+    for k, name in enumerate(("reference", "srkn4 auto", "srkn4 0.8×limit", "verlet ≈ cost of auto")):
+        err = np.abs(rng.normal(0.04, 0.02, depths.size)) + 1e-3
+        rows.append(dict(section="downstream", calibration_seconds=48.0 / (k + 1), depth_error_median=0.03 + 0.01 * k,
+                         depth_error_max=0.08 + 0.01 * k, good=k < 3, table_setting=name, case_errors=err,
+                         case_depths=depths))
+    orders = {(m, vi): {"order": 2.0 + j} for j, m in enumerate(methods) for vi in (0.05, 0.5)}
+    return dict(rows=rows, info={"orders": orders}, series=series,
+                recommendation={"method": "srkn4", "fraction": 0.3},
+                downstream={"cheapest": {"table_setting": "srkn4 0.8×limit"}}, profile="test",
+                machine={"cpu": "test cpu"})
+
+
+def test_bench_figure_legends_cover_no_data_and_axes_are_honest():
+    fig = plotting.accuracy_cost_figure(fake_bench_summary(), methods=("verlet", "gear3", "srkn4"),
+                                        target_echo_error=1e-5, tolerance=0.1)
+    main = [ax for ax in fig.axes if ax.get_legend() is not None]
+    assert len(main) == 6
+    twins = {id(a): [b for b in fig.axes if b is not a and b.bbox.bounds == a.bbox.bounds] for a in main}
+    for ax in main:
+        assert _legend_hits(ax, *twins[id(ax)]) == [], ax.get_title()
+        assert _has_units(ax.get_xlabel()) and _has_units(ax.get_ylabel()) or "/" in ax.get_ylabel(), \
+            (ax.get_title(), ax.get_xlabel(), ax.get_ylabel())
+    c = next(ax for ax in main if ax.get_title().startswith("(c)"))
+    top = twins[id(c)]
+    assert len(top) == 1 and "depth" in top[0].get_xlabel() and "depth" not in c.get_xlabel()
+    d = next(ax for ax in main if ax.get_title().startswith("(d)"))
+    assert d.get_yscale() == "log"                        # no symlog blowing round-off up into a signal
+    assert any("round-off floor" in t for t in d.get_legend_handles_labels()[1])
+
+
+def _with_depths_used(table, used):
+    from dataclasses import replace
+
+    class Narrow:
+        def __getattr__(self, name):
+            return getattr(table, name)
+
+    narrow = Narrow()
+    narrow.laws = replace(table.laws, settings=replace(table.laws.settings, depths_used=tuple(used)))
+    return narrow
+
+
+def test_fit_range_is_the_tables_own(table):
+    from minefinder.cli.calibrate import format_summary
+
+    narrow = _with_depths_used(table, [d for d in table.depth if 100 <= d <= 900])
+    lo, hi = min(d for d in table.depth if d >= 100), max(d for d in table.depth if d <= 900)
+    line = next(x for x in format_summary(narrow, "t.npz") if x.startswith("fits"))
+    assert f"depths {lo:g}-{hi:g}" in line and "40-900" not in line
+    ax = plotting.plot_table_laws(narrow)
+    assert f"fits over depths {lo:g}–{hi:g}" in "\n".join(x.get_text() for x in ax.texts)
+    ax = plotting.plot_local_slope(narrow)
+    span = next(p for p in ax.patches if p.get_label() == "fitted depth range")
+    xs = span.get_patch_transform().transform(span.get_path().vertices)[:, 0]
+    assert (xs.min(), xs.max()) == (lo, hi)
+    none = _with_depths_used(table, [])
+    line = next(x for x in format_summary(none, "t.npz") if x.startswith("fits"))
+    assert "none of the grid" in line
+
+
+def test_cli_plot_signal_takes_vi_from_the_record(tmp_path, capsys, table):
+    import json
+
+    res = simulate(paper_scene(depth=300, velocity=0.05))
+    path = write_signal(tmp_path / "s.csv", res.t, res.v)
+    assert run(["plot", "signal", str(path), "--estimate", "--json", "--out", str(tmp_path / "e.png")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["vi"] == 0.05 and summary["vi_from"] == "record: -v(0)"
+    assert abs(summary["estimate"]["depth"] - 300) < 1
+
+
+def test_cli_messages_name_the_users_files(tmp_path, capsys, signal_csv):
+    png = tmp_path / "x.png"
+    fig, _ = plt.subplots()
+    plotting.save_figure(fig, png)
+    _bad(["estimate", str(signal_csv), "--vi", "0.1", "--table", str(png)], capsys, "not a minefinder table")
+    rc = run(["estimate", str(signal_csv), "--vi", "0.1", "--plot", str(tmp_path / "nodir" / "x.png")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "nodir/x.png" in err and ".tmp" not in err and ".out." not in err

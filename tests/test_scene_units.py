@@ -101,7 +101,7 @@ def test_simulate_writes_si_signal(tmp_path, capsys):
     p.write_text(STEEL)
     out = tmp_path / "s.csv"
     assert run(["simulate", str(p), "--out", str(out), "-q"]) == 0
-    assert "# units: si" in out.read_text().splitlines()[0]
+    assert out.read_text().splitlines()[0] == "t_s,v_m_per_s"
 
 
 def test_simulate_units_flag_converts_the_output(tmp_path):

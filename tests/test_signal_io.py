@@ -192,9 +192,60 @@ def test_round_trip_special_values(tmp_path: Path, suffix: str) -> None:
 
 def test_csv_layout(tmp_path: Path) -> None:
     path = write_signal(tmp_path / "s.csv", [0.0, 0.5, 1.0], [0.1, -2.0, 3e-300], header_comment="hello")
-    assert path.read_text() == (
-        "# units: program\n# hello\nt,v\n0.0,0.1\n0.5,-2.0\n1.0,3e-300\n"
-    )
+    assert path.read_text() == "t,v\n# hello\n0.0,0.1\n0.5,-2.0\n1.0,3e-300\n"
+    si = write_signal(tmp_path / "si.csv", [0.0, 0.5], [0.1, -2.0], {"v60": [1.0, 2.0]}, units="si")
+    assert si.read_text() == "t_s,v_m_per_s,v60_m_per_s\n0.0,0.1,1.0\n0.5,-2.0,2.0\n"
+
+
+@pytest.mark.parametrize("units", ["program", "si"])
+def test_csv_read_by_standard_tools(tmp_path: Path, units: str) -> None:
+    """The header is the first line: numpy (names=True) and csv.DictReader read it without options."""
+    import csv
+
+    sig = make_signal(40, extra=1, units=units)
+    path = write_signal(tmp_path / "s.csv", sig)
+    names = ["t", "v", "v2"] if units == "program" else ["t_s", "v_m_per_s", "v2_m_per_s"]
+    data = np.genfromtxt(path, names=True, delimiter=",")
+    assert list(data.dtype.names) == names
+    for name, col in zip(names, sig.columns.values()):
+        np.testing.assert_array_equal(bits(data[name]), bits(col))
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == names and len(rows) == len(sig)
+    for name, col in zip(names, sig.columns.values()):
+        np.testing.assert_array_equal(bits(np.array([float(r[name]) for r in rows])), bits(col))
+
+
+def test_csv_old_layout_still_read(tmp_path: Path) -> None:
+    """Files of earlier versions: '# units: ...' before a 't,v' header."""
+    old = tmp_path / "old.csv"
+    old.write_text("# units: si\n# steel column\nt,v,v60\n0.0,-0.1,0\n1e-6,-0.09,0\n")
+    sig = read_signal(old)
+    assert sig.units == "si" and list(sig.columns) == ["t", "v", "v60"]
+    np.testing.assert_array_equal(sig.v, [-0.1, -0.09])
+    (tmp_path / "oldp.csv").write_text("# units: program\nt,v\n0,1\n1,2\n")
+    assert read_signal(tmp_path / "oldp.csv").units == "program"
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"# units: program\nt_s,v_m_per_s\n0,1\n1,2\n", "conflicting unit"),
+    (b"t_s,v\n0,1\n1,2\n", "no unit suffix '_m_per_s'"),
+    (b"t_s,v_m_per_s,v60\n0,1,2\n1,2,3\n", "column 'v60' has no unit suffix"),
+    (b"t,v_m_per_s\n0,1\n1,2\n", "mixes units"),
+])
+def test_csv_header_units_checked(tmp_path: Path, content: bytes, message: str) -> None:
+    path = tmp_path / "s.csv"
+    path.write_bytes(content)
+    with pytest.raises(SignalError, match=message):
+        read_signal(path)
+
+
+def test_csv_si_header_units(tmp_path: Path) -> None:
+    path = tmp_path / "s.csv"
+    path.write_text("t_s,v_m_per_s\n0,1\n1,2\n")
+    assert read_signal(path).units == "si"
+    with pytest.raises(SignalError, match="declares units 'si' but 'program' was requested"):
+        read_signal(path, units="program")
 
 
 def test_large_file_loads(tmp_path: Path) -> None:

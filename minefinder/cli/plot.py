@@ -38,6 +38,9 @@ def _agg():
 
 def _check_out(out: Path) -> None:
     """Refuse an output path that cannot be written before any work is done."""
+    from .._atomic import check_outputs
+
+    check_outputs({"out": out})      # a symbolic link, a missing directory
     out = Path(out)
     if out.is_dir():
         raise MinefinderError(f"--out {str(out)!r} is a directory")
@@ -80,10 +83,14 @@ def parse_grains(text: str | None, n: int) -> tuple[int, int] | None:
 def plot_signal_cmd(
     signal_path: Annotated[Path, typer.Argument(help="Surface signal (CSV t,v or NPZ).", show_default=False)],
     out: OutOpt,
-    vi: Annotated[float, typer.Option("--vi", help="Impulse velocity of the record (program units).")] = 0.1,
+    vi: Annotated[Optional[float], typer.Option("--vi", help="Impulse velocity of the record (program units). "
+                                                "Optional: default -v(0), the record's first sample.",
+                                                show_default=False)] = None,
     with_estimate: Annotated[bool, typer.Option("--estimate", help="Add the pristine response, the echo, the "
                                                 "detection and the depth posterior (needs a table).")] = False,
-    exponent: Annotated[float, typer.Option(help="Contact exponent of the shipped table.")] = 2.5,
+    exponent: Annotated[Optional[float], typer.Option(help="Contact exponent of the shipped table (with "
+                                                            "--table: must be the table's).  [default: 2.5]",
+                                                       show_default=False)] = None,
     table: Annotated[Optional[Path], typer.Option(help="Calibration table (default: the shipped one).")] = None,
     noise: Annotated[Optional[float], typer.Option(help="Noise σ of the record (default: estimated).")] = None,
     truth: Annotated[Optional[float], typer.Option(help="True depth to mark (synthetic records).")] = None,
@@ -93,16 +100,29 @@ def plot_signal_cmd(
     from ..signal_io import read_signal
 
     _check_out(out)
-    positive(vi, "--vi", parameter="vi")
+    if vi is not None:
+        positive(vi, "--vi", parameter="vi")
     sig = read_signal(signal_path)
     summary = {"out": str(out), "signal": str(signal_path), "samples": len(sig)}
+    if vi is None:
+        # The record starts at the impulse: grain 1 moves down at vi, so v(0) = -vi.
+        vi = -float(sig.v[0])
+        if not vi > 0:
+            raise SignalError(f"the first sample of {str(signal_path)!r} is v(0) = {-vi:g}, not a downward "
+                              "impulse; give --vi")
+        summary["vi_from"] = "record: -v(0)"
+    summary["vi"] = vi
     if with_estimate:
         if sig.units != "program":
             raise SignalError(f"{str(signal_path)!r} is in {sig.units} units; --estimate reads program units "
                               f"(for SI records: minefinder estimate SIGNAL --units si [--scene MEDIUM.toml] "
                               f"--plot fig.png)")
         plotting = _agg()
-        tab = plotting.as_table(table, exponent)
+        if table is not None and exponent is not None:   # an explicit exponent must be the table's
+            from ..tables import resolve_table
+
+            resolve_table(table, exponent)
+        tab = plotting.as_table(table, 2.5 if exponent is None else exponent)
         from ..inversion import estimate
 
         est = estimate(sig, vi, table=tab, noise=noise)

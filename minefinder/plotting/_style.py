@@ -28,6 +28,25 @@ DEPTH_LABEL = "depth d (grain index from the top)"
 
 
 
+def legend_outside(ax, *, where="right", **kwargs):
+    """A legend beside the axes (``"right"``) or under them (``"below"``), where it cannot cover data.
+
+    Returns
+    -------
+    matplotlib.legend.Legend or None
+        None when nothing carries a label.
+    """
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return None
+    kwargs.setdefault("fontsize", 7.5)
+    kwargs.setdefault("framealpha", 0.9)
+    if where == "right":
+        return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
+    # Under the x label: anchored in axes coordinates below the tick labels.
+    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0, **kwargs)
+
+
 def _axes(ax, figsize=(7.0, 4.2)):
     if ax is not None:
         return ax
@@ -86,8 +105,8 @@ def save_figure(fig, out, *, dpi: int = 110) -> Path:
     ------
     MinefinderError
         An output format matplotlib cannot write.
-    OSError
-        The file cannot be written (missing directory, permissions); nothing is left behind.
+        The file cannot be written (missing directory, permissions): the message names ``out``; nothing is
+        left behind.
     """
     import matplotlib.pyplot as plt
 
@@ -103,6 +122,12 @@ def save_figure(fig, out, *, dpi: int = 110) -> Path:
     try:
         with atomic_path(out) as tmp:
             fig.savefig(tmp, dpi=dpi, format=fmt)
+    except OSError as exc:
+        # The message names the user's path, never the temporary file the write went through.
+        parent = out.parent if str(out.parent) else Path(".")
+        reason = (f"directory {str(parent)!r} does not exist" if not parent.is_dir()
+                  else exc.strerror or type(exc).__name__)
+        raise MinefinderError(f"cannot write the figure {str(out)!r}: {reason}") from None
     finally:
         plt.close(fig)
     return out

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SignalError
-from ._style import _axes, _vi_colors
+from ._style import _axes, _vi_colors, legend_outside
+
 
 def snapshot_times(t, times=None, count=6):
     """Indices of the snapshots nearest to ``times`` (default: ``count`` spread over the record).
@@ -62,7 +63,7 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     SignalError
         Shapes that do not match, or times outside the record.
     """
-    ax = _axes(ax, figsize=(8.0, 4.2))
+    ax = _axes(ax, figsize=(9.0, 4.2))
     t = np.asarray(t, dtype=float)
     v = np.asarray(v_grains, dtype=float)
     if v.ndim != 2 or v.shape[0] != t.size:
@@ -76,15 +77,15 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     colors = _vi_colors(len(idx))
     for k, i in enumerate(idx):
         shift = (offset or 0.0) * k
-        ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0, label=f"t = {t[i]:.2f}")
+        ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0, label=f"t = {t[i]:.2f} (program units)" if k == 0 else f"t = {t[i]:.2f}")
     for first, last in impurities:
         ax.axvspan(first - 0.5, last + 0.5, color="tab:orange", alpha=0.3, lw=0,
                    label=f"impurity grains {first}–{last}")
     ax.axhline(0, color="0.8", lw=0.6, zorder=0)
     ax.set_xlim(lo, hi)
-    ax.set_xlabel("grain index (1 = top)")
+    ax.set_xlabel("grain index (1 = top, dimensionless)")
     ax.set_ylabel(("downward velocity −v" if downward else "velocity v, up > 0") + " (program units)")
-    ax.legend(loc="upper right", fontsize=8, ncol=2 if len(idx) > 4 else 1, framealpha=0.9)
+    legend_outside(ax, fontsize=8)
     if title:
         ax.set_title(title)
     return ax

@@ -6,6 +6,12 @@ import math
 
 import numpy as np
 
+from ._style import legend_outside
+
+#: Relative energy resolution of a float64 sum over N contacts is about N·ε; panel (d) marks it.
+_EPS = float(np.finfo(np.float64).eps)
+
+
 def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, tolerance: float):
     """The accuracy-cost study's figure: frontier, convergence, scaling, Gear's energy drift and, with a
     downstream section, the depth error against the table's cost and per case.
@@ -39,7 +45,7 @@ def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, to
     fwd = [r for r in rows if r["section"] == "forward" and r["seconds"] != "" and math.isfinite(r["echo_error"])]
     v0 = min(r["velocity"] for r in fwd)
     down = [r for r in rows if r["section"] == "downstream"]
-    fig, axes = plt.subplots(3 if down else 2, 2, figsize=(12, 14.5 if down else 9.5))
+    fig, axes = plt.subplots(3 if down else 2, 2, figsize=(13, 19 if down else 12.5), layout="constrained")
 
     ax = axes[0, 0]
     this = [r for r in fwd if r["velocity"] == v0]
@@ -58,7 +64,7 @@ def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, to
     ax.set_ylabel("echo error  max|echo - echo_ref| / v_i")
     ax.set_title(f"(a) accuracy vs cost: N = {this[0]['grains']}, impurity at {this[0]['depth']}, v_i = {v0:g}",
                  fontsize=10)
-    ax.legend(fontsize=8)
+    legend_outside(ax, where="below", fontsize=8, ncol=3)
     ax.grid(True, which="both", alpha=0.3)
 
     ax = axes[0, 1]
@@ -75,35 +81,52 @@ def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, to
     ax.set_xlabel("dt / stability limit")
     ax.set_ylabel("echo error / v_i")
     ax.set_title("(b) convergence; dashed/dotted: top contacts open", fontsize=10)
-    ax.legend(fontsize=7)
+    legend_outside(ax, where="below", fontsize=7, ncol=3)
     ax.grid(True, which="both", alpha=0.3)
 
     ax = axes[1, 0]
     scal = [r for r in rows if r["section"] == "scaling"]
     big = max(r["grains"] for r in scal)
-    for name, mk, what in (("N window+cone", "o-", f"vs N, impurity at {scal[0]['depth']}, shortcuts on"),
-                           ("N none", "s--", f"vs N, impurity at {scal[0]['depth']}, shortcuts off"),
-                           ("depth", "^-", f"vs impurity depth, N = {big}, shortcuts on")):
+    # Chain length and impurity depth are different quantities: each gets its own x axis (bottom: N,
+    # top: depth), and one legend lists the three series.
+    top = ax.twiny()
+    for axis, name, mk, color, what in (
+            (ax, "N window+cone", "o-", "C0", f"vs N (bottom axis), impurity at {scal[0]['depth']}, shortcuts on"),
+            (ax, "N none", "s--", "C1", f"vs N (bottom axis), impurity at {scal[0]['depth']}, shortcuts off"),
+            (top, "depth", "^-", "C2", f"vs impurity depth (top axis), N = {big}, shortcuts on")):
         key = "depth" if name == "depth" else "grains"
         pts = sorted((r[key], r["seconds"]) for r in scal if r["series"] == name)
-        ax.loglog(*zip(*pts), mk, label=what)
-    ax.set_xlabel("N (grains)  or  impurity depth (grains)")
+        axis.loglog(*zip(*pts), mk, color=color, label=what)
+    ax.set_xlabel("N, chain length (grains)")
+    top.set_xlabel("impurity depth (grains)", color="C2")
+    top.tick_params(axis="x", colors="C2")
     ax.set_ylabel("compute seconds (srkn4 default step)")
     ax.set_title("(c) scaling: with shortcuts cost follows depth, not N", fontsize=10)
-    ax.legend(fontsize=8)
+    handles = ax.get_legend_handles_labels()[0] + top.get_legend_handles_labels()[0]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0, fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
 
     ax = axes[1, 1]
     gear_styles = iter(["--", "-", ":", "-."])
+    # |ΔE/E| on a log axis down to the round-off floor of the energy sum (a symlog axis would blow
+    # round-off-level wiggles up to the size of a drift); the sign goes into the legend.
+    drift = [r for r in rows if r["section"] == "drift"]
+    floor = _EPS * (max(r["grains"] for r in drift) if drift else 1000)
     for label, (t, rel) in summary["series"].items():
         m = label.split()[0]
-        ax.plot(t, rel, color=colors.get(m, "grey"), lw=1.2 if m == "gear3" else 0.8,
-                ls=next(gear_styles) if m == "gear3" else "-", label=label)
-    ax.set_xlabel("time")
-    ax.set_ylabel("(E(t) - E(0)) / E(0)")
-    ax.set_yscale("symlog", linthresh=1e-11)
+        rel = np.asarray(rel, dtype=float)
+        sign = "loses energy" if rel[-1] < 0 else "gains energy" if rel[-1] > 0 else ""
+        ax.plot(t, np.maximum(np.abs(rel), floor), color=colors.get(m, "grey"), lw=1.2 if m == "gear3" else 0.8,
+                ls=next(gear_styles) if m == "gear3" else "-",
+                label=f"{label}" + (f" ({sign})" if m == "gear3" and sign else ""))
+    ax.axhspan(floor / 3, floor, color="0.85", zorder=0,
+               label=f"round-off floor of the energy sum, N·ε = {floor:.1e}")
+    ax.set_xlabel("time (program units)")
+    ax.set_ylabel("|E(t) - E(0)| / E(0)")
+    ax.set_yscale("log")
+    ax.set_ylim(floor / 3, None)
     ax.set_title("(d) energy over a long run: Gear drifts, Verlet/srkn4 bounded", fontsize=10)
-    ax.legend(fontsize=8)
+    legend_outside(ax, where="below", fontsize=8, ncol=2)
     ax.grid(True, alpha=0.3)
 
     if down:
@@ -111,7 +134,6 @@ def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, to
 
     fig.suptitle(f"minefinder bench accuracy-cost ({summary['profile']}) on {summary['machine']['cpu']}",
                  fontsize=11)
-    fig.tight_layout()
     return fig
 
 
@@ -141,11 +163,11 @@ def downstream_panels(ax_cost, ax_cases, down: list[dict], ds: dict, *, toleranc
     ax_cost.set_yscale("log")
     ax_cost.xaxis.set_minor_formatter(NullFormatter())
     ax_cost.set_xlabel("calibration CPU seconds (serial, 1 job)")
-    ax_cost.set_ylabel("|estimated depth - truth| (grains)")
+    ax_cost.set_ylabel(f"|estimated depth - truth| (grains; below {floor:g} drawn at {floor:g})")
     ax_cost.set_title(f"(e) downstream: depth error of estimate vs table cost ({len(best['case_errors'])} cases;\n"
                       f"good = every case within {tolerance:g} grain of the reference table's error)",
                       fontsize=10)
-    ax_cost.legend(fontsize=7, loc="upper right", ncol=2)
+    legend_outside(ax_cost, where="below", fontsize=7, ncol=3)
     ax_cost.grid(True, which="both", alpha=0.3)
 
     for r, color in zip(down, colors):
@@ -161,7 +183,7 @@ def downstream_panels(ax_cost, ax_cases, down: list[dict], ds: dict, *, toleranc
     ax_cases.set_yscale("log")
     ax_cases.xaxis.set_minor_formatter(NullFormatter())
     ax_cases.set_xlabel("true impurity depth (grains)")
-    ax_cases.set_ylabel("|estimated depth - truth| (grains)")
+    ax_cases.set_ylabel(f"|estimated depth - truth| (grains; below {floor:g} drawn at {floor:g})")
     ax_cases.set_title("(f) each case (wide: the reference table; dashed: not good)", fontsize=10)
-    ax_cases.legend(fontsize=7, ncol=2)
+    legend_outside(ax_cases, where="below", fontsize=7, ncol=3)
     ax_cases.grid(True, which="both", alpha=0.3)

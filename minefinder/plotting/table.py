@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import TableError
 from ._style import (DEPTH_LABEL, LAW_LABELS, _LAW_MARKERS, _LAW_YLABELS, _axes, _fmt_ci, _paper_values,
-                     _t_quantile, _vi_colors)
+                     _t_quantile, _vi_colors, legend_outside)
 
 
 def as_table(table=None, exponent=2.5):
@@ -57,7 +57,10 @@ def _fit_settings(table):
     m = np.asarray(table.mass_ratio, dtype=float)
     # A table without fits: the calibration's defaults, over the whole depth grid.
     ref_vi, mass = (s.reference_vi, s.mass_ratio) if s is not None else (0.1, 0.5)
-    dmin, dmax = (s.depth_min, s.depth_max) if s is not None else (table.depth[0], table.depth[-1])
+    # The depths the fits actually used (the grid inside the fit window), not the window itself: a table
+    # whose grid covers only part of the window was fitted over less.
+    used = s.depths_used if s is not None and s.depths_used else (table.depth[0], table.depth[-1])
+    dmin, dmax = min(used), max(used)
     j_ref = int(np.argmin(np.abs(np.log(vi) - math.log(ref_vi))))
     im = int(np.argmin(np.abs(np.log(m) - math.log(mass))))
     return j_ref, im, float(dmin), float(dmax)
@@ -131,7 +134,7 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax, figsize=(7.0, 5.0))
+    ax = _axes(ax, figsize=(8.5, 5.0))
     j_ref, im, dmin, dmax = _fit_settings(table)
     vis = np.asarray(table.vi, dtype=float)
     if vi == "all":
@@ -163,12 +166,13 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
         ref = paper.get(law)
         notes.append(f"{LAW_LABELS[law]} = {_fmt_ci(value, ci)}" + (f"  (paper {ref:.3f})" if ref else ""))
     conf = laws_fit.settings.confidence if laws_fit.settings is not None else 0.95
-    ax.text(0.02, 0.03, "\n".join(notes) + f"\nfits over depths {dmin:g}–{dmax:g}, {conf:.0%} confidence bands",
-            transform=ax.transAxes, fontsize=8, va="bottom",
+    # The fitted values go under the legend, outside the data area, where they cannot hide a point.
+    ax.text(1.02, 0.0, "\n".join(notes) + f"\nfits over depths {dmin:g}–{dmax:g},\n{conf:.0%} confidence bands",
+            transform=ax.transAxes, fontsize=7.5, va="bottom", ha="left",
             bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))
     ax.set_xlabel(DEPTH_LABEL)
-    ax.set_ylabel("leading-peak velocity / vᵢ, ratio")
-    ax.legend(loc="upper right", fontsize=7.5, framealpha=0.9)
+    ax.set_ylabel("leading-peak velocity / vᵢ (ratio, dimensionless)")
+    legend_outside(ax)
     ax.set_title(title or f"power laws of the table (n = {table.exponent:g}, mass ratio "
                  f"{float(table.mass_ratio[im]):g})", fontsize=10)
     return ax
@@ -201,7 +205,7 @@ def plot_local_slope(table, ax=None, *, laws=("alpha", "beta", "alpha_plus_beta"
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax, figsize=(7.0, 4.5))
+    ax = _axes(ax, figsize=(8.5, 4.5))
     rec = _local_slopes(table)
     j_ref, _, dmin, dmax = _fit_settings(table)
     mids = np.asarray(rec.depth, dtype=float)
@@ -227,8 +231,8 @@ def plot_local_slope(table, ax=None, *, laws=("alpha", "beta", "alpha_plus_beta"
     ax.axvspan(dmin, dmax, color="0.93", zorder=0, label="fitted depth range")
     ax.set_xscale("log")
     ax.set_xlabel(DEPTH_LABEL)
-    ax.set_ylabel("local slope −Δln y / Δln d")
-    ax.legend(loc="best", fontsize=7, ncol=2, framealpha=0.9)
+    ax.set_ylabel("local slope −Δln y / Δln d (dimensionless)")
+    legend_outside(ax, fontsize=7)
     ax.set_title(title or "local slopes (thin: other vᵢ)", fontsize=10)
     return ax
 
@@ -243,7 +247,7 @@ def table_report(table, *, fig=None):
     if fig is None:
         import matplotlib.pyplot as plt
 
-        fig = plt.figure(figsize=(13, 5.2), layout="constrained")
+        fig = plt.figure(figsize=(15, 5.6), layout="constrained")
     a, b = fig.subplots(1, 2)
     plot_table_laws(table, ax=a)
     plot_local_slope(table, ax=b)
