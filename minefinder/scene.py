@@ -40,18 +40,20 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from ._scene_materials import apply_materials
+from ._scene_materials import apply_materials, check_physics, refuse_orphan_materials
 from ._toml import read_toml_file, read_toml_text, toml_tables, toml_value
-from ._validate import number
+from ._scene_disorder import DISTRIBUTIONS, disorder_factors
+from ._validate import number, shown
 from .errors import SceneError
 
 METHODS = ("auto", "verlet", "gear3", "srkn4")
 METHOD_ALIASES = {"gear": "gear3", "blanes-moan": "srkn4", "srkn6b": "srkn4", "velocity-verlet": "verlet"}
 
 
-def _number(section, key, value, *, minimum=None, strict_min=False, maximum=None, integer=False):
+def _number(section, key, value, *, minimum=None, strict_min=False, maximum=None, strict_max=False,
+            integer=False):
     return number(value, f"{section}.{key}", error=SceneError, minimum=minimum, strict_min=strict_min,
-                  maximum=maximum, integer=integer)
+                  maximum=maximum, strict_max=strict_max, integer=integer)
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,10 @@ class Chain:
         Extra static force pressing down on grain 1.
     damping : float
         Contact dashpot coefficient (force per overlap rate); 0 is conservative and costs nothing.
+    mass_spread, diameter_spread, distribution, seed : float, float, str, int
+        Relative spreads (>= 0, < 0.5) of grain masses and diameters, drawn per grain from ``seed``
+        ("uniform": ±spread; "normal": σ, truncated at ±2σ); masses follow D³, contact coefficients
+        √R_eff (:mod:`minefinder._scene_disorder`).
     """
 
     grains: int = 1000
@@ -92,25 +98,37 @@ class Chain:
     wall_contact_coefficient: float | None = None
     material: str | None = None
     wall_material: str | None = None
+    mass_spread: float = 0.0
+    diameter_spread: float = 0.0
+    distribution: str = "uniform"
+    seed: int = 0
 
     def __post_init__(self):
         object.__setattr__(self, "grains", _number("chain", "grains", self.grains, minimum=1, integer=True))
+        for key in ("mass_spread", "diameter_spread"):
+            object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0, maximum=0.5,
+                                                  strict_max=True))
+        object.__setattr__(self, "seed", _number("chain", "seed", self.seed, minimum=0, integer=True))
+        if self.distribution not in DISTRIBUTIONS:
+            raise SceneError(f'chain.distribution must be "uniform" or "normal", got {shown(self.distribution)}')
         if self.wall_contact_coefficient is not None:
             object.__setattr__(self, "wall_contact_coefficient",
                                _number("chain", "wall_contact_coefficient", self.wall_contact_coefficient,
                                        minimum=0, strict_min=True))
         for key in ("material", "wall_material"):
             if getattr(self, key) is not None and not isinstance(getattr(self, key), str):
-                raise SceneError(f"chain.{key} must be a material name, got {getattr(self, key)!r}")
+                raise SceneError(f"chain.{key} must be a material name, got {shown(getattr(self, key))}")
         for key in ("diameter", "mass", "contact_coefficient"):
             object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0, strict_min=True))
         object.__setattr__(self, "exponent", _number("chain", "exponent", self.exponent, minimum=2))
         for key in ("gravity", "top_load", "damping"):
             object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0))
         if self.bottom not in ("wall", "free"):
-            raise SceneError(f'chain.bottom must be "wall" or "free", got {self.bottom!r}')
+            raise SceneError(f'chain.bottom must be "wall" or "free", got {shown(self.bottom)}')
         if self.bottom == "free" and (self.gravity > 0 or self.top_load > 0):
             raise SceneError('chain.bottom = "free" needs gravity = 0 and top_load = 0 (nothing holds the load)')
+        if self.bottom == "free" and self.grains < 2:
+            raise SceneError('chain.bottom = "free" needs grains >= 2 (one free grain has no contact)')
 
 
 @dataclass(frozen=True)
@@ -164,7 +182,7 @@ class Sensor:
         if isinstance(grains, (int, np.integer)) and not isinstance(grains, bool):
             grains = (grains,)
         if not isinstance(grains, (list, tuple)) or len(grains) == 0:
-            raise SceneError(f"sensor.grains must be a non-empty list of grain indices, got {self.grains!r}")
+            raise SceneError(f"sensor.grains must be a non-empty list of grain indices, got {shown(self.grains)}")
         grains = tuple(_number("sensor", "grains", g, minimum=1, integer=True) for g in grains)
         if len(set(grains)) != len(grains):
             raise SceneError(f"sensor.grains has duplicates: {list(grains)}")
@@ -173,7 +191,7 @@ class Sensor:
                            _number("sensor", "sample_interval", self.sample_interval, minimum=0, strict_min=True))
         if isinstance(self.duration, str):
             if self.duration != "auto":
-                raise SceneError(f'sensor.duration must be a positive number or "auto", got {self.duration!r}')
+                raise SceneError(f'sensor.duration must be a positive number or "auto", got {shown(self.duration)}')
         else:
             object.__setattr__(self, "duration",
                                _number("sensor", "duration", self.duration, minimum=0, strict_min=True))
@@ -189,11 +207,11 @@ class Solver:
     def __post_init__(self):
         method = METHOD_ALIASES.get(self.method, self.method) if isinstance(self.method, str) else self.method
         if method not in METHODS:
-            raise SceneError(f"solver.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+            raise SceneError(f"solver.method must be one of {', '.join(METHODS)}, got {shown(self.method)}")
         object.__setattr__(self, "method", method)
         if isinstance(self.dt, str):
             if self.dt != "auto":
-                raise SceneError(f'solver.dt must be a positive number or "auto", got {self.dt!r}')
+                raise SceneError(f'solver.dt must be a positive number or "auto", got {shown(self.dt)}')
         else:
             object.__setattr__(self, "dt", _number("solver", "dt", self.dt, minimum=0, strict_min=True))
 
@@ -215,28 +233,31 @@ class Scene:
 
     def __post_init__(self):
         if self.units not in UNIT_SYSTEMS:
-            raise SceneError(f'units must be "program" or "si", got {self.units!r}')
+            raise SceneError(f'units must be "program" or "si", got {shown(self.units)}')
         imps = tuple(self.impurities)
         object.__setattr__(self, "impurities", imps)
         n = self.chain.grains
-        taken = np.zeros(n + 1, dtype=bool)
         for i, imp in enumerate(imps):
             if imp.last > n:
                 raise SceneError(f"impurity[{i}] (grains {imp.depth}..{imp.last}) lies outside the chain of "
                                  f"{n} grains")
-            if taken[imp.depth:imp.last + 1].any():
-                raise SceneError(f"impurity[{i}] overlaps another impurity")
-            taken[imp.depth:imp.last + 1] = True
+        order = sorted(range(len(imps)), key=lambda k: imps[k].depth)   # O(k log k), never O(N)
+        for a, b in zip(order, order[1:]):
+            if imps[b].depth <= imps[a].last:
+                raise SceneError(f"impurity[{max(a, b)}] overlaps another impurity")
         bad = [g for g in self.sensor.grains if g > n]
         if bad:
             raise SceneError(f"sensor.grains {bad} lie outside the chain of {n} grains")
         if self.sensor.duration == "auto" and self.chain.gravity == 0 and self.chain.top_load == 0:
             raise SceneError('sensor.duration = "auto" needs a precompressed chain (gravity or top_load > 0)')
+        check_physics(self)
 
     # -- derived arrays --------------------------------------------------------------------------------
     def masses(self) -> np.ndarray:
-        """Grain masses, shape (N,), grain 1 first."""
+        """Grain masses, shape (N,), grain 1 first (disorder drawn; impurities keep their own mass)."""
         m = np.full(self.chain.grains, self.chain.mass)
+        if self.chain.mass_spread or self.chain.diameter_spread:
+            m = m * disorder_factors(self.chain)[0]
         for imp in self.impurities:
             m[imp.depth - 1:imp.last] = imp.mass
         return m
@@ -247,6 +268,8 @@ class Scene:
         a = np.full(ch.grains, ch.contact_coefficient)
         if ch.wall_contact_coefficient is not None:
             a[-1] = ch.wall_contact_coefficient
+        if ch.mass_spread or ch.diameter_spread:
+            a = a * disorder_factors(ch)[1]
         for imp in self.impurities:
             lo, hi = imp.depth - 1, imp.last - 1          # 0-based grains of the impurity
             if imp.contact_coefficient is not None:
@@ -287,7 +310,7 @@ class Scene:
     def converted(self, units: str) -> "Scene":
         """The same physical scene with its numbers in ``units`` ("program" or "si")."""
         if units not in UNIT_SYSTEMS:
-            raise SceneError(f'units must be "program" or "si", got {units!r}')
+            raise SceneError(f'units must be "program" or "si", got {shown(units)}')
         if units == self.units:
             return self
         src, dst = self.unit_system(), (self.with_(units=units)).unit_system()
@@ -375,18 +398,22 @@ class Scene:
         known = set(_SECTIONS) | {"impurity", "units"}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise SceneError(f"unknown scene section {unknown[0]!r} (known: {', '.join(sorted(known))})")
+            raise SceneError(f"unknown scene section {shown(unknown[0])} (known: {', '.join(sorted(known))})")
         units = data.get("units", "program")
         if units not in UNIT_SYSTEMS:
-            raise SceneError(f'units must be "program" or "si", got {units!r}')
+            raise SceneError(f'units must be "program" or "si", got {shown(units)}')
         raw_chain = data.get("chain", {})
         raw_imps = data.get("impurity", [])
         if isinstance(raw_imps, dict):
             raw_imps = [raw_imps]
         if not isinstance(raw_imps, list):
             raise SceneError("impurity must be an array of tables ([[impurity]])")
+        if "chain" not in data:
+            raise SceneError("a scene must have a [chain] section (at least its grains)")
         if isinstance(raw_chain, dict) and raw_chain.get("material") is not None:
             raw_chain, raw_imps = apply_materials(raw_chain, raw_imps, units, Chain.diameter)
+        else:
+            refuse_orphan_materials(raw_chain, raw_imps)
         kwargs = {"units": units}
         for name, klass in _SECTIONS.items():
             if name == "chain":
@@ -418,6 +445,9 @@ class Scene:
         for section in [out["chain"], *out.get("impurity", [])]:
             section.pop("material", None)
             section.pop("wall_material", None)
+        if not (self.chain.mass_spread or self.chain.diameter_spread):   # an ordered chain's file stays as it was
+            for key in ("mass_spread", "diameter_spread", "distribution", "seed"):
+                out["chain"].pop(key)
         return out
 
     def to_toml(self) -> str:
@@ -431,6 +461,11 @@ class Scene:
         return "\n".join(lines)
 
 
+def _key(k) -> str:
+    """A TOML key as a message shows it: bare if it is a plain identifier, else quoted and truncated."""
+    return k if isinstance(k, str) and k.isidentifier() and len(k) <= 60 else shown(k)
+
+
 def _as_dict(obj) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
 
@@ -441,7 +476,7 @@ def _build(klass, section, data):
     names = {f.name for f in fields(klass)}
     unknown = sorted(set(data) - names)
     if unknown:
-        raise SceneError(f"unknown key {section}.{unknown[0]} (known: {', '.join(sorted(names))})")
+        raise SceneError(f"unknown key {section}.{_key(unknown[0])} (known: {', '.join(sorted(names))})")
     try:
         return klass(**data)
     except SceneError as exc:

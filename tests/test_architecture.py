@@ -18,10 +18,10 @@ PACKAGE = Path(__file__).resolve().parents[1] / "minefinder"
 LAYERS = {
     "__init__": 0, "errors": 0, "_atomic": 0, "_validate": 0, "_toml": 0, "_limits": 0,
     "units": 1, "scales": 1, "materials": 1, "equilibrium": 1,
-    "scene": 2, "_scene_materials": 2,
+    "scene": 2, "_scene_materials": 2, "_scene_disorder": 2,
     "forward": 3, "simulate": 3,
     "echo": 4, "signal_io": 4, "_signal_checks": 4, "_signal_csv": 4, "_signal_npz": 4, "snapshots": 4, "records": 4,
-    "tables": 5, "table_model": 5, "table_laws": 5,
+    "tables": 5, "table_model": 5, "table_laws": 5, "_table_checks": 5,
     "calibrate": 6,
     "inversion": 7,
     "plotting": 8,
