@@ -5,11 +5,12 @@ An archive is an ``.npz`` with ``t`` (K,), ``u`` (K, N), ``v`` (K, N) and ``scen
 
 from __future__ import annotations
 
+import io
 import zipfile
 
 import numpy as np
 
-from ._atomic import atomic_path
+from ._atomic import atomic_write_bytes
 from ._limits import (MAX_SNAPSHOT_ARRAY_BYTES, MAX_SNAPSHOT_FILE_BYTES, members_bytes, npz_members, open_regular,
                       size_text)
 from .errors import MinefinderError, SignalError
@@ -29,9 +30,10 @@ def write_snapshots(path, t, u, v, scene_toml: str) -> None:
     scene_toml : str
         The simulated scene as TOML text.
     """
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, t=t, u=u, v=v, scene=np.array(scene_toml))
+    # A zip archive needs a seekable file; build it in memory so a device or pipe can be written through.
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, t=t, u=u, v=v, scene=np.array(scene_toml))
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 def read_snapshots(path) -> dict:

@@ -122,6 +122,23 @@ class Table:
         return int(self.meta["grids"]["count"])
 
     @property
+    def impurity_contact_ratios(self) -> tuple[float | None, float | None]:
+        """The calibrated impurities' contact law: ``a`` between impurity grains and between an impurity grain
+        and the host, as ratios to the host's ``a`` (None: the host's own), from the table's spec."""
+        import tomllib
+
+        try:
+            spec = tomllib.loads(str(self.meta.get("spec", ""))).get("calibration", {})
+        except tomllib.TOMLDecodeError:
+            return (None, None)
+        out = []
+        for key in ("impurity_contact_ratio", "impurity_host_contact_ratio"):
+            value = spec.get(key)
+            out.append(float(value) if isinstance(value, (int, float)) and not isinstance(value, bool)
+                       and math.isfinite(value) and value > 0 else None)
+        return tuple(out)
+
+    @property
     def sample_interval(self) -> float:
         return float(self.meta["sample_interval"])
 

@@ -133,8 +133,10 @@ def test_pristine_chain_is_not_detected(tables, noise):
             assert est.depth is None
 
 
-def test_false_alarm_rate_on_pure_noise(tables):
-    """Noise only (no echo): the detector's false alarms stay near the stated probability."""
+@pytest.mark.slow
+def test_false_alarm_rate_on_pure_noise(tables, capsys):
+    """Noise only (no echo): the detector's false alarms stay near the stated probability (200 whole
+    inversions, about 3 min on a loaded 2-core machine: slow)."""
     rng = np.random.default_rng(11)
     tab = tables[2.5]
     vi = float(tab.vi[3])
@@ -144,7 +146,34 @@ def test_false_alarm_rate_on_pure_noise(tables):
     for _ in range(trials):
         v = res.v + rng.normal(0.0, 1e-3 * vi, res.v.size)
         alarms += estimate((res.t, v), vi, table=tab, false_alarm=0.05).detected
+    with capsys.disabled():
+        print(f"\npure noise: {alarms} false alarms in {trials} trials at a stated 5 %")
     assert 0.01 <= alarms / trials <= 0.11      # stated 5 %: binomial 4-sigma band over 200 trials
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-4])
+def test_pristine_of_another_solver_is_not_detected(tables, noise):
+    """A pristine record from another correct integrator and step (gear3, dt = 0.002: it differs from the
+    model's by ~3e-5·vᵢ in the head wave, ~1e-10·vᵢ later) is not detected: the model floor enters the scan
+    and the fitted candidate's confirmation, so the simulator's own error never makes an object."""
+    rng = np.random.default_rng(8)
+    tab = tables[2.5]
+    vi = _offgrid_vi(rng, tab)
+    res = simulate(paper_scene(depth=None, velocity=vi).with_(solver={"method": "gear3", "dt": 0.002}))
+    v = res.v + rng.normal(0.0, noise * vi, res.v.size) if noise else res.v
+    est = estimate((res.t, v), vi, table=tab)
+    assert not est.detected and not est.echoes, (est.detection_statistic, est.detection_threshold, est.notes)
+
+
+def test_object_grain_count_is_fitted(tables):
+    """A 3-grain heavy object (the table's objects have 5): the count is fitted, the depth is right and no
+    spurious objects are reported beside it."""
+    tab = tables[3.0]
+    est = estimate(_case(3.0, 711, 0.0075848, 2.5, 3), 0.0075848, table=tab)
+    assert len(est.echoes) == 1, est.summary()
+    e = est.echoes[0]
+    assert e.count == 3 and abs(e.depth - 711) <= 0.5 and e.depth_interval[0] <= 711 <= e.depth_interval[1]
+    assert any("3 grains" in n for n in est.notes)
 
 
 def test_features_entry_point(tables):
@@ -190,9 +219,14 @@ def test_cli_estimate_si_matches_program_units(tables, tmp_path, capsys):
     prog, si = tmp_path / "p.csv", tmp_path / "s.csv"
     write_signal(prog, res.t, res.v)
     write_signal(si, res.t * PROGRAM.time_s, res.v * PROGRAM.velocity_m_s, units="si")
-    assert run(["estimate", str(prog), "--vi", str(vi), "--json"]) == 0
+    # --scene implies the table's medium model: compare with the same model on the program-unit record
+    assert run(["estimate", str(prog), "--vi", str(vi), "--medium", "table", "--json"]) == 0
     a = json.loads(capsys.readouterr().out)
-    assert run(["estimate", str(si), "--vi", str(vi * PROGRAM.velocity_m_s), "--units", "si", "--json"]) == 0
+    # an SI record needs its medium (without one the table's beads would be silently assumed): give the table's
+    medium = tmp_path / "medium.toml"
+    medium.write_text(tables[2.5].base_scene.converted("si").to_toml())
+    assert run(["estimate", str(si), "--vi", str(vi * PROGRAM.velocity_m_s), "--units", "si", "--scene", str(medium),
+                "--json"]) == 0
     b = json.loads(capsys.readouterr().out)
     assert b["depth"] == pytest.approx(a["depth"], abs=1e-6)
     assert b["arrival_time"] == pytest.approx(a["arrival_time"] * PROGRAM.time_s, rel=1e-9)
@@ -229,7 +263,7 @@ def test_cli_estimate_bad_signals(tmp_path, capsys, content, needle):
     (["{sig}", "--vi", "0"], "vi"),
     (["{sig}", "--vi", "nan"], "vi"),
     (["{sig}", "--vi", "-0.1"], "vi"),
-    (["{sig}"], "--vi"),
+    (["--vr", "-0.004", "--tr", "14"], "--vi"),      # vi is optional with a SIGNAL (from the head wave)
     (["{sig}", "--vi", "0.1", "--exponent", "7"], "7"),
     (["{sig}", "--vi", "0.1", "--table", "{corrupt}"], "table"),
     (["{sig}", "--vi", "0.1", "--table", "{foreign}"], "table"),
@@ -250,16 +284,17 @@ def test_cli_estimate_bad_arguments(tmp_path, capsys, args, needle):
     assert err.startswith("error:") and "\n" not in err and needle.lower() in err.lower(), err
 
 
-def test_estimate_path_compiles_nothing(tmp_path):
-    """`minefinder estimate` loads neither numba nor the kernels (checked in a fresh interpreter)."""
+def test_estimate_from_features_compiles_nothing():
+    """`minefinder estimate --vr --tr` loads neither numba nor the kernels (checked in a fresh interpreter).
+
+    A SIGNAL is now inverted with the simulator in the loop, so only the features path keeps this property.
+    """
     import subprocess
     import sys
 
-    res = _case(2.5, 250, 0.05)
-    sig = tmp_path / "s.csv"
-    write_signal(sig, res.t, res.v)
-    code = ("import sys; from minefinder.cli import run; rc = run(['estimate', %r, '--vi', '0.05', '--json']); "
-            "print('RESULT', rc, 'numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)" % str(sig))
+    code = ("import sys; from minefinder.cli import run; rc = run(['estimate', '--vr', '-0.0039', '--tr', '14.36', "
+            "'--vi', '0.1', '--json']); "
+            "print('RESULT', rc, 'numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "RESULT 0 False False"
 
@@ -274,25 +309,20 @@ def test_cli_estimate_plot(tables, tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_search_ends_before_the_bottom_echo(tables):
-    """Samples after minefinder.echo.search_end (BOTTOM_GUARD before the bottom's echo) never enter the estimate."""
-    from minefinder.echo import BOTTOM_GUARD, search_end
-    from minefinder.table_model import table_model
+def test_bottom_is_found_not_assumed(tables):
+    """The record past the bottom's echo is explained by the model (the bottom is fitted, not cut off).
 
+    Replaces the check that samples after ``search_end`` were ignored: the chain's length is now found from
+    its echo, so those samples are used, and a record of the tables' chain reports the bottom at 1000.
+    """
     tab = tables[2.5]
     vi = 0.05
-    bottom = table_model(tab).bottom_onset(vi)
     sc = paper_scene(depth=None, velocity=vi).with_(impurities=[Impurity(depth=700, count=5, mass=0.5)],
-                                                    sensor={"duration": bottom + 1.0})
-    res = simulate(sc)
-    end = search_end(res.t[-1], bottom)
-    assert end == pytest.approx(bottom - BOTTOM_GUARD)
-    later = res.t > end
-    assert later.any()
-    spoiled = np.where(later, res.v + 1e3 * vi, res.v)
-    assert estimate((res.t, spoiled), vi, table=tab).to_dict() == estimate(res, vi, table=tab).to_dict()
-    cut = res.t <= end
-    assert estimate((res.t[cut], res.v[cut]), vi, table=tab).to_dict() == estimate(res, vi, table=tab).to_dict()
+                                                    sensor={"duration": 30.0})
+    est = estimate(simulate(sc), vi, table=tab)
+    assert len(est.echoes) == 1 and abs(est.depth - 700) < 1
+    assert est.bottom is not None and abs(est.bottom.depth - 1000) < 3
+    assert est.searched_depths[1] < 1000
 
 
 def test_record_in_si_maps_onto_the_table(tables):
@@ -303,9 +333,14 @@ def test_record_in_si_maps_onto_the_table(tables):
     tab = tables[2.5]
     vi = 0.05
     res = _case(2.5, 512, vi)
+    medium = tab.base_scene.converted("si")      # an SI record needs its medium (refused without one)
+    with pytest.raises(EstimateError) as no_medium:
+        estimate_record((res.t * PROGRAM.time_s, res.v * PROGRAM.velocity_m_s), vi * PROGRAM.velocity_m_s,
+                        table=tab, units="si")
+    assert no_medium.value.parameter == "scene"
     si = estimate_record((res.t * PROGRAM.time_s, res.v * PROGRAM.velocity_m_s), vi * PROGRAM.velocity_m_s,
-                         table=tab, units="si")
-    assert si.mapping == RecordMapping.for_record("si", tab)
+                         table=tab, units="si", medium=medium)
+    assert si.mapping == RecordMapping.for_record("si", tab, medium)
     direct = estimate(res, vi, table=tab)
     assert si.estimate.depth == pytest.approx(direct.depth, abs=1e-6)
     assert si.record["units"] == "si" and si.record["depth"] == si.estimate.depth

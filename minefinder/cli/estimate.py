@@ -2,15 +2,18 @@
 
 ::
 
-    minefinder estimate SIGNAL --vi 0.1 [--exponent 2.5 | --table TABLE.npz] [--json] [--plot out.png]
-                        [--noise SIGMA] [--units program|si] [--false-alarm 1e-3]
+    minefinder estimate SIGNAL [--vi 0.1] [--exponent 2.5 | --table TABLE.npz] [--json] [--plot out.png]
+                        [--noise SIGMA] [--units program|si --scene MEDIUM.toml] [--false-alarm 1e-3]
+                        [--medium fit|table]
     minefinder estimate --vr X --tr T --vi 0.1 [...]
 
-Only numpy and the table are loaded: nothing is compiled and nothing simulated.
+A SIGNAL is inverted with the simulator in the loop (every object, the bottom, warnings); features
+(--vr/--tr) need only the table: nothing is compiled and nothing simulated.
 """
 
 from __future__ import annotations
 
+from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -21,20 +24,33 @@ from .options import Units
 from ..errors import EstimateError
 
 
+class MediumModel(str, Enum):
+    """Which medium a SIGNAL is estimated in."""
+
+    fit = "fit"
+    table = "table"
+
+
 def estimate(
-    signal: Annotated[Optional[Path], typer.Argument(help="Signal CSV (t,v) or .npz with arrays t and v.",
+    signal: Annotated[Optional[Path], typer.Argument(help="Signal CSV (t,v), .npz with arrays t and v, or an "
+                                                     "instrument record: .wav, or a scope CSV with "
+                                                     "--time-column/--value-column.",
                                                      show_default=False)] = None,
     vi: Annotated[Optional[float], typer.Option("--vi", help="Impulse velocity (downward speed given to "
-                                                            "grain 1); required.", show_default=False)] = None,
-    exponent: Annotated[float, typer.Option(help="Contact exponent of the shipped table to use.")] = 2.5,
+                                                            "grain 1). Optional: default -v(0), the record's "
+                                                            "first sample.", show_default=False)] = None,
+    exponent: Annotated[Optional[float], typer.Option(help="Contact exponent of the shipped table to use "
+                                                            "(with --table: must be the table's).  [default: 2.5]",
+                                                       show_default=False)] = None,
     table: Annotated[Optional[Path], typer.Option(help="Calibration table (.npz) instead of a shipped one.")]
     = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")] = False,
     plot: Annotated[Optional[Path], typer.Option(help="Draw signal, pristine, echo and posterior (PNG).")]
     = None,
     noise: Annotated[Optional[float], typer.Option(help="Noise standard deviation of the record.")] = None,
-    units: Annotated[Units, typer.Option(help="Units of the signal, --vi, --vr, --tr and --noise.")]
-    = Units.program,
+    units: Annotated[Optional[Units], typer.Option(help="Units of the signal, --vi, --vr, --tr and --noise "
+                                                        "(must match the file's declaration).  [default: the "
+                                                        "file's, else program]", show_default=False)] = None,
     vr: Annotated[Optional[float], typer.Option(help="Returned leading-peak velocity (signed), measured "
                                                      "elsewhere.")] = None,
     tr: Annotated[Optional[float], typer.Option(help="Arrival time of that peak.")] = None,
@@ -43,37 +59,91 @@ def estimate(
     scene: Annotated[Optional[Path], typer.Option(
         help="The record's medium (scene TOML, e.g. steel beads in SI): the table is mapped onto it by the "
              "exact scaling of the chain's dynamics.")] = None,
+    time_column: Annotated[Optional[str], typer.Option(
+        help="Record: name of the time column of a scope CSV (default: the first column).")] = None,
+    value_column: Annotated[Optional[str], typer.Option(
+        help="Record: name of the value column of a scope CSV (default: v, else the second column); a "
+             "WAV's channel number.")] = None,
+    scale: Annotated[Optional[float], typer.Option(
+        help="Record: velocity per volt (per full scale for PCM WAV) in --units; negative for inverted "
+             "polarity.  [default: 1]", show_default=False)] = None,
+    medium_model: Annotated[Optional[MediumModel], typer.Option(
+        "--medium", help="fit: fit the record's stiffness scale, contact damping and impulse to its head wave (the first "
+             "time unit) and estimate in that medium, detecting against the medium's own clutter and widening "
+             "the depth intervals by the medium's uncertainty (--json gains a medium block); table: assume the "
+             "table's medium exactly. --scene fixes the medium and implies table.  [default: fit; table with "
+             "--scene]", show_default=False)] = None,
+    trigger: Annotated[Optional[str], typer.Option(
+        metavar="<auto|TIME>", help="Record: the impulse's time in the file's time base, or auto to find it; "
+                                    "earlier samples give the offset (removed) and are dropped. Needed when "
+                                    "the record does not start at the impulse.")] = None,
 ):
     """Estimate the depth (with a 90 % interval), mass ratio and type of a buried reflector."""
     from ..inversion import estimate_record, estimate_record_from_features
 
-    if vi is None:
-        raise EstimateError("--vi is required (the impulse velocity)")
+    if vi is None and signal is None:
+        raise EstimateError("--vi is required with --vr/--tr (the impulse velocity)")
     if plot is not None and signal is None:
         raise EstimateError("--plot needs a SIGNAL file")
+    from .._validate import number
+
+    # magnitudes before any arithmetic: below 1e-12 no noise model holds; above 1e100 squares overflow
+    number(false_alarm, "false-alarm probability", error=EstimateError, minimum=1e-12, maximum=1.0,
+           strict_max=True, parameter="false_alarm")
+    for value, name in ((noise, "noise"), (vr, "vr"), (tr, "tr")):
+        if value is not None:
+            number(value, name, error=EstimateError, minimum=-1e100, maximum=1e100, parameter=name)
+    if plot is not None:    # before any work: never the input, never a link, its directory exists
+        from .._atomic import check_outputs
+
+        check_outputs({"plot": plot}, {"signal": signal, "table": table, "scene": scene})
     medium = None
     if scene is not None:
         from ..scene import Scene
 
         medium = Scene.from_toml(scene)
-    common = dict(table=table, exponent=exponent, units=units.value, medium=medium, noise=noise,
+    if table is not None and exponent is not None:   # an explicit exponent must be the table's
+        from ..tables import resolve_table
+
+        resolve_table(table, exponent)
+    uv = units.value if units is not None else None
+    common = dict(table=table, exponent=exponent, units=uv or "program", medium=medium, noise=noise,
                   posterior=posterior)
     if signal is None:
+        if medium_model is MediumModel.fit:
+            raise EstimateError("--medium fit needs a SIGNAL file (the medium is fitted to its head wave)")
         if vr is None or tr is None:
             raise EstimateError("give a SIGNAL file, or both --vr and --tr")
+        common["exponent"] = 2.5 if exponent is None else exponent
         result = estimate_record_from_features(vr, tr, vi, **common)
     else:
         if vr is not None or tr is not None:
             raise EstimateError("give either a SIGNAL file or --vr/--tr, not both")
-        from ..signal_io import read_signal
-
-        result = estimate_record(read_signal(signal), vi, false_alarm=false_alarm, **common)
+        record = _read(signal, uv, time_column, value_column, scale, trigger)
+        common["units"] = uv or getattr(record, "units", None) or "program"
+        model = (medium_model or (MediumModel.table if scene is not None else MediumModel.fit)).value
+        result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, **common)
     if plot is not None:
         _plot(plot, result)
     if as_json:
         emit_json(result.record)
     else:
         print(result.estimate.summary())
+
+
+def _read(path, units, time_column, value_column, scale, trigger):
+    """The signal file, or an instrument record when it is a WAV or any record option is given."""
+    if path.suffix.lower() != ".wav" and all(x is None for x in (time_column, value_column, scale, trigger)):
+        from ..signal_io import read_signal
+
+        return read_signal(path, units=units)
+    from ..records import read_record
+    from ._output import err
+
+    signal, info = read_record(path, time_column=time_column, value_column=value_column, scale=scale,
+                               trigger=trigger, units=units or "program")
+    err(info.describe())
+    return signal
 
 
 def _plot(path, result):
@@ -83,6 +153,14 @@ def _plot(path, result):
     matplotlib.use("Agg")
     from .. import plotting
 
-    est = result.estimate
-    plotting.save_figure(plotting.signal_report(result.t, result.v, est.vi, table=result.table, estimate=est),
-                         path)
+    m = result.mapping
+    if m.units == "si":     # the record's own units: milliseconds and metres per second
+        scales = dict(time_scale=1e3 / m.time_factor, time_label="time t (ms)", velocity_scale=1.0 / m.velocity_factor,
+                      velocity_label="velocity of grain 1, up > 0 (m/s)")
+    elif m.time_factor != 1.0 or m.velocity_factor != 1.0:
+        scales = dict(time_scale=1.0 / m.time_factor, time_label="time t (the record's program units)",
+                      velocity_scale=1.0 / m.velocity_factor,
+                      velocity_label="velocity of grain 1, up > 0 (the record's program units)")
+    else:
+        scales = {}
+    plotting.save_figure(plotting.estimate_record_figure(result.t, result.v, result.estimate, **scales), path)

@@ -1,9 +1,8 @@
 """The two entry points of the inversion: :func:`estimate` (from a record) and :func:`estimate_from_features`.
 
-:func:`estimate` validates its inputs once, then runs the four steps, all numpy (nothing is compiled, nothing
-simulated): background subtraction, detection (:mod:`.detection`), the echo fit (:mod:`.fit`) and the
-posterior (:mod:`.posterior`). It never measures the echo with :func:`minefinder.echo.echo_features`: it fits
-the table's interpolated waveforms, whose features calibration measured with that function.
+:func:`estimate` validates its inputs once and runs :func:`.multiecho.invert` (the simulator in the loop);
+:func:`estimate_from_features` needs only the table's interpolants and the posterior (:mod:`.posterior`):
+nothing is compiled and nothing simulated.
 """
 
 from __future__ import annotations
@@ -13,14 +12,12 @@ import math
 import numpy as np
 
 from .._validate import number, positive, probability
-from ..echo import search_end
 from ..errors import EstimateError
 from ..signal_io import as_signal
 from ..table_model import table_model
-from .detection import FALSE_ALARM, robust_sigma, scan, threshold
-from .fit import MISFIT_NOTE, fit_echo
+from .detection import FALSE_ALARM
 from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
-from .result import Estimate
+from .result import BottomEstimate, EchoEstimate, Estimate
 
 #: Fewest samples of a record that can be searched.
 MIN_SAMPLES = 8
@@ -37,53 +34,71 @@ def _load(table, exponent):
     return resolve_table(table, exponent if table is None else None)    # a given table is used as it is
 
 
-def estimate(signal, vi: float, *, table=None, exponent: float = 2.5, noise: float | None = None,
-             false_alarm: float = FALSE_ALARM) -> Estimate:
-    """Estimate a buried reflector's depth, mass ratio and type from a surface record.
+def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
+             noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None) -> Estimate:
+    """Every buried object of a surface record (shallowest first), and the chain's bottom.
 
-    1. **Background.** The pristine chain's response for the exact ``vi`` is interpolated from the table
-       (4-point Lagrange in ``log vᵢ`` on ``v/vᵢ``) and subtracted, so shallow echoes inside the initial
-       ringing are found too; its leave-one-out interpolation error enters the noise model.
-    2. **Detection.** A matched filter against the calibrated light and heavy echo templates scans arrival
-       times up to :func:`minefinder.echo.search_end` of the record and the table's bottom-echo onset.
-       ``detected`` means the largest normalised correlation exceeds the level whose false-alarm probability
-       over the whole scan is ``false_alarm`` (Rice's formula).
-    3. **Fit.** The echo's arrival time and signed leading-peak velocity are fitted by Gauss–Newton against
-       the table's waveform interpolated at the current depth and mass, iterated with the posterior's mode.
-    4. **Posterior.** Depth is the posterior median, its interval the 5–95 % quantiles; the reflector is light
-       when the mass ratio is more probably below 1.
+    The model of the record is the simulator (:mod:`.multiecho`): ``simulate(medium + objects, N, vᵢ)`` with
+    fractional depths by time-aligned blending of neighbouring integer depths.
+
+    1. **Checks.** ``vᵢ`` (default ``−v(0)``) is refined on the head wave; a given one the record
+       contradicts is replaced, with a warning. A record that does not start at the impulse is refused.
+       Without ``table`` and ``exponent`` the exponent is the shipped medium's whose head wave fits best; a
+       given exponent that fits clearly worse is replaced, with a warning naming both.
+    2. **Sequential detection.** The residual (record minus the model of everything found so far) is scanned
+       with a matched filter (table templates, noise + model floor); the earliest significant echo is fitted
+       as an object or, if wall-like and better explained so, as the bottom; repeat until nothing
+       significant remains. ``detected`` means at least one object; the first detection's level has
+       false-alarm probability ``false_alarm`` on pure noise (Rice's formula over the whole scan).
+    3. **Fit.** Depth and ln mass of each object by Gauss–Newton with the simulator in the loop (jointly
+       where echoes overlap); 90 % intervals from the Jacobian, scaled by the misfit, with model floors.
 
     Parameters
     ----------
     signal : Signal, SimulationResult or (t, v)
-        Uniformly sampled top-grain velocity in the table's units (positive upward), starting at the
-        impulse; at least 8 samples. Converted by :func:`minefinder.signal_io.as_signal`.
-    vi : float
+        Uniformly sampled top-grain velocity in the table's units (positive upward), from the impulse on
+        (``t[0] = 0``); at least 8 samples. Converted by :func:`minefinder.signal_io.as_signal`.
+    vi : float, optional
         Impulse velocity (table units); must lie in the table's calibrated range.
     table : Table, path or None
-        Calibration table; ``None`` uses the shipped table of the paper's medium for ``exponent``.
-    exponent : float
-        Contact-law exponent selecting the shipped table.
+        Calibration table (templates, first guesses, medium); ``None``: the shipped tables.
+    exponent : float, optional
+        Contact-law exponent selecting the shipped table; default chosen from the head wave.
     noise : float, optional
-        Noise standard deviation of the record (velocity units, >= 0); estimated from the residual's first
-        differences when omitted.
+        Noise standard deviation (velocity units, >= 0); estimated from the residual when omitted.
     false_alarm : float
-        False-alarm probability of ``detected`` over the whole record, in (0, 1).
+        False-alarm probability of ``detected`` on a record with no object, in (0, 1).
+    medium : "fit", "table", minefinder.scene.Scene or None
+        ``"fit"``: fit stiffness, damping and vᵢ to the head wave and estimate in that medium, with clutter-aware
+        detection and the medium's uncertainty in the intervals (:mod:`.medium_estimate`); ``"table"`` or None
+        (the default, so that a record known to be of the table's medium is not refitted): the table's base
+        scene; a Scene: that medium (program units of the table). ``minefinder estimate`` fits by default.
 
     Returns
     -------
     Estimate
-        In the table's units.
+        In the table's units; ``echoes`` lists every object, the top-level fields describe the shallowest.
 
     Raises
     ------
     SignalError
         If ``signal`` is not a valid record.
     EstimateError
-        If an argument is out of range, or the record ends before any calibrated echo could arrive.
+        If an argument is out of range, or the record does not start at the impulse.
     TableError
         If the table cannot be loaded.
     """
+    from .multiecho import invert
+
+    if isinstance(medium, str):
+        if medium == "fit":
+            from .medium_estimate import estimate_in_medium
+
+            return estimate_in_medium(signal, vi, table=table, exponent=exponent, noise=noise,
+                                      false_alarm=false_alarm).result()
+        if medium != "table":
+            raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
+        medium = None
     sig = as_signal(signal)
     t, v = sig.t, sig.v
     if t.size < MIN_SAMPLES:
@@ -91,72 +106,51 @@ def estimate(signal, vi: float, *, table=None, exponent: float = 2.5, noise: flo
     if noise is not None:
         noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
     false_alarm = probability(false_alarm, "false_alarm", error=EstimateError, parameter="false_alarm")
-    model = table_model(_load(table, exponent))
-    vi = model.check_vi(vi)
+    tab = None
+    if table is not None:
+        tab = _load(table, None)
+    if vi is not None:
+        vi = positive(vi, "vi", error=EstimateError, parameter="vi")
+        if tab is not None:
+            table_model(tab).check_vi(vi)
+    if exponent is not None and tab is None:
+        exponent = number(exponent, "exponent", error=EstimateError, parameter="exponent")
+        _load(None, exponent)                                    # an exponent that ships, or TableError
+    res = invert(t, v, vi, table=tab, exponent=exponent, noise=noise, false_alarm=false_alarm, medium=medium)
+    return _to_estimate(res)
 
-    # 1. background
-    t_stop = search_end(min(t[-1], model.pristine_t_end), model.bottom_onset(vi))
-    keep = t <= t_stop
-    t, v = t[keep], v[keep]
-    if t.size < MIN_SAMPLES:
-        raise EstimateError("the signal ends before any calibrated echo could arrive", parameter="signal")
-    p, p_err = model.pristine(vi, t)
-    r = v - p
-    sigma_n = float(noise) if noise is not None else robust_sigma(r)
-    w = 1.0 / (sigma_n**2 + p_err**2 + (1e-9 * vi) ** 2)
 
-    # 2. detection
-    peak, crossings = scan(model, vi, t, r, w)
-    z_th = threshold(false_alarm, crossings)
-    common = dict(noise_sigma=sigma_n, detection_statistic=abs(peak.z), detection_threshold=z_th,
-                  false_alarm=false_alarm, vi=vi, exponent=model.exponent)
-    if peak.depth_index is None or abs(peak.z) < z_th:
-        return Estimate(detected=False, snr=abs(peak.z), **_NOTHING, **common)
-
-    # 3. fit, iterating depth and mass with the posterior's mode; the first depth is the one whose predicted
-    # arrival at the scan's mass matches the scanned arrival time.
-    mass = float(model.mass[peak.mass_index])
-    dgrid = np.linspace(model.depth[0], model.depth[-1], 2000)
-    Tg, _ = model.features(vi, dgrid, np.full_like(dgrid, mass))
-    depth = float(dgrid[np.argmin(np.abs(Tg - peak.time))])
-    fit = None
-    for _ in range(10):
-        fit = fit_echo(model, vi, t, r, w, depth, mass)
-        if fit is None:
-            break
-        post = posterior(model, vi, fit.arrival_time, fit.peak_velocity, fit.var_time, fit.var_velocity)
-        new_depth, new_mass = post.mode()
-        settled = abs(new_depth - depth) < 0.01 and abs(math.log(new_mass / mass)) < 0.01
-        depth, mass = new_depth, new_mass
-        if settled and fit.converged:
-            break
-    if fit is None or not fit.converged:
-        return Estimate(detected=True, snr=abs(peak.z), converged=False,
-                        message="the echo fit did not converge", **_NOTHING, **common)
-
-    # 4. posterior
-    d_lo, d_med, d_hi = post.depth_quantiles()
-    m_lo, m_med, m_hi = post.log_mass_quantiles()
-    T, A = fit.arrival_time, fit.peak_velocity
-    snr = abs(A) / math.sqrt(sigma_n**2 + float(np.median(p_err)) ** 2 + (1e-9 * vi) ** 2)
-    notes = []
-    if fit.rchi2 > 4.0 and fit.misfit > MISFIT_NOTE:
-        notes.append(f"the echo differs from the table's waveforms beyond the noise (reduced chi2 {fit.rchi2:.3g}, "
-                     f"RMS misfit {fit.misfit:.0%} of the echo's peak): a reflector unlike the table's? intervals "
-                     "were widened accordingly")
-    if m_lo <= model.log_m[0] + 1e-3 or m_hi >= model.log_m[-1] - 1e-3:
-        notes.append("the mass ratio reaches the edge of the table's grid "
-                     f"[{model.mass[0]:g}, {model.mass[-1]:g}]")
+def _to_estimate(res) -> Estimate:
+    """The :class:`Estimate` of :func:`~.multiecho.invert`'s result."""
+    model, vi = res["model"], res["vi"]
+    echoes = tuple(EchoEstimate(**{k: e[k] for k in EchoEstimate.__dataclass_fields__}) for e in res["echoes"])
+    bottom = BottomEstimate(**res["bottom"]) if res["bottom"] is not None else None
+    common = dict(noise_sigma=res["noise_sigma"], detection_statistic=res["detection_statistic"],
+                  detection_threshold=res["detection_threshold"], false_alarm=res["false_alarm"], vi=vi,
+                  exponent=res["exponent"], echoes=echoes, bottom=bottom, warnings=tuple(res["warnings"]),
+                  searched_depths=tuple(res["searched_depths"]), vi_source=res["vi_source"],
+                  notes=tuple(res["notes"]), timing=res["timing"], curves=res.get("curves", {}))
+    if not echoes:
+        return Estimate(detected=False, snr=res["detection_statistic"], **_NOTHING, **common)
+    e, raw = echoes[0], res["echoes"][0]
+    d, (lo, hi) = e.depth, e.depth_interval
+    sd = raw["depth_sigma"]
+    T0, _ = model.features(vi, np.clip(d, model.depth[0], model.depth[-1]), 1.0)
+    T1, _ = model.features(vi, np.clip(d + 1, model.depth[0], model.depth[-1]), 1.0)
+    grid = np.linspace(d - 5 * sd, d + 5 * sd, 201)
+    pdf = np.exp(-0.5 * ((grid - d) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
+    A = e.peak_velocity
+    mismatch = [w for w in res["warnings"] if "differs from the table" in w]
+    message = mismatch[0] if mismatch else ("" if raw["converged"] else "the fit had not fully converged")
     return Estimate(
-        detected=True, depth=d_med, depth_interval=(d_lo, d_hi),
-        depth_m=model.depth_in_metres(d_med),
-        depth_m_interval=(model.depth_in_metres(d_lo), model.depth_in_metres(d_hi)),
-        arrival_time=T, arrival_time_sigma=math.sqrt(fit.var_time), peak_velocity=A,
-        peak_velocity_sigma=math.sqrt(fit.var_velocity), polarity=1 if A > 0 else -1,
-        reflector="light" if post.light_fraction() >= 0.5 else "heavy", mass_ratio=math.exp(m_med),
-        mass_ratio_interval=(math.exp(m_lo), math.exp(m_hi)), snr=snr,
-        depth_powerlaw=model.powerlaw_depth(vi, A), fit_rchi2=fit.rchi2, fit_misfit=fit.misfit,
-        message="; ".join(notes), posterior_depth=post.depths, posterior_pdf=post.depth_density(), **common)
+        detected=True, depth=d, depth_interval=(lo, hi), depth_m=e.depth_m,
+        depth_m_interval=(model.depth_in_metres(lo), model.depth_in_metres(hi)), arrival_time=e.arrival_time,
+        arrival_time_sigma=abs(float(T1 - T0)) * sd, peak_velocity=A,
+        peak_velocity_sigma=math.sqrt(res["noise_sigma"] ** 2 + res["model_floor"] ** 2),
+        polarity=-1 if e.reflector == "light" else 1, reflector=e.reflector, mass_ratio=e.mass_ratio,
+        mass_ratio_interval=e.mass_ratio_interval, snr=e.snr,
+        depth_powerlaw=model.powerlaw_depth(vi, A) if A else None, fit_rchi2=raw["rchi2"], fit_misfit=None,
+        converged=raw["converged"], message=message, posterior_depth=grid, posterior_pdf=pdf, **common)
 
 
 def estimate_from_features(peak_velocity: float, arrival_time: float, vi: float, *, table=None,

@@ -85,9 +85,11 @@ class RecordMapping:
             src, dst = medium.scales(), base.scales()
             return cls(dst.time / src.time, dst.velocity / src.velocity, medium, units)
         if units == "si":
-            from ..units import PROGRAM
-
-            return cls(1.0 / PROGRAM.time_s, 1.0 / PROGRAM.velocity_m_s, table.base_scene, units)
+            # An SI record says nothing about its grains: mapping it onto the table's medium would silently
+            # assume the table's beads (their size, mass and stiffness set every depth and time).
+            raise EstimateError("an SI record needs its medium (a scene in SI units): without it the table's "
+                                "medium would be assumed, and its depths and times would mean nothing for "
+                                "another medium", parameter="scene")
         return cls(1.0, 1.0, table.base_scene, units)
 
     def to_table(self, t, v):
@@ -111,6 +113,12 @@ class RecordMapping:
         if d.get("depth") is not None:
             d["depth_m"] = self.depth_m(d["depth"])
             d["depth_m_interval"] = [self.depth_m(x) for x in d["depth_interval"]]
+        for e in d.get("echoes") or []:
+            e["arrival_time"] = e["arrival_time"] / self.time_factor
+            e["peak_velocity"] = e["peak_velocity"] / self.velocity_factor
+            e["depth_m"] = self.depth_m(e["depth"])
+        if d.get("bottom"):
+            d["bottom"] = dict(d["bottom"], arrival_time=d["bottom"]["arrival_time"] / self.time_factor)
         d["units"] = self.units
         return d
 
@@ -141,23 +149,25 @@ class RecordEstimate:
     v: np.ndarray | None = None
 
 
-def estimate_record(signal, vi: float, *, table=None, exponent: float = 2.5, units: str = "program",
+def estimate_record(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
+                    units: str = "program",
                     medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
-                    posterior: bool = False) -> RecordEstimate:
+                    posterior: bool = False, medium_model: str = "table") -> RecordEstimate:
     """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
 
     Parameters
     ----------
     signal : Signal, SimulationResult or (t, v)
         The record in ``units`` (a :class:`~minefinder.signal_io.Signal` declaring SI needs ``units="si"``).
-    vi : float
-        Impulse velocity in ``units``.
+    vi : float, optional
+        Impulse velocity in ``units``; default from the record's head wave.
     table : Table, path or None
         Calibration table; ``None`` uses the shipped table for ``exponent``.
-    exponent : float
-        Contact-law exponent selecting the shipped table.
+    exponent : float, optional
+        Contact-law exponent selecting the shipped table; default chosen from the head wave (with a
+        ``medium``, the medium's).
     units : {"program", "si"}
-        Units of ``signal``, ``vi`` and ``noise``.
+        Units of ``signal``, ``vi`` and ``noise``; an SI record needs ``medium``.
     medium : minefinder.scene.Scene, optional
         The record's medium (see :meth:`RecordMapping.for_record`).
     noise : float, optional
@@ -166,22 +176,43 @@ def estimate_record(signal, vi: float, *, table=None, exponent: float = 2.5, uni
         False-alarm probability of a detection over the record.
     posterior : bool
         Include the depth posterior grid in ``record``.
+    medium_model : {"table", "fit"}
+        ``"table"``: the record's medium is the table's (or ``medium``'s, mapped); ``"fit"``: stiffness, damping
+        and vᵢ are fitted to the head wave and the record is estimated in that medium
+        (:func:`~minefinder.inversion.estimate_in_medium`; the result gains a ``medium`` block). Fitting
+        refines the table's medium, so it cannot be combined with ``medium`` (``parameter="medium"``).
 
     Returns
     -------
     RecordEstimate
     """
-    vi = positive(vi, "vi", error=EstimateError, parameter="vi")
+    if medium_model not in ("table", "fit"):
+        raise EstimateError(f'medium_model must be "table" or "fit", got {medium_model!r}', parameter="medium")
+    if medium_model == "fit" and medium is not None:
+        raise EstimateError("a fitted medium cannot be combined with a given scene: the scene already fixes "
+                            "the medium (use the table's medium model with it)", parameter="medium")
+    if vi is not None:
+        vi = positive(vi, "vi", error=EstimateError, parameter="vi")
     if noise is not None:
         noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
-    tab = _load(table, exponent)
-    mapping = RecordMapping.for_record(units, tab, medium)
+    if exponent is None and medium is not None:
+        exponent = medium.chain.exponent
+    tab = _load(table, exponent) if (table is not None or exponent is not None) else None
+    mapping = RecordMapping.for_record(units, tab if tab is not None else _load(None, 2.5), medium)
     sig = as_signal(signal)
     if sig.units != "program" and sig.units != units:
         raise EstimateError(f"the signal is in {sig.units!r} units, not {units!r}", parameter="units")
     t, v = mapping.to_table(sig.t, sig.v)
-    est = estimate((t, v), mapping.to_table(None, vi)[1], table=tab, noise=mapping.to_table(None, noise)[1],
-                   false_alarm=false_alarm)
+    if medium_model == "fit":
+        from .medium_estimate import record_in_medium
+
+        est, mapping, t, v = record_in_medium(t, v, mapping.to_table(None, vi)[1], mapping, table=table,
+                                              exponent=exponent, noise=mapping.to_table(None, noise)[1],
+                                              false_alarm=false_alarm)
+    else:
+        est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
+                       noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm)
+    tab = _load(table, est.exponent)
     return RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
 
 

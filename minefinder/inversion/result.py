@@ -8,6 +8,55 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class EchoEstimate:
+    """One buried object found in a record (table units). Intervals are 90 %.
+
+    Attributes
+    ----------
+    depth, depth_interval : float, (float, float)
+        1-based index of the object's shallowest grain (fractional: between the two integer depths whose
+        simulated echoes blend into the record's).
+    depth_m : float
+        Depth in metres of the table's medium (centre of grain 1 to the centre of grain ``depth``).
+    arrival_time : float
+        Leading-peak time of the object's echo (model), time units.
+    reflector : {"light", "heavy"}
+        Mass ratio below / above 1.
+    mass_ratio, mass_ratio_interval : float, (float, float)
+    snr : float
+        The echo's leading-peak velocity over the noise σ (with the model floor).
+    detection_statistic : float
+        Matched-filter statistic that found it.
+    peak_velocity : float
+        Signed leading-peak velocity of its echo (velocity units).
+    count : int or None
+        Grains of the object in the model that explains its echo (the table's count unless the echo called
+        for another).
+    """
+
+    depth: float
+    depth_interval: tuple
+    depth_m: float
+    arrival_time: float
+    reflector: str
+    mass_ratio: float
+    mass_ratio_interval: tuple
+    snr: float
+    detection_statistic: float = float("nan")
+    peak_velocity: float = float("nan")
+    count: int | None = None
+
+
+@dataclass(frozen=True)
+class BottomEstimate:
+    """The chain's end found from its echo: a rigid wall under grain ``depth`` (90 % interval)."""
+
+    depth: float
+    depth_interval: tuple
+    arrival_time: float
+
+
+@dataclass(frozen=True)
 class Estimate:
     """Result of :func:`~minefinder.inversion.estimate` (or :func:`~minefinder.inversion.estimate_from_features`).
 
@@ -53,6 +102,26 @@ class Estimate:
         Notes: why a number is missing, or what makes it doubtful.
     posterior_depth, posterior_pdf : ndarray, shape (K,), or None
         Depth grid (grains) and the normalised marginal posterior density on it (1/grain).
+    echoes : tuple of EchoEstimate
+        Every object found, shallowest first (the top-level fields describe the first).
+    bottom : BottomEstimate or None
+        The chain's bottom, when its echo is in the record.
+    warnings : tuple of str
+        Empty only when every reported number is vouched for.
+    searched_depths : tuple (lo, hi) or None
+        Depths (grains) whose echoes the record could show.
+    vi_source : str
+        Where ``vi`` came from ("given", "head-wave fit", ...).
+    notes : tuple of str
+        Details that do not change any number.
+    timing : dict
+        Seconds spent and simulations run (not part of :meth:`to_dict`).
+    curves : dict
+        For figures (not part of :meth:`to_dict`): ``pristine`` (the model's pristine response on the
+        record's samples) and ``model`` (a callable simulating the fitted model there, objects and bottom).
+    medium : dict or None
+        The fitted medium's block (``medium="fit"``): stiffness scale, damping, exponent, vi, clutter
+        level, fitted window and intervals.
     """
 
     detected: bool
@@ -82,29 +151,47 @@ class Estimate:
     message: str = ""
     posterior_depth: np.ndarray | None = field(default=None, repr=False)
     posterior_pdf: np.ndarray | None = field(default=None, repr=False)
+    echoes: tuple = ()
+    bottom: BottomEstimate | None = None
+    warnings: tuple = ()
+    searched_depths: tuple | None = None
+    vi_source: str = "given"
+    notes: tuple = ()
+    timing: dict = field(default_factory=dict, repr=False, compare=False)
+    curves: dict = field(default_factory=dict, repr=False, compare=False)
+    medium: dict | None = None
 
     def to_dict(self, posterior: bool = False) -> dict:
         """JSON-ready dict of the fields (tuples as lists); the posterior grid only with ``posterior=True``."""
         d = asdict(self)
         d.pop("posterior_depth")
         d.pop("posterior_pdf")
+        d.pop("timing")
+        d.pop("curves")
+        if d["medium"] is None:
+            d.pop("medium")
         if posterior and self.posterior_depth is not None:
             d["posterior"] = {"depth": self.posterior_depth.tolist(), "pdf": self.posterior_pdf.tolist()}
-        for k, v in d.items():
-            if isinstance(v, tuple):
-                d[k] = list(v)
-            elif isinstance(v, np.generic):
-                d[k] = v.item()
-        return d
+        return _jsonable(d)
+
+    def searched_text(self) -> str:
+        """"searched depths lo–hi grains" (empty when unknown)."""
+        if self.searched_depths is None:
+            return ""
+        lo, hi = self.searched_depths
+        return f"searched depths {lo:.0f}–{hi:.0f} grains"
 
     def summary(self) -> str:
         """A short human summary (several lines)."""
+        tail = self._summary_tail()
         if not self.detected:
-            return (f"no echo detected (statistic {self.detection_statistic:.2f} < threshold "
-                    f"{self.detection_threshold:.2f} at false-alarm probability {self.false_alarm:g}; "
-                    f"noise σ = {self.noise_sigma:.3g})")
+            below = "<" if self.detection_statistic < self.detection_threshold else "≥"
+            why = "" if below == "<" else " (candidates did not fit as objects)"
+            return (f"no echo detected (statistic {self.detection_statistic:.2f} {below} threshold "
+                    f"{self.detection_threshold:.2f} at false-alarm probability {self.false_alarm:g}{why}; "
+                    f"noise σ = {self.noise_sigma:.3g}; {self.searched_text()})" + tail)
         if self.depth is None:
-            return f"echo detected (SNR {self.snr:.1f}) but no trustworthy depth: {self.message}"
+            return f"echo detected (SNR {self.snr:.1f}) but no trustworthy depth: {self.message}" + tail
         lo, hi = self.depth_interval
         mlo, mhi = self.mass_ratio_interval
         lines = [
@@ -120,4 +207,31 @@ class Estimate:
             lines.append(f"paper's amplitude-only power law would say depth {self.depth_powerlaw:.1f}")
         if self.message:
             lines.append(f"note: {self.message}")
-        return "\n".join(lines)
+        for e in self.echoes[1:]:
+            lines.append(f"also a {e.reflector} object at depth {e.depth:.2f} [{e.depth_interval[0]:.2f}, "
+                         f"{e.depth_interval[1]:.2f}], mass ratio {e.mass_ratio:.3g} [{e.mass_ratio_interval[0]:.3g}, "
+                         f"{e.mass_ratio_interval[1]:.3g}], SNR {e.snr:.3g}")
+        return "\n".join(lines) + tail
+
+    def _summary_tail(self) -> str:
+        lines = []
+        if self.searched_depths is not None:
+            lines.append(f"{self.searched_text()}; exponent {self.exponent:g}, vi {self.vi:.6g} ({self.vi_source})")
+        if self.bottom is not None:
+            b = self.bottom
+            lines.append(f"bottom at grain {b.depth:.2f} [{b.depth_interval[0]:.2f}, {b.depth_interval[1]:.2f}]")
+        lines += [f"warning: {w}" for w in self.warnings]
+        return "".join("\n" + x for x in lines)
+
+
+def _jsonable(x):
+    """Tuples as lists, numpy scalars as Python numbers, non-finite floats as None (recursively)."""
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

@@ -24,7 +24,7 @@ Modules: :mod:`._style` (labels, colours, :func:`save_figure`), :mod:`.signal` (
 """
 
 from ._style import DEPTH_LABEL, LAW_LABELS, PAPER_VALUES, TIME_LABEL, VELOCITY_LABEL, save_figure
-from .record import estimate_figure, plot_echo, plot_posterior, plot_signal, signal_report
+from .record import estimate_figure, estimate_record_figure, plot_echo, plot_posterior, plot_signal, signal_report
 from .snapshots import plot_snapshots, snapshot_times
 from .study import accuracy_cost_figure
 from .table import as_table, plot_local_slope, plot_loglog_fit, plot_table_laws, table_report
@@ -44,6 +44,7 @@ __all__ = [
     "plot_loglog_fit",
     "signal_report",
     "estimate_figure",
+    "estimate_record_figure",
     "table_report",
     "snapshot_times",
     "as_table",

@@ -110,8 +110,7 @@ def _mark_arrival(ax, estimate, truth=None):
             lab += f"; true {truth:g}"
         ax.axvline(estimate.arrival_time, color="tab:blue", lw=1.0, ls=":", label=lab)
     else:
-        ax.text(0.02, 0.04, f"no echo detected (statistic {estimate.detection_statistic:.2f} < "
-                f"{estimate.detection_threshold:.2f})", transform=ax.transAxes, fontsize=8, color="tab:blue")
+        ax.text(0.02, 0.04, status_line(estimate), transform=ax.transAxes, fontsize=8, color="tab:blue")
 
 
 def plot_echo(t, echo, estimate=None, model=None, ax=None, *, window=None, truth=None, title=None):
@@ -166,8 +165,7 @@ def plot_echo(t, echo, estimate=None, model=None, ax=None, *, window=None, truth
         ax.axhspan(-2 * estimate.noise_sigma, 2 * estimate.noise_sigma, color="0.85", lw=0, zorder=0,
                    label=f"±2σ noise (σ = {estimate.noise_sigma:.2g})")
     if estimate is not None and not detected:
-        ax.text(0.02, 0.04, f"no echo detected (statistic {estimate.detection_statistic:.2f} < "
-                f"{estimate.detection_threshold:.2f})", transform=ax.transAxes, fontsize=8)
+        ax.text(0.02, 0.04, status_line(estimate), transform=ax.transAxes, fontsize=8)
     ax.axhline(0, color="0.7", lw=0.6, zorder=0)
     ax.set_xlim(*window)
     ax.set_xlabel(TIME_LABEL)
@@ -320,6 +318,130 @@ def estimate_figure(t, v, pristine, estimate, *, model=None, truth=None, title=N
     elif estimate.detected:
         head += f" — echo detected (SNR {estimate.snr:.3g}), no depth: {estimate.message}"
     else:
-        head += " — no echo detected"
+        head += " — " + status_line(estimate)
     fig.suptitle(head, fontsize=10)
     return fig
+
+
+def status_line(estimate) -> str:
+    """What the figure says about detection: the objects found, or why none is reported (the statistic
+    compared with its threshold the right way round)."""
+    z, th = estimate.detection_statistic, estimate.detection_threshold
+    if estimate.echoes:
+        parts = [f"{len(estimate.echoes)} object{'s' if len(estimate.echoes) > 1 else ''} detected "
+                 f"(statistic {z:.2f} > {th:.2f})"]
+        if not estimate.converged:
+            parts.append("fit not fully converged: see the warnings")
+        return "; ".join(parts)
+    if estimate.detected:
+        head = f"echo detected (statistic {z:.2f} > {th:.2f})"
+        if estimate.depth is not None:
+            return head + f", depth {estimate.depth:.1f}"
+        return head + f", no depth: {estimate.message or 'see the warnings'}"
+    if z > th:
+        return (f"no object reported: the statistic {z:.2f} exceeds {th:.2f}, but no object's fit confirmed it "
+                "(see the notes)")
+    return f"no echo detected (statistic {z:.2f} < {th:.2f})"
+
+
+def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LABEL, velocity_scale=1.0,
+                           velocity_label=VELOCITY_LABEL, truth=None, title=None, fig=None):
+    """The record and its residual with every object's echo and the bottom's marked.
+
+    Top: the record (symlog) with the model's pristine response. Middle: the record minus the pristine
+    response with the fitted model's echoes (objects, bottom, and their surface multiples and codas, which
+    the simulator holds). Each object's arrival and the bottom's are drawn as vertical lines. Legends stand
+    beside the axes (they never cover data); the status line, the warnings and the notes fill a text panel at
+    the bottom.
+
+    Parameters
+    ----------
+    t, v : array_like, shape (M,)
+        The record in the table's units (as :class:`~minefinder.inversion.RecordEstimate` holds it).
+    estimate : minefinder.inversion.Estimate
+    time_scale, velocity_scale : float
+        Factors from the table's units to the units drawn (e.g. to milliseconds and m/s for an SI record).
+    time_label, velocity_label : str
+        Axis labels, with their units.
+    truth : sequence of float, optional
+        True object depths (synthetic records), quoted in the legend.
+    title : str, optional
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import textwrap
+
+    from ._style import legend_outside
+
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if v.shape != t.shape:
+        raise SignalError(f"signal and time arrays differ in shape: {t.shape}, {v.shape}")
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(12, 8.5), layout="constrained")
+    gs = fig.add_gridspec(3, 1, height_ratios=(3, 3, 1.4))
+    a, b, c = fig.add_subplot(gs[0]), fig.add_subplot(gs[1]), fig.add_subplot(gs[2])
+    ts, vs = t * time_scale, v * velocity_scale
+    fitted = None
+    pristine = estimate.curves.get("pristine")
+    a.plot(ts, vs, color="k", lw=0.9, label="record")
+    if pristine is not None and np.shape(pristine) == t.shape:
+        p = np.asarray(pristine, dtype=float) * velocity_scale
+        a.plot(ts, p, color="0.55", lw=1.1, ls="--", label="pristine response (model)")
+        b.plot(ts, vs - p, color="k", lw=0.8, label="record − pristine")
+        model = estimate.curves.get("model")
+        if model is not None and (estimate.echoes or estimate.bottom is not None):
+            fitted = np.asarray(model(), dtype=float) - np.asarray(pristine, dtype=float)
+            b.plot(ts, fitted * velocity_scale, color="tab:red", lw=0.9, alpha=0.8, label="fitted model − pristine")
+    else:
+        b.text(0.5, 0.5, "no pristine response to subtract", transform=b.transAxes, ha="center")
+    floor = _noise_floor(vs)
+    top = float(np.nanmax(np.abs(vs))) if vs.size else 0.0
+    if 0 < floor < 0.02 * top:
+        a.set_yscale("symlog", linthresh=floor, linscale=0.8)
+        _symlog_ticks(a, floor, top)
+    colors = ("tab:blue", "tab:green", "tab:purple", "tab:olive", "tab:cyan", "tab:pink", "tab:brown", "navy")
+    for k, e in enumerate(estimate.echoes):
+        lo, hi = e.depth_interval
+        lab = (f"object {k + 1}: {e.reflector}, depth {e.depth:.1f} [{lo:.1f}, {hi:.1f}], m = {e.mass_ratio:.3g}"
+               f"{'' if e.count is None else f', {e.count} grains'}")
+        if truth is not None and k < len(truth):
+            lab += f" (true {truth[k]:g})"
+        col = colors[k % len(colors)]
+        for ax in (a, b):
+            ax.axvline(e.arrival_time * time_scale, color=col, lw=1.0, ls=":", label=lab if ax is a else None)
+    if estimate.bottom is not None:
+        bt = estimate.bottom
+        lo, hi = bt.depth_interval
+        for ax in (a, b):
+            ax.axvline(bt.arrival_time * time_scale, color="0.3", lw=1.0, ls="-.",
+                       label=f"bottom: wall under grain {bt.depth:.0f} [{lo:.0f}, {hi:.0f}]" if ax is a else None)
+    for ax, name in ((a, "record"), (b, "residual: record − pristine, with the fitted echoes")):
+        ax.set_xlabel(time_label)
+        ax.set_ylabel(velocity_label)
+        ax.set_xlim(ts[0], ts[-1])
+        ax.set_title(name, fontsize=9)
+        legend_outside(ax)
+    c.axis("off")
+    lines = [status_line(estimate)]
+    if estimate.searched_depths is not None:
+        lines.append(estimate.searched_text() + f"; vᵢ from {estimate.vi_source}; exponent {estimate.exponent:g}")
+    if fitted is not None:
+        lines.append("surface multiples and codas are in the fitted model (red), which the residual is compared "
+                     "with; they are not fitted as objects")
+    lines += [f"WARNING: {w}" for w in estimate.warnings] or ["no warnings"]
+    lines += [f"note: {n}" for n in estimate.notes[:3]]
+    if len(estimate.notes) > 3:
+        lines.append(f"(+ {len(estimate.notes) - 3} more notes)")
+    body = "\n".join(textwrap.fill(x, 170, subsequent_indent="    ") for x in lines[:14])
+    c.text(0.0, 1.0, body, transform=c.transAxes, va="top", ha="left", fontsize=7.5, family="monospace",
+           color="darkred" if estimate.warnings else "k")
+    fig.suptitle(title or f"vᵢ = {estimate.vi * velocity_scale:.4g}, contact exponent n = {estimate.exponent:g}"
+                 f" — {status_line(estimate)}", fontsize=10)
+    return fig
+

@@ -1,0 +1,116 @@
+"""The chain's bottom: what its echo looks like for any chain length, to recognise it in a record.
+
+A record's chain may have any length N; the tables are built on N = 1000. The bottom-echo data
+``calibration/bottom-n<exponent>.npz`` (built by ``calibration/build_bottom.py`` for each shipped table's
+medium) hold, for a geometric grid of chain lengths and the tables' vᵢ, the bottom echo's leading-peak time and
+signed velocity and its waveform. :class:`BottomData` interpolates them (cubic Hermite in ln N of the time's
+difference from the linear round trip and of the amplitude per unit impulse, linear in ln vᵢ); the chain
+length itself is then fitted with the simulator (:func:`~.simfit.profile_bottom`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..table_model import _bracket, _hermite_eval, _hermite_slopes
+from .detection import TemplateBank, bank_entry
+
+
+class BottomData:
+    """Interpolating view of one medium's bottom-echo data (see the module docstring).
+
+    Parameters
+    ----------
+    arrays : mapping
+        The file's arrays: ``vi`` (V,), ``n_grid`` (K,), ``round_trip`` (K,), ``peak_time``, ``peak_velocity``
+        (V, K), ``template`` (V, K, L), ``template_dt``, ``template_pre``.
+    """
+
+    def __init__(self, arrays):
+        self.vi = np.asarray(arrays["vi"], dtype=float)
+        self.n_grid = np.asarray(arrays["n_grid"], dtype=float)
+        self.round_trip = np.asarray(arrays["round_trip"], dtype=float)
+        self.peak_time = np.asarray(arrays["peak_time"], dtype=float)
+        self.peak_velocity = np.asarray(arrays["peak_velocity"], dtype=float)
+        self.template = np.asarray(arrays["template"], dtype=float)
+        self.template_dt = float(arrays["template_dt"])
+        self.template_pre = float(arrays["template_pre"])
+        self._x = np.log(self.n_grid)
+        self._y = np.stack([self.peak_time - self.round_trip[None, :], self.peak_velocity / self.vi[:, None]],
+                           axis=1)                                   # (V, 2, K)
+        self._s = _hermite_slopes(self._x, self._y)
+        self._curve = {}
+
+    def features(self, vi, n):
+        """Leading-peak time and signed velocity of the bottom echo of a chain of ``n`` grains (float allowed,
+        clipped to the grid)."""
+        i, w = _bracket(np.log(self.vi), math.log(vi))
+        i, w = int(i), float(np.clip(w, 0.0, 1.0))
+        xq = float(np.clip(math.log(n), self._x[0], self._x[-1]))
+        rt = math.exp(float(np.interp(xq, self._x, np.log(self.round_trip))))
+        val = np.zeros(2)
+        for a, wa in ((i, 1 - w), (min(i + 1, self.vi.size - 1), w)):
+            val += wa * _hermite_eval(self._x, self._y[a], self._s[a], xq)
+        return rt + float(val[0]), float(val[1]) * vi
+
+    def wall_at(self, vi, T):
+        """(chain length whose bottom echo peaks at ``T``, that echo's signed peak velocity), or (None, None)
+        outside the grid."""
+        key = round(float(vi), 12)
+        if key not in self._curve:
+            ns = np.geomspace(self.n_grid[0], self.n_grid[-1], 600)
+            self._curve[key] = (ns, np.array([self.features(vi, n) for n in ns]))
+        ns, TA = self._curve[key]
+        if T < TA[0, 0] or T > TA[-1, 0]:
+            return None, None
+        return float(np.interp(T, TA[:, 0], ns)), float(np.interp(T, TA[:, 0], TA[:, 1]))
+
+    def bank(self, vi, dt):
+        """Bottom-echo templates of every grid length (nearest vᵢ) on a record's sample grid."""
+        a = int(np.argmin(np.abs(np.log(self.vi) - math.log(vi))))
+        T = np.array([self.features(vi, n)[0] for n in self.n_grid])
+        L = self.template.shape[-1]
+        k0 = int(math.floor(-self.template_pre / dt))
+        tk = (k0 + np.arange(int(L * self.template_dt / dt) + 2)) * dt
+        entries = []
+        for k in range(self.n_grid.size):
+            lo = 0.5 * (T[k - 1] + T[k]) if k > 0 else T[0] - 0.3
+            hi = 0.5 * (T[k] + T[k + 1]) if k + 1 < T.size else T[k] + 0.5 * (T[k] - T[k - 1])
+            x = (tk + self.template_pre) / self.template_dt
+            s = np.interp(x, np.arange(L), self.template[a, k], left=0.0, right=0.0)
+            entries.append(bank_entry(k0, s, lo, hi, dt, ("bottom", k, None)))
+        return TemplateBank(dt, entries)
+
+    @property
+    def first_time(self) -> float:
+        """Earliest bottom-echo peak time of the grid (any vᵢ)."""
+        return float(np.min(self.peak_time))
+
+
+_LOADED: dict = {}
+
+
+def bottom_data(table):
+    """The shipped bottom-echo data of ``table``'s medium, or None when none ships for it.
+
+    Data ship for the paper's medium only: a table of another medium (its base scene differs from the
+    shipped table's of its exponent) gets None.
+    """
+    from ..tables import available_default_tables, load_default_table, shipped_table_dir
+
+    key = float(table.exponent)
+    if key not in available_default_tables():
+        return None
+    shipped = load_default_table(key)
+    if repr(shipped.base_scene.chain) != repr(table.base_scene.chain):
+        return None
+    if key not in _LOADED:
+        path = shipped_table_dir() / f"bottom-n{key:g}.npz"
+        if not path.is_file():
+            _LOADED[key] = None
+        else:
+            with np.load(path, allow_pickle=False) as z:
+                _LOADED[key] = BottomData({k: z[k] for k in z.files})
+    return _LOADED[key]

@@ -1,0 +1,104 @@
+"""The record checked against the medium and the impulse: vᵢ and the contact exponent from the head wave.
+
+Every candidate medium (the shipped tables' base scenes, one per exponent, or a given medium) is simulated on
+a :data:`HEAD_GRAINS`-grain chain for the record's first :data:`HEAD_END` time units (no echo from any
+searched depth arrives that early, and the light cone makes the run short); ``vᵢ`` is fitted by Gauss–Newton,
+and the media are compared by reduced χ² against noise plus the head-wave model floor :data:`FLOOR_HEAD`
+(two correct integrators differ by up to 2.6e-5·vᵢ there). The table's interpolated pristine response is not
+used: its interpolation error in vᵢ would swamp the comparison.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .simmodel import RecordModel
+
+#: Head-wave window (time units from the impulse) and the chain simulated for it.
+HEAD_END = 1.0
+HEAD_GRAINS = 160
+#: Head-wave model floor per unit impulse.
+FLOOR_HEAD = 3e-5
+#: Another medium must fit this many times better (and the given one be this bad) to contradict a given one.
+CONTRADICT_RATIO, CONTRADICT_RCHI2 = 10.0, 4.0
+
+
+def fit_vi(base_scene, t, v, vi0, sigma, count=5, iterations=5):
+    """Fit vᵢ to the record's head wave for the medium ``base_scene``.
+
+    Parameters
+    ----------
+    base_scene : Scene
+    t, v : ndarray, shape (M,)
+        The record (program units).
+    vi0 : float
+        Starting vᵢ (> 0).
+    sigma : float
+        Noise σ of the record.
+
+    Returns
+    -------
+    vi, sigma_vi, rchi2 : float
+        Fitted vᵢ, its standard error and the reduced χ² of the fit.
+    """
+    sel = t <= HEAD_END + 1e-9
+    tt, vv = t[sel], v[sel]
+    vi = float(vi0)
+    F = 1.0
+    dt = None
+    for _ in range(iterations):
+        rm = RecordModel(base_scene, vi, tt, count=count, dt=dt)
+        dt = rm.dt
+        y = rm.signal([], HEAD_GRAINS)
+        y2 = RecordModel(base_scene, vi * (1 + 1e-4), tt, count=count, dt=dt).signal([], HEAD_GRAINS)
+        dy = (y2 - y) / (1e-4 * vi)
+        var = sigma**2 + (FLOOR_HEAD * vi) ** 2
+        F = float(np.sum(dy * dy) / var)
+        step = float(np.clip(np.sum(dy * (vv - y)) / var / F, -0.3 * vi, 0.3 * vi))
+        vi += step
+        if abs(step) < 1e-6 * vi:
+            break
+    y = RecordModel(base_scene, vi, tt, count=count, dt=dt).signal([], HEAD_GRAINS)
+    var = sigma**2 + (FLOOR_HEAD * vi) ** 2
+    rchi2 = float(np.sum((vv - y) ** 2) / var) / max(tt.size - 1, 1)
+    return vi, math.sqrt(1.0 / F), rchi2
+
+
+def choose_medium(media, t, v, vi0, sigma, given=None):
+    """Fit every medium's head wave and choose one.
+
+    Parameters
+    ----------
+    media : dict
+        Exponent → base scene.
+    t, v : ndarray
+        The record.
+    vi0 : float
+        Starting vᵢ.
+    sigma : float
+        Noise σ.
+    given : float, optional
+        The caller's exponent. It is used unless another medium fits the head wave clearly better
+        (:data:`CONTRADICT_RATIO`), in which case that one is used and a warning says so.
+
+    Returns
+    -------
+    chosen : float
+        Exponent used.
+    head : dict
+        Exponent → (vi, sigma_vi, rchi2).
+    warnings : list of str
+    """
+    head = {k: fit_vi(sc, t, v, vi0, sigma) for k, sc in media.items()}
+    best = min(head, key=lambda k: head[k][2])
+    warnings = []
+    chosen = best if given is None else given
+    if given is not None and given != best and head[given][2] > CONTRADICT_RCHI2 \
+            and head[given][2] > CONTRADICT_RATIO * head[best][2]:
+        warnings.append(f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
+                        f"{head[given][2]:.3g}, against {head[best][2]:.3g} for {best:g}): exponent {best:g} "
+                        "was used")
+        chosen = best
+    return chosen, head, warnings

@@ -1,0 +1,192 @@
+"""Estimate in a fitted medium: fit the medium from the head wave, run the simulator-in-the-loop estimate
+in it, detect in the medium's clutter and carry the medium's uncertainty into the depth intervals.
+
+:func:`estimate_in_medium` is :func:`~minefinder.inversion.estimate` with ``medium="fit"``:
+
+1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ);
+2. :func:`~minefinder.inversion.estimate` on the record mapped onto the table's medium by the exact
+   similarity ``t·f``, ``v·f`` (``f = s^(1/(2p))``), with the mapped fitted medium
+   (:meth:`MediumFit.mapped_scene`: the table's, with dashpot ``γ/f``) as the simulator's medium;
+3. :func:`~minefinder.inversion.clutter.clutter_scan` on the record minus the fitted ordered medium's own
+   pristine response, mapped the same way: a detection stands only if the prewhitened statistic also exceeds the clutter
+   threshold, and a disordered medium gets the warning of what its scattering hides;
+4. every depth interval is combined in quadrature with ``1.645·|∂d/∂ln s|·σ_ln s`` (``d ∝ s^0.4`` for Hertz
+   at a fixed arrival time).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..signal_io import as_signal
+from ..table_model import table_model
+from .clutter import THRESHOLD_FACTOR, ClutterResult, clutter_scan
+from .detection import FALSE_ALARM
+from .estimate import _load, estimate
+from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
+from .result import Estimate
+
+
+@dataclass(frozen=True)
+class MediumEstimate:
+    """An estimate in a fitted medium.
+
+    Attributes
+    ----------
+    estimate : Estimate
+        Intervals widened by the medium's uncertainty; the clutter's verdict and warning applied.
+    medium : MediumFit
+        The fitted medium (``clutter_level`` set).
+    clutter : ClutterResult
+    """
+
+    estimate: Estimate
+    medium: MediumFit
+    clutter: ClutterResult
+
+    def result(self) -> Estimate:
+        """The estimate with the ``medium`` block attached (what ``estimate(..., medium="fit")`` returns)."""
+        return replace(self.estimate, medium=self.medium.to_dict())
+
+
+def clutter_of(fit: MediumFit, t, v, table, *, false_alarm: float = FALSE_ALARM,
+               threshold_factor: float = THRESHOLD_FACTOR) -> ClutterResult:
+    """:func:`clutter_scan` of a record (table medium's units, shape (M,)) against the fitted medium."""
+    model = table_model(table)
+    f = fit.time_factor
+    t, v = np.asarray(t, float), np.asarray(v, float)
+    r = (v - pristine_background(fit, t)) * f
+    tm = t * f
+    keep = tm <= model.pristine_t_end
+    return clutter_scan(tm[keep], r[keep], fit.vi * f, model, false_alarm=false_alarm,
+                        threshold_factor=threshold_factor)
+
+
+def clutter_noise(cl: ClutterResult, dt: float) -> float:
+    """White-noise σ equivalent to the clutter at the candidate echo: ``σ_c(T)·√(1 + 2τ_c/dt)``.
+
+    Parameters
+    ----------
+    cl : ClutterResult
+    dt : float
+        The record's sample interval in the table's time (``τ_c`` is measured there).
+
+    Returns
+    -------
+    float
+        Velocity units of the table's medium; ``T`` is the clutter detector's arrival (t = 10 without one).
+    """
+    T = cl.arrival_time if cl.arrival_time is not None else 10.0
+    return float(cl.level(T)) * math.sqrt(1.0 + 2.0 * cl.corr_time / dt)
+
+
+def _widen(interval, depth, sigma):
+    lo, hi = interval
+    w = Z90 * sigma
+    return (depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w))
+
+
+def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table) -> Estimate:
+    """``est`` with the clutter's verdict and warning and depth intervals widened by the medium's ``σ_ln s``."""
+    model = table_model(table)
+    warnings = list(est.warnings) + [w for w in (fit.message, cl.warning) if w]
+    if est.detected and not cl.detected:
+        warnings.append(f"the echo-like residual (prewhitened statistic {cl.z:.3g}) lies within the medium's "
+                        f"own clutter (threshold {cl.threshold:.3g}): not reported as an object")
+        blank = {k: None for k in _DEPTH_FIELDS}
+        return replace(est, detected=False, echoes=(), warnings=tuple(warnings), posterior_depth=None,
+                       posterior_pdf=None, **blank)
+    if not est.detected or est.depth is None:
+        return replace(est, warnings=tuple(warnings))
+    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, fit.depth_sigma(e.depth)),
+                           ) for e in est.echoes)
+    interval = _widen(est.depth_interval, est.depth, fit.depth_sigma(est.depth))
+    return replace(est, depth_interval=interval, echoes=echoes, warnings=tuple(warnings),
+                   depth_m_interval=tuple(model.depth_in_metres(x) for x in interval))
+
+
+def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
+                       noise: float | None = None, false_alarm: float = FALSE_ALARM,
+                       threshold_factor: float = THRESHOLD_FACTOR, fit: MediumFit | None = None
+                       ) -> MediumEstimate:
+    """Fit the medium from the record's head wave, then estimate in it (see the module docstring).
+
+    Parameters
+    ----------
+    signal : Signal, SimulationResult or (t, v)
+        Top-grain velocity from the impulse, in the table medium's program units.
+    vi : float, optional
+        Told impulse velocity (a start value: it is fitted); default ``-v(0)``.
+    table : Table, path or None
+        Calibration table; None: the shipped table of ``exponent``.
+    exponent : float, optional
+        Contact exponent; None (with no table) chooses among the shipped tables by head-wave misfit.
+    noise : float, optional
+        White-noise σ of the record.
+    false_alarm : float
+    threshold_factor : float
+        Of the clutter detector.
+    fit : MediumFit, optional
+        A medium fit already made (skips step 1).
+
+    Returns
+    -------
+    MediumEstimate
+    """
+    sig = as_signal(signal)
+    t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
+    if fit is None:
+        tab0 = _load(table, 2.5 if exponent is None else exponent)
+        fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
+                         table_scene=tab0.base_scene, noise=noise)
+    tab = _load(table, fit.exponent)
+    # The record mapped onto the table's medium (exact for stiffness): the table's templates and first
+    # guesses then line up with it, and only the mapped dashpot differs from the table's medium.
+    f = fit.time_factor
+    cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor)
+    fit = replace(fit, clutter_level=cl.clutter_level)
+    noise_t = None if noise is None else noise * f
+    if fit.disordered:
+        # The estimate's white-noise model would fit the scattering itself as shallow objects: give it the
+        # clutter's level at the candidate echo, inflated by its correlation (the variance of a sum of
+        # correlated samples), as the noise.
+        sigma_c = clutter_noise(cl, (t[1] - t[0]) * f)
+        noise_t = sigma_c if noise_t is None else max(noise_t, sigma_c)
+    est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
+                   medium=fit.mapped_scene())
+    return MediumEstimate(apply_medium(est, fit, cl, tab), fit, cl)
+
+
+def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM):
+    """:func:`estimate_in_medium` of a record already in the table's units, for :func:`estimate_record`.
+
+    Parameters
+    ----------
+    t, v : ndarray, shape (M,)
+        The record in the table's units (through ``mapping``).
+    vi, noise : float or None
+        In the table's units.
+    mapping : RecordMapping
+        The record's unit mapping onto the table.
+    table, exponent, false_alarm
+        As for :func:`estimate_in_medium`.
+
+    Returns
+    -------
+    (Estimate, RecordMapping, ndarray, ndarray)
+        The estimate with its ``medium`` block; the mapping composed with the fitted medium's similarity
+        (its factors times :attr:`MediumFit.time_factor`, so results convert back to the record's units); and
+        the record mapped onto the table's medium (what the estimate's times and velocities refer to).
+    """
+    res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm)
+    f = res.medium.time_factor
+    composed = replace(mapping, time_factor=mapping.time_factor * f, velocity_factor=mapping.velocity_factor * f)
+    return res.result(), composed, np.asarray(t, float) * f, np.asarray(v, float) * f
+
+
+_DEPTH_FIELDS = ("depth", "depth_interval", "depth_m", "depth_m_interval", "arrival_time", "arrival_time_sigma",
+                 "peak_velocity", "peak_velocity_sigma", "polarity", "reflector", "mass_ratio",
+                 "mass_ratio_interval", "depth_powerlaw")

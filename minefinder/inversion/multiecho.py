@@ -1,0 +1,350 @@
+"""Every object of a record and the chain's bottom, with the simulator as the model (:func:`invert`).
+
+1. **Record checks.** ``vᵢ`` defaults to ``−v(0)``, refined on the simulated head wave
+   (:mod:`.headwave`); a given ``vᵢ`` the head wave contradicts is warned about and replaced; a record that
+   no medium's head wave reproduces (it does not start at the impulse, or is of another medium) is refused.
+2. **Exponent** (when not given): the shipped medium whose head wave fits best; a given one that fits
+   clearly worse is replaced, with a warning naming both.
+3. **Model**: ``simulate(medium + objects, N, vᵢ)`` (:mod:`.simmodel`), fractional depths by time-aligned
+   blending; ``medium`` is the hook for a fitted medium.
+4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed.
+5. **Joint refit** of all objects on the whole record when their echoes overlap (otherwise the sequential
+   fits stand), intervals from the Jacobian with the noise + model-floor covariance, scaled by
+   ``max(1, χ²/ν)``, with the parameter floors :data:`DEPTH_FLOOR` and :data:`LNM_FLOOR` in quadrature.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import EstimateError
+from ..table_model import table_model
+from . import headwave
+from . import sequential as S
+from .bottom import bottom_data
+from .detection import TemplateBank, robust_sigma, threshold
+from .simfit import fit_objects, profile_bottom
+from .simmodel import N_UNBOUNDED, RecordModel
+
+#: Two-sided 90 % normal quantile.
+Z90 = 1.6449
+#: Model floors of the fitted parameters (solver step and depth blending; grains, ln m).
+DEPTH_FLOOR, LNM_FLOOR = 0.004, 0.003
+#: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
+UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
+#: Largest half-width of a mass interval in ln m (beyond it the mass is reported as unconstrained).
+MAX_LN_SPREAD = 5.0
+#: Relative vᵢ tolerance of a given vᵢ against the head wave's (beyond 4 σ of the fit).
+VI_TOL = 2e-4
+#: Best head-wave reduced χ² above which the record is refused.
+REFUSE_RCHI2 = 1e3
+#: Reduced χ² of the final fit above which the model is said not to explain the record.
+MISFIT_RCHI2 = 3.0
+#: Echo separation (time units) below which objects are refitted jointly.
+INTERACT = 3.0
+
+
+class RecordError(EstimateError):
+    """The record contradicts what the inversion needs (it does not start at the impulse, or no medium
+    reproduces it)."""
+
+
+_TABLES: dict = {}
+
+
+def shipped_tables():
+    """Exponent → shipped table (loaded once)."""
+    from ..tables import available_default_tables, load_default_table
+
+    for n in available_default_tables():
+        if n not in _TABLES:
+            _TABLES[n] = load_default_table(n)
+    return dict(_TABLES)
+
+
+def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=1e-3, medium=None):
+    """Run the inversion on a record in program units (see the module docstring).
+
+    Parameters
+    ----------
+    t, v : ndarray, shape (M,)
+        Uniform sample times from 0 and the top-grain velocity (positive upward).
+    vi : float, optional
+    table : Table, optional
+        When given, its medium and exponent are used (no other medium is tried).
+    exponent : float, optional
+    noise : float, optional
+    false_alarm : float
+    medium : Scene, optional
+        Base scene of the model (a fitted medium); default the table's base scene.
+
+    Returns
+    -------
+    dict
+        Everything :func:`~minefinder.inversion.estimate` reports.
+    """
+    clock = time.perf_counter()
+    warnings, notes = [], []
+    dt = float(t[1] - t[0])
+    if abs(t[0]) > 0.5 * dt:
+        raise RecordError(f"the record starts at t = {t[0]:g}, not at the impulse (t = 0)", parameter="signal")
+    t = t - t[0]
+    vi0 = float(vi) if vi is not None else -float(v[0])
+    if not vi0 > 0:
+        raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
+                          "start at the impulse", parameter="signal")
+    sig_head = float(noise) if noise is not None else robust_sigma(v[t <= headwave.HEAD_END])
+    if medium is not None:
+        if table is None:
+            table = shipped_tables().get(float(medium.chain.exponent))
+            if table is None:
+                raise EstimateError(f"no table ships for the medium's exponent {medium.chain.exponent:g}",
+                                    parameter="medium")
+        media, tabs, given = {float(medium.chain.exponent): medium}, {float(medium.chain.exponent): table}, None
+    elif table is not None:
+        media, tabs, given = {float(table.exponent): table.base_scene}, {float(table.exponent): table}, None
+    else:
+        tabs = shipped_tables()
+        media = {n: tb.base_scene for n, tb in tabs.items()}
+        given = None if exponent is None else float(exponent)
+        if given is not None and given not in media:
+            from ..tables import load_default_table
+
+            load_default_table(given)            # raises the TableError listing what ships
+    n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
+    warnings += w_head
+    best = min(head, key=lambda k: head[k][2])
+    if head[best][2] > REFUSE_RCHI2:
+        raise RecordError(f"no medium reproduces the record's first time unit (best reduced chi2 {head[best][2]:.3g}"
+                          f" with exponent {best:g}): the record does not start at the impulse, or its medium is "
+                          "not the table's", parameter="signal")
+    if head[n_used][2] > 4.0:
+        warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 {head[n_used][2]:.3g}): "
+                        "the medium may differ from the table's")
+    vi_fit, vi_sig, _ = head[n_used]
+    tab = tabs[n_used]
+    model = table_model(tab)
+    if vi is None:
+        vi_used, vi_source = vi_fit, "head-wave fit"
+    else:
+        vi_used, vi_source = float(vi), "given"
+        if abs(float(vi) - vi_fit) > 4.0 * math.hypot(vi_sig, VI_TOL * vi_fit):
+            warnings.append(f"the given vi = {float(vi):g} is contradicted by the record's head wave: vi = "
+                            f"{vi_fit:.6g} ± {vi_sig:.2g} (from the head wave) was used")
+            vi_used, vi_source = vi_fit, "head-wave fit (given vi contradicted)"
+    vi_used = model.check_vi(vi_used)
+    scene0 = media[n_used]
+    rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
+    t_head = time.perf_counter() - clock
+
+    # background, noise and the detection threshold
+    pristine = rm.signal([], N_UNBOUNDED)
+    bd = bottom_data(tab)
+    sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
+    floor = vi_used * np.where(t < S.HEAD_FLOOR_END, S.FLOOR_HEAD, S.FLOOR)
+    obank = TemplateBank.objects(model, vi_used, dt)
+    bbank = bd.bank(vi_used, dt) if bd is not None else None
+    t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
+    t_hi = min(t[-1] - 0.3, float(np.max(model.peak_time)) + 0.05)
+    t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
+    trials = obank.trials(t_lo, t_hi, t[-1])
+    if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, S.FLOOR * vi_used),
+                                               t_lo_b, t[-1] - 0.15, threshold(false_alarm, trials)):
+        trials += bbank.trials(t_lo_b, t[-1] - 0.15, t[-1])
+    z_th = threshold(false_alarm, trials)
+    z_one = threshold(false_alarm, 0.0)          # the single-trial level confirming a fitted candidate
+    ctx = dict(rm=rm, v=v, t=t, dt=dt, vi=vi_used, model=model, obank=obank, bbank=bbank, sigma=sigma,
+               floor=floor, t_lo=t_lo, t_hi=t_hi, t_lo_b=t_lo_b, z_th=z_th, z_one=z_one, pristine=pristine,
+               N_unbounded=N_UNBOUNDED, wall=S.wall_lookup(bd, vi_used), dT_dd=S.dT_dd(_travel(scene0)))
+    if bd is None:
+        warnings.append("no bottom-echo data ship for this table's medium: the bottom was not searched, and an "
+                        "echo from it would be fitted as an object")
+    z_first = 0.0
+    objects, zs, bottom, N = S.detect_all(ctx, warnings, notes)
+    rm = ctx["rm"]                 # the detection may have fitted the objects' grain count
+    t_seq = time.perf_counter() - clock - t_head
+
+    # final fit: joint where echoes interact, the sequential fits' windows otherwise
+    fits = _final_fits(ctx, objects, N)
+    objects = [o for fr in fits for o in [fr.objects[j] for j in fr.free]]
+    if bottom is not None:
+        w = S.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
+        sel_b = (t >= bottom["T"] - 0.6) & (t <= min(bottom["T"] + 1.5, t[-1]))
+        Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
+        bottom.update(N=Nb, depth=depth, sigma=sig)
+    echoes = []
+    for e in _echoes(ctx, fits, zs, warnings, N):
+        lo_m, hi_m = e["mass_ratio_interval"]
+        if lo_m <= 1.0 <= hi_m:     # indistinguishable from a host grain: the fit absorbed a neighbour's tail
+            notes.append(f"a fit at depth {e['depth']:.1f} has a mass ratio consistent with the host's "
+                         f"({e['mass_ratio']:.4g}): not an object, dropped")
+            continue
+        echoes.append(e)
+    if not echoes:        # what is left of the record once the bottom (if any) is explained
+        cur = rm.signal([], N)
+        z_first = S.first_statistic(ctx, v - cur, S.weights(ctx, cur - pristine if bottom else None),
+                                    bottom["T"] - 0.4 if bottom else None)
+    searched = _searched(ctx, model, vi_used, bottom, warnings, notes)
+    if bottom is None and bd is not None:
+        notes.append("no bottom echo within the record: the chain is longer than the record shows")
+    b_out = None
+    if bottom is not None:
+        hw = max(Z90 * bottom["sigma"], 0.5)
+        b_out = dict(depth=float(bottom["depth"]), depth_interval=(bottom["depth"] - hw, bottom["depth"] + hw),
+                     arrival_time=float(bottom["T"]))
+    cfg = [(int(round(d)), m) for d, m in objects]
+    curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
+    return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
+                exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
+                model_floor=S.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
+                detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
+                fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
+                timing=dict(total=time.perf_counter() - clock, head=t_head, sequential=t_seq, sims=rm.n_sims,
+                            sim_time=rm.sim_time))
+
+
+def _noise(r, t, bd, block=1000):
+    """White-noise σ of the residual ``r`` (shape (M,)) from the pristine model of an unbounded chain: the
+    median over blocks of ``block`` samples of :func:`~.detection.robust_sigma`, so the stretches an echo or
+    the bottom (which the unbounded model does not hold) dominate do not inflate it, as they do the
+    whole-record median absolute deviation once they fill a tenth of the record."""
+    nb = max(1, min(25, r.size // block))
+    if nb < 3:
+        return robust_sigma(r)
+    return float(np.median([robust_sigma(x) for x in np.array_split(r, nb)]))
+
+
+def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
+    """Whether noise could make a bottom-bank candidate: a bottom candidate's amplitude must lie within
+    :data:`~.sequential.BOTTOM_RATIO` of the wall echo's, so when that is far beyond ``u`` standard errors of
+    the amplitude (``sigma`` per sample) the bottom bank cannot raise false alarms and its trials are not
+    counted in the threshold."""
+    if t_hi <= t_lo:
+        return False
+    walls = [bd.wall_at(vi, T)[1] for T in np.linspace(t_lo, t_hi, 25)]
+    walls = [abs(a) for a in walls if a is not None]
+    if not walls:
+        return False
+    se = sigma / math.sqrt(min(float(e["s"] @ e["s"]) for e in bank.entries))
+    return S.BOTTOM_RATIO[0] * min(walls) < 2.0 * u * se
+
+
+def _travel(scene):
+    from .. import equilibrium as eq
+
+    ch = scene.chain
+    masses = np.full(4000, ch.mass)
+    loads = eq.contact_loads(masses, ch.gravity, ch.top_load)
+    k = eq.contact_stiffness(loads, ch.exponent * ch.contact_coefficient, ch.exponent - 1.0)
+    return eq.travel_time(k, masses)
+
+
+def _final_fits(ctx, objects, N):
+    """Groups of interacting objects (echo arrivals within :data:`INTERACT`), each fitted jointly on the
+    whole record after the group's first echo; returns the list of fits."""
+    if not objects:
+        return []
+    rm, v, t, model, vi = ctx["rm"], ctx["v"], ctx["t"], ctx["model"], ctx["vi"]
+    T = [float(model.features(vi, min(max(d, model.depth[0]), model.depth[-1]), 1.0)[0]) for d, _ in objects]
+    groups, cur = [], [0]
+    for i in range(1, len(objects)):
+        if T[i] - T[cur[-1]] < INTERACT:
+            cur.append(i)
+        else:
+            groups.append(cur)
+            cur = [i]
+    groups.append(cur)
+    echoes = rm.signal([(int(round(d)), m) for d, m in objects], N) - ctx["pristine"]
+    w = S.weights(ctx, echoes)
+    fits, objs = [], list(objects)
+    seq = ctx.get("sequential_fits") or []
+    for g in groups:
+        if len(g) == 1 and len(seq) == len(objects):
+            # an echo apart from the others: its sequential fit (the others in the model) stands
+            fr = seq[g[0]]
+            j = len(fr.objects) - 1
+            fr.free, fr.arrivals = [g[0]], {g[0]: fr.arrivals[j]}
+            fr.objects = [objs[i] if i != g[0] else fr.objects[j] for i in range(len(objs))]
+            fits.append(fr)
+            continue
+        lo = T[g[0]] - S.WINDOW_BEFORE
+        nxt = [T[i] for i in range(len(objects)) if i > g[-1]]
+        hi = min(T[g[-1]] + S.WINDOW_AFTER + 1.0, (min(nxt) - 0.3) if nxt else np.inf, t[-1])
+        sel = (t >= lo) & (t <= hi)
+        fr = fit_objects(rm, v, w, objs, list(g), N, sel, outer=3)
+        for j in g:
+            objs[j] = fr.objects[j]
+        fits.append(fr)
+    return fits
+
+
+def _echoes(ctx, fits, zs, warnings, N):
+    """One dict per object, shallowest first (see :class:`~.result.EchoEstimate`)."""
+    model, rm = ctx["model"], ctx["rm"]
+    out = []
+    all_objs = [(int(round(d)), m) for fr in fits for d, m in [fr.objects[j] for j in fr.free]]
+    for fr in fits:
+        nu = max(fr.n - fr.cov.shape[0], 1)
+        rchi2 = fr.chi2 / nu
+        scale = math.sqrt(max(1.0, rchi2))
+        if rchi2 > MISFIT_RCHI2:
+            warnings.append(f"the record differs from the table's model near t = {min(fr.arrivals.values()):.2f} "
+                            f"(reduced chi2 {rchi2:.3g}): intervals were widened by {scale:.2g}")
+        if not fr.converged:
+            warnings.append("the fit of the object(s) at " + ", ".join(f"{fr.objects[j][0]:.1f}" for j in fr.free)
+                            + " had not fully converged")
+        for k, j in enumerate(fr.free):
+            d, m = fr.objects[j]
+            vd, vl = float(fr.cov[2 * k, 2 * k]), float(fr.cov[2 * k + 1, 2 * k + 1])
+            if not (math.isfinite(vd) and math.isfinite(vl) and vd >= 0 and vl >= 0):
+                warnings.append(f"the fit of the object at {d:.1f} does not constrain its depth and mass (singular "
+                                "normal equations): its intervals are nominal (±1 grain, ±1 in ln m)")
+                vd, vl = 1.0, 1.0
+            sd = math.hypot(math.sqrt(vd) * scale, DEPTH_FLOOR)
+            sl = math.hypot(math.sqrt(vl) * scale, LNM_FLOOR)
+            if not fr.converged:      # still moving between simulator iterations: allow the last swing
+                sd, sl = math.hypot(sd, UNCONVERGED_DEPTH), math.hypot(sl, UNCONVERGED_LNM)
+            if Z90 * sl > MAX_LN_SPREAD:
+                warnings.append(f"the record does not constrain the mass of the object at {d:.1f}: its interval "
+                                "is unbounded")
+                sl = MAX_LN_SPREAD / Z90
+            z = min(zs, key=lambda x: abs(x[0] - d))[1] if zs else float("nan")
+            T = float(fr.arrivals[j])
+            idx = all_objs.index((int(round(d)), m)) if (int(round(d)), m) in all_objs else None
+            e = rm.echo(all_objs, idx, N, T + 0.3) if idx is not None else np.zeros(1)
+            k0 = min(int(round(T / rm.fine)), e.size - 1)
+            near = e[max(k0 - 25, 0):k0 + 26]
+            peak = float(near[int(np.argmax(np.abs(near)))]) if near.size else 0.0
+            if m < model.mass[0] or m > model.mass[-1]:
+                warnings.append(f"object at {d:.1f}: mass ratio {m:.3g} lies outside the table's grid "
+                                f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated there)")
+            noise = math.sqrt(ctx["sigma"] ** 2 + (S.FLOOR * ctx["vi"]) ** 2)
+            out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
+                            depth_m=float(model.depth_in_metres(d)), arrival_time=T,
+                            reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
+                            mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
+                            snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
+                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count)))
+    out.sort(key=lambda e: e["depth"])
+    return out
+
+
+def _searched(ctx, model, vi, bottom, warnings, notes):
+    """[shallowest, deepest] depth whose echo the record could show (grains)."""
+    t_hi = ctx["t_hi"] if bottom is None else min(ctx["t_hi"], bottom["T"] - 0.4)
+    d = np.linspace(model.depth[0], model.depth[-1], 2000)
+    T, _ = model.features(vi, d, np.full_like(d, 0.5))
+    if t_hi <= T[0]:
+        warnings.append(f"the record ends (t = {ctx['t'][-1]:.3g}) before an echo from the shallowest calibrated "
+                        f"depth ({model.depth[0]:g}) could arrive: nothing was searched")
+        return (float(model.depth[0]), float(model.depth[0]))
+    hi = float(np.interp(t_hi, T, d))
+    if bottom is not None:
+        hi = min(hi, bottom["depth"] - ctx["rm"].count)
+    if bottom is None and hi < model.depth[-1] - 1:
+        warnings.append(f"objects deeper than {hi:.0f} grains cannot be seen in this record (it ends at t = "
+                        f"{ctx['t'][-1]:.3g}, or the table's depth range ends)")
+    return (float(model.depth[0]), hi)

@@ -1,0 +1,257 @@
+"""Least squares of objects' (depth, ln mass) and of the chain length against a record, the simulator in the loop.
+
+The surrogate around the current integer configuration (every free object at ``lo_j = floor(d_j)``, masses
+``m_j``) is ::
+
+    M(θ) = s0 + Σ_j [blend_j(f_j) − e_lo,j] + Σ_j (ln m_j − ln m_j⁰)·D_j(t − f_j·Δ_j)
+
+with ``s0`` the simulation of that configuration, ``blend_j`` the time-aligned blend of object ``j``'s echo at
+``lo_j`` and ``lo_j + 1`` (:meth:`~.simmodel.RecordModel.blend`) and ``D_j`` the numerical derivative of the
+record in ``ln m_j``. Gauss–Newton runs on the surrogate (no simulations); then the configuration is recentred
+and simulated again (outer loop) until the integer depths and masses settle, so at convergence the model is
+the simulator, blended between two integer depths. A mass derivative is reused (shifted to the new arrival)
+while the mass has moved by less than :data:`REUSE_LNM`.
+
+Objects that are not free enter at their nearest integer depth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SceneError
+
+#: Step of the numerical mass derivative (ln m).
+H_LNM = 0.02
+#: A mass derivative is reused while ln m has moved less than this since it was simulated.
+REUSE_LNM = 0.05
+#: Mass ratios the fit may reach.
+MASS_BOUNDS = (0.05, 20.0)
+
+
+@dataclass
+class ObjectFit:
+    """Fitted objects and the fit's quality.
+
+    Attributes
+    ----------
+    objects : list of (float, float)
+        (depth, mass ratio) of every object, free or not.
+    free : list of int
+        Indices of the fitted objects; ``cov`` is over ``(d, ln m)`` of each, in this order.
+    cov : ndarray, shape (2F, 2F)
+        Covariance from the Jacobian and the fit's weights (not yet scaled by the misfit).
+    chi2 : float
+        Weighted squared residual over the fitted samples.
+    n : int
+        Number of fitted samples.
+    model : ndarray, shape (n,)
+        The model at the fitted samples.
+    arrivals : dict
+        Object index → leading-peak time of its echo.
+    converged : bool
+        The integer depths and masses stopped moving.
+    """
+
+    objects: list
+    free: list
+    cov: np.ndarray
+    chi2: float
+    n: int
+    model: np.ndarray
+    arrivals: dict
+    converged: bool
+
+
+#: A depth change (grains) below which an object has not moved between simulator iterations.
+MOVE_DEPTH = 1e-3
+
+
+def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
+    """Fit depth and ln mass of the objects ``free`` (indices into ``objects``) to the samples ``sel``.
+
+    Parameters
+    ----------
+    rm : RecordModel
+    v, w : ndarray, shape (M,)
+        Record and inverse per-sample variance.
+    objects : list of (float, float)
+        Starting (depth, mass ratio) of every object.
+    free : list of int
+    grains : int
+        Chain length.
+    sel : ndarray of bool, shape (M,)
+        Samples entering the fit.
+    outer, inner : int
+        Most simulator iterations and Gauss–Newton steps per iteration.
+
+    Returns
+    -------
+    ObjectFit
+    """
+    objs = [[float(d), float(m)] for d, m in objects]
+    tq = rm.t[sel]
+    vv, ww = v[sel], w[sel]
+    duration = float(tq[-1]) + 4 * rm.fine
+    converged = False
+    derivs = {}                       # j -> (ln m it was taken at, T_lo it was taken at, Df)
+    p = None
+    for _ in range(outer):
+        cfg = [(int(math.floor(d)) if j in free else int(round(d)), m) for j, (d, m) in enumerate(objs)]
+        s0f = rm.fine_signal(cfg, grains, duration)
+        s0 = rm.at(s0f, tq)
+        parts = {}
+        for j in free:
+            try:
+                e_lo, e_hi, T_lo, T_hi = rm.echo_pair(cfg, j, grains, duration)
+            except SceneError:        # lo + 1 would overlap a neighbour or the wall: the depth is held at lo
+                e_lo = rm.echo(cfg, j, grains, duration)
+                e_hi, T_lo, T_hi = e_lo, 0.0, 0.0
+            lnm = math.log(cfg[j][1])
+            old = derivs.get(j)
+            if old is not None and abs(old[0] - lnm) < REUSE_LNM:
+                Df_at = _shifted(rm, old[2], T_lo - old[1])
+            else:
+                cfg_m = list(cfg)
+                cfg_m[j] = (cfg[j][0], cfg[j][1] * math.exp(H_LNM))
+                Df = (rm.fine_signal(cfg_m, grains, duration)[:s0f.size] - s0f) / H_LNM
+                derivs[j] = (lnm, T_lo, Df)
+                Df_at = Df
+            parts[j] = (e_lo, e_hi, T_lo, T_hi, Df_at, rm.at(e_lo, tq))
+        lnm0 = {j: math.log(objs[j][1]) for j in free}
+        lo = {j: cfg[j][0] for j in free}
+
+        def surrogate(q):
+            y = s0.copy()
+            for k, j in enumerate(free):
+                e_lo, e_hi, T_lo, T_hi, Df, e_lo_t = parts[j]
+                f = q[2 * k] - lo[j]
+                y += rm.blend(e_lo, e_hi, T_lo, T_hi, f, tq) - e_lo_t
+                y += (q[2 * k + 1] - lnm0[j]) * rm.at(Df, tq - f * (T_hi - T_lo))
+            return y
+
+        p = np.array([x for j in free for x in (objs[j][0], lnm0[j])])
+        for _ in range(inner):
+            y = surrogate(p)
+            J = _jacobian(surrogate, p, y)
+            F = J.T @ (J * ww[:, None])
+            g = J.T @ ((vv - y) * ww)
+            try:
+                step = np.linalg.solve(F + 1e-12 * np.diag(np.diag(F)), g)
+            except np.linalg.LinAlgError:
+                break
+            step[0::2] = np.clip(step[0::2], -1.0, 1.0)
+            step[1::2] = np.clip(step[1::2], -0.7, 0.7)
+            p = p + step
+            p[1::2] = np.clip(p[1::2], math.log(MASS_BOUNDS[0]), math.log(MASS_BOUNDS[1]))
+            p[0::2] = _keep_apart(p[0::2], free, objs, rm.count, grains)
+            if np.all(np.abs(step[0::2]) < 1e-4) and np.all(np.abs(step[1::2]) < 1e-5):
+                break
+        moved = False
+        for k, j in enumerate(free):
+            d_new, m_new = float(p[2 * k]), math.exp(float(p[2 * k + 1]))
+            # Crossing an integer depth by a hair is no movement: the blend is exact at integer depths, so a
+            # truth on one would otherwise flip the bracketing pair forever.
+            if abs(d_new - objs[j][0]) > MOVE_DEPTH or abs(math.log(m_new) - lnm0[j]) > 2e-4:
+                moved = True
+            objs[j] = [d_new, m_new]
+        if not moved:
+            converged = True
+            break
+    y = surrogate(p)
+    J = _jacobian(surrogate, p, y)
+    F = J.T @ (J * ww[:, None])
+    try:
+        cov = np.linalg.inv(F)
+    except np.linalg.LinAlgError:
+        cov = np.full((p.size, p.size), np.inf)
+    chi2 = float(np.sum((vv - y) ** 2 * ww))
+    arrivals = {j: parts[j][2] + (objs[j][0] - lo[j]) * (parts[j][3] - parts[j][2]) for j in free}
+    return ObjectFit(objects=[tuple(o) for o in objs], free=list(free), cov=cov, chi2=chi2, n=int(tq.size),
+                     model=y, arrivals=arrivals, converged=converged)
+
+
+def _shifted(rm, y, shift):
+    """Fine-grid samples ``y`` delayed by ``shift`` time units (same grid)."""
+    if shift == 0:
+        return y
+    return rm.at(y, np.arange(y.size) * rm.fine - shift)
+
+
+def _keep_apart(d, free, objs, count, grains):
+    """Clamp free depths so no two objects overlap and every object lies inside the chain."""
+    d = np.array(d, dtype=float)
+    for k, j in enumerate(free):
+        others = [objs[i][0] if i not in free else d[free.index(i)] for i in range(len(objs)) if i != j]
+        lo = max([1.0] + [o + count + 1e-6 for o in others if o < objs[j][0]])
+        hi = min([grains - count - 1.0] + [o - count - 1.0 for o in others if o > objs[j][0]])
+        d[k] = float(np.clip(d[k], lo, max(lo, hi)))
+    return d
+
+
+def _jacobian(fun, p, y, eps_d=2e-3, eps_m=1e-3):
+    J = np.empty((y.size, p.size))
+    for i in range(p.size):
+        h = eps_d if i % 2 == 0 else eps_m
+        q = p.copy()
+        q[i] += h
+        J[:, i] = (fun(q) - y) / h
+    return J
+
+
+def profile_bottom(rm, v, w, objects, N0, sel, max_steps=12):
+    """Chain length by a χ² profile over integers, walking downhill from ``N0`` (objects at integer depths).
+
+    Parameters
+    ----------
+    rm : RecordModel
+    v, w : ndarray, shape (M,)
+        Record and inverse per-sample variance.
+    objects : list of (float, float)
+    N0 : int
+        Starting chain length.
+    sel : ndarray of bool, shape (M,)
+        Samples entering the profile.
+
+    Returns
+    -------
+    N : int
+        Best integer chain length.
+    depth : float
+        Parabolic vertex of the profile (grains).
+    sigma : float
+        Its standard error from the profile's curvature.
+    chi2 : dict
+        N → χ² of every length tried.
+    """
+    cfg = [(int(round(d)), m) for d, m in objects]
+    tq = rm.t[sel]
+    vv, ww = v[sel], w[sel]
+    duration = float(tq[-1]) + 4 * rm.fine
+    chi2 = {}
+    lowest = max([d + rm.count + 1 for d, _ in cfg], default=rm.count + 2)
+
+    def c2(N):
+        N = max(N, lowest)
+        if N not in chi2:
+            y = rm.at(rm.fine_signal(cfg, N, duration), tq)
+            chi2[N] = float(np.sum((vv - y) ** 2 * ww))
+        return chi2[N]
+
+    N = max(int(N0), lowest + 1)
+    for _ in range(max_steps):
+        a, b, c = c2(N - 1), c2(N), c2(N + 1)
+        if b <= a and b <= c:
+            break
+        N = N - 1 if a < c else N + 1
+        if N - 1 < lowest:
+            N = lowest + 1
+            break
+    a, b, c = c2(N - 1), c2(N), c2(N + 1)
+    curv = a - 2 * b + c
+    off = 0.5 * (a - c) / curv if curv > 0 else 0.0
+    sigma = math.sqrt(2.0 / curv) if curv > 0 else 1.0
+    return N, N + float(np.clip(off, -0.5, 0.5)), sigma, chi2

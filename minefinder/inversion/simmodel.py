@@ -1,0 +1,225 @@
+"""The simulator as the model of a record: the top-grain velocity of a chain holding given objects.
+
+:class:`RecordModel` wraps :func:`minefinder.forward.simulate` for one record: a base scene (the medium: chain,
+contact law, gravity; the table's, or a fitted one), the impulse ``vi``, the objects' grain count, one fixed
+solver step (so the model is smooth in the mass ratio) and a fine sample grid (so echoes can be shifted by
+fractions of a record sample).
+
+Fractional depth (:meth:`RecordModel.blend`): the echo of object ``j`` at depth ``d = lo + f`` is the
+time-aligned blend of its echoes at the integer depths ``lo`` and ``lo + 1``::
+
+    e_f(t) = (1 − f)·e_lo(t − f·Δ) + f·e_hi(t + (1 − f)·Δ),   Δ = T_hi − T_lo
+
+with ``e = sim(with j) − sim(without j)`` and ``T`` the leading-peak time of ``e``. It is exact at integer
+depths and smooth in between.
+
+Simulations are kept in a process-wide cache (:data:`CACHE_BYTES` at most, least recently used dropped): the
+same (medium, vᵢ, step, objects, N) is integrated once, and a longer run serves a shorter one.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+
+import numpy as np
+
+from ..table_model import catmull_rom
+
+#: Finest sample interval of the model (record times are interpolated from it, cubic).
+FINE_DS = 0.002
+#: Chain length used while the bottom is unknown (the light cone makes its cost that of the reached part).
+N_UNBOUNDED = 8000
+#: Simulated durations are rounded up to multiples of this (time units), so nearby requests share a run.
+DURATION_QUANTUM = 0.5
+#: Most memory the simulation cache holds (bytes).
+CACHE_BYTES = 256 * 2**20
+
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = [0]
+
+
+def clear_cache() -> None:
+    """Forget every cached simulation."""
+    _CACHE.clear()
+    _CACHE_SIZE[0] = 0
+
+
+def _cache_get(key, n):
+    hit = _CACHE.get(key)
+    if hit is None or hit.size < n:
+        return None
+    _CACHE.move_to_end(key)
+    return hit[:n]
+
+
+def _cache_put(key, y):
+    old = _CACHE.pop(key, None)
+    if old is not None:
+        _CACHE_SIZE[0] -= old.nbytes
+    _CACHE[key] = y
+    _CACHE_SIZE[0] += y.nbytes
+    while _CACHE_SIZE[0] > CACHE_BYTES and len(_CACHE) > 1:
+        _, dropped = _CACHE.popitem(last=False)
+        _CACHE_SIZE[0] -= dropped.nbytes
+
+
+def _lead_time(e, dt, span=1.0):
+    """Leading-extremum time of an echo on a uniform grid (step ``dt``, from 0): the first extremum above 30 %
+    of the largest within ``span`` time units of its onset, located by a parabola (sub-sample)."""
+    a = np.abs(e)
+    top = float(a.max()) if a.size else 0.0
+    if top == 0:
+        return 0.0
+    k0 = int(np.flatnonzero(a > 1e-6 * top)[0])
+    w = a[k0:k0 + int(span / dt) + 1]
+    k = k0 + int(np.flatnonzero(w > 0.3 * float(w.max()))[0])
+    while k + 1 < a.size and a[k + 1] >= a[k]:
+        k += 1
+    off = 0.0
+    if 0 < k < a.size - 1:
+        y0, y1, y2 = a[k - 1], a[k], a[k + 1]
+        den = y0 - 2 * y1 + y2
+        off = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+    return (k + off) * dt
+
+
+class RecordModel:
+    """Forward model of one record (program units of ``base_scene``).
+
+    Parameters
+    ----------
+    base_scene : minefinder.scene.Scene
+        The medium; its chain length, impurities, impulse, sensor and solver are replaced.
+    vi : float
+        Impulse velocity.
+    t : ndarray, shape (M,)
+        The record's sample times (uniform, from 0).
+    count : int
+        Grains per object.
+    dt : float, optional
+        Solver step (srkn4) of every simulation; default the automatic step of the medium holding a
+        mass-0.2 object (the stiffest contact the fits meet).
+    contact_ratios : (float or None, float or None)
+        The objects' contact law as the table that calibrated them has it: ``a`` between object grains and
+        between an object grain and the host, as ratios to the medium's ``a`` (None: the medium's own).
+    """
+
+    def __init__(self, base_scene, vi, t, count=5, dt=None, contact_ratios=(None, None)):
+        self.base_scene = base_scene
+        self.vi = float(vi)
+        self.t = np.asarray(t, dtype=float)
+        self.count = int(count)
+        self.contact_ratios = tuple(contact_ratios)
+        ds = float(self.t[1] - self.t[0]) if self.t.size > 1 else FINE_DS
+        self.fine = ds / math.ceil(ds / FINE_DS - 1e-9)
+        self.n_sims = 0
+        self.sim_time = 0.0
+        if dt is None:
+            from ..forward import resolve_solver
+
+            probe = self._scene((), 1000, 5.0).with_(impurities=(self._impurity(500, 0.2),),
+                                                     solver={"method": "srkn4", "dt": "auto"})
+            dt = float(resolve_solver(probe)[1])
+        self.dt = float(dt)
+        self._key = (repr(base_scene.chain), base_scene.units, self.vi, self.dt, self.fine, self.count,
+                     self.contact_ratios)
+
+    def with_count(self, count):
+        """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
+        return RecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
+                           contact_ratios=self.contact_ratios)
+
+    def _impurity(self, depth, mass):
+        from ..scene import Impurity
+
+        a = self.base_scene.chain.contact_coefficient
+        own, host = self.contact_ratios
+        return Impurity(depth=int(depth), count=self.count, mass=float(mass),
+                        contact_coefficient=None if own is None else own * a,
+                        host_contact_coefficient=None if host is None else host * a)
+
+    def _scene(self, objects, grains, duration):
+        imps = tuple(self._impurity(d, m) for d, m in objects)
+        dt = getattr(self, "dt", None)
+        return self.base_scene.with_(chain={"grains": int(grains)}, impurities=imps,
+                                     impulse={"velocity": self.vi},
+                                     sensor={"sample_interval": self.fine, "duration": float(duration),
+                                             "grains": (1,)},
+                                     solver={"method": "srkn4", "dt": dt if dt is not None else "auto"})
+
+    def fine_signal(self, objects, grains, duration):
+        """Top-grain velocity on the fine grid from t = 0 to ``duration``, shape (K,).
+
+        Parameters
+        ----------
+        objects : sequence of (int, float)
+            (depth, mass ratio) of each object; objects reaching past the chain's end are left out.
+        grains : int
+            Chain length N (rigid wall under grain N).
+        duration : float
+            Time units.
+        """
+        from ..forward import simulate
+
+        objs = tuple(sorted((int(d), round(float(m), 12)) for d, m in objects))
+        objs = tuple(o for o in objs if o[0] + self.count - 1 < grains)
+        n = int(round(duration / self.fine)) + 1
+        key = self._key + (objs, int(grains))
+        hit = _cache_get(key, n)
+        if hit is not None:
+            return hit
+        run = math.ceil(duration / DURATION_QUANTUM + 1e-9) * DURATION_QUANTUM
+        t0 = time.perf_counter()
+        y = simulate(self._scene(objs, grains, run)).v.copy()
+        self.sim_time += time.perf_counter() - t0
+        self.n_sims += 1
+        _cache_put(key, y)
+        return y[:n]
+
+    def at(self, y_fine, tq):
+        """Fine-grid samples ``y_fine`` (from t = 0) interpolated at times ``tq`` (cubic; zero outside)."""
+        return catmull_rom(y_fine, 0.0, self.fine, tq)
+
+    def signal(self, objects, grains, sel=None, duration=None):
+        """The model at the record's sample times (``sel``: a mask or slice of the samples), shape like them."""
+        tq = self.t if sel is None else self.t[sel]
+        duration = float(tq[-1]) + 2 * self.fine if duration is None else duration
+        return self.at(self.fine_signal(objects, grains, duration), tq)
+
+    def echo_pair(self, objects, j, grains, duration):
+        """Echoes of object ``j`` at the integer depths ``lo = floor(d_j)`` and ``lo + 1`` (fine grid).
+
+        Returns
+        -------
+        e_lo, e_hi : ndarray
+            ``sim(objects) − sim(objects without j)`` with ``j`` at ``lo`` and at ``lo + 1``.
+        T_lo, T_hi : float
+            Their leading-peak times.
+        """
+        others = [o for i, o in enumerate(objects) if i != j]
+        d, m = objects[j]
+        lo = int(math.floor(d))
+        ref = self.fine_signal(others, grains, duration)
+        e_lo = self.fine_signal(others + [(lo, m)], grains, duration) - ref
+        e_hi = self.fine_signal(others + [(lo + 1, m)], grains, duration) - ref
+        return e_lo, e_hi, _lead_time(e_lo, self.fine), _lead_time(e_hi, self.fine)
+
+    def blend(self, e_lo, e_hi, T_lo, T_hi, f, tq):
+        """Time-aligned blend of two fine-grid echoes at fraction ``f`` in [0, 1], sampled at ``tq``."""
+        D = T_hi - T_lo
+        return (1.0 - f) * self.at(e_lo, tq - f * D) + f * self.at(e_hi, tq + (1.0 - f) * D)
+
+    def echo(self, objects, j, grains, duration):
+        """Echo of object ``j`` (integer depths, fine grid): the model with it minus the model without it."""
+        others = [o for i, o in enumerate(objects) if i != j]
+        a = self.fine_signal(objects, grains, duration)
+        b = self.fine_signal(others, grains, duration)
+        k = min(a.size, b.size)
+        return a[:k] - b[:k]
+
+
+def lead_time(e, dt):
+    """Leading-peak time (time units from the first sample) of an echo sampled every ``dt``."""
+    return _lead_time(np.asarray(e, dtype=float), float(dt))

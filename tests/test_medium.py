@@ -1,0 +1,141 @@
+"""The medium fit (head wave), the clutter detector and the estimate in a fitted medium."""
+
+import pytest
+
+from minefinder.forward.simulate import simulate
+from minefinder.inversion.medium_estimate import clutter_of, estimate_in_medium
+from minefinder.inversion.medium_fit import fit_medium
+from minefinder.scene import paper_scene
+from minefinder.tables import load_default_table
+
+VI = 0.1
+GAMMA_5, GAMMA_20 = 0.19723, 0.94048     # 5 % and 20 % leading-peak loss over 500 grains at vᵢ = 0.1
+
+
+@pytest.fixture(scope="module")
+def tab():
+    return load_default_table(2.5)
+
+
+def _head(**chain):
+    sc = paper_scene(depth=None, velocity=VI, **chain).with_(sensor={"duration": 1.2})
+    if chain.get("damping"):
+        sc = sc.with_(solver={"method": "srkn4", "dt": 5e-4})
+    r = simulate(sc)
+    return r.t, r.v
+
+
+@pytest.mark.parametrize("factor", [0.8, 2.0])
+def test_stiffness_scale_is_fitted_inside_its_interval(tab, factor):
+    fit = fit_medium(_head(contact_coefficient=5657 * factor), VI, 2.5, table_scene=tab.base_scene)
+    lo, hi = fit.stiffness_scale_interval
+    assert lo <= factor <= hi and abs(fit.stiffness_scale / factor - 1) < 2e-4
+    assert fit.damping_interval[0] == 0.0 and not fit.disordered
+    assert set(fit.to_dict()) == {"stiffness_scale", "stiffness_scale_interval", "damping", "damping_interval",
+                                  "exponent", "vi", "clutter_level", "fitted_window"}
+
+
+def test_damping_and_a_wrong_vi_are_fitted(tab):
+    fit = fit_medium(_head(damping=GAMMA_20), 1.05 * VI, 2.5, table_scene=tab.base_scene)
+    assert fit.damping_interval[0] <= GAMMA_20 <= fit.damping_interval[1]
+    assert abs(fit.stiffness_scale - 1) < 1e-3 and fit.vi_interval[0] <= VI <= fit.vi_interval[1]
+
+
+def test_depth_uncertainty_follows_s_to_the_0_4(tab):
+    fit = fit_medium(_head(), VI, 2.5, table_scene=tab.base_scene)
+    ratio = fit.depth_sigma(500.0) / (500.0 * fit.sigma_log_s)
+    assert 0.38 < ratio < 0.42
+
+
+def test_pristine_disordered_chain_is_not_detected_and_warned(tab):
+    r = simulate(paper_scene(depth=None, velocity=VI, mass_spread=0.03, seed=104).with_(sensor={"duration": 25.0}))
+    fit = fit_medium((r.t, r.v), VI, 2.5, table_scene=tab.base_scene)
+    assert fit.disordered and fit.message
+    cl = clutter_of(fit, r.t, r.v, tab)
+    assert not cl.detected and cl.z < cl.threshold
+    assert "hidden by the medium's own scattering" in cl.warning
+
+
+FAMILIES = [("stiffness", dict(contact_coefficient=5657 * f), VI, 1.0) for f in (0.8, 0.9, 1.1, 1.25, 2.0)] + \
+    [("damping", dict(damping=g), VI, 0.5) for g in (GAMMA_5, GAMMA_20)] + \
+    [("vi", {}, told, 0.5) for told in (0.95 * VI, 1.05 * VI)] + \
+    [("disorder", dict(mass_spread=sp, seed=11), VI, 1.0) for sp in (0.01, 0.03, 0.10)] + \
+    [("disorder", dict(diameter_spread=0.03, seed=11), VI, 1.0)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, chain, told, tol", FAMILIES)
+@pytest.mark.parametrize("depth", [157, 463, 788, None])
+def test_family(tab, kind, chain, told, tol, depth):
+    sc = paper_scene(depth=depth, velocity=VI, **chain)
+    if depth is None:
+        sc = sc.with_(sensor={"duration": 25.0})
+    if chain.get("damping"):
+        sc = sc.with_(solver={"method": "srkn4", "dt": 5e-4})
+    r = simulate(sc)
+    res = estimate_in_medium((r.t, r.v), told, exponent=2.5)
+    est, fit = res.estimate, res.medium
+    if kind != "disorder":          # the fitted medium's intervals cover the truth
+        s_true = chain.get("contact_coefficient", 5657.0) / 5657.0
+        assert fit.stiffness_scale_interval[0] <= s_true <= fit.stiffness_scale_interval[1]
+        assert fit.damping_interval[0] <= chain.get("damping", 0.0) <= fit.damping_interval[1] + 1e-12
+        assert fit.vi_interval[0] <= VI <= fit.vi_interval[1]
+    if depth is None:
+        assert not est.detected
+        return
+    warned = bool(res.clutter.warning)
+    assert est.detected or (kind == "disorder" and warned)
+    if est.detected:
+        lo, hi = est.depth_interval
+        assert lo <= depth <= hi, "no case silently wrong: the interval covers"
+        assert abs(est.depth - depth) <= tol or (kind == "disorder" and warned)
+
+
+def _cli_json(args, capsys):
+    import json
+
+    from minefinder.cli import run
+
+    assert run(["estimate", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_fits_the_medium_by_default(tmp_path, capsys):
+    """``minefinder estimate`` on an a × 0.9 record and on a pristine a × 2 record (``--medium fit`` is the default)."""
+    from minefinder.signal_io import write_signal
+
+    soft = simulate(paper_scene(depth=300, velocity=VI, contact_coefficient=5657 * 0.9))
+    write_signal(tmp_path / "soft.csv", soft.t, soft.v)
+    out = _cli_json([str(tmp_path / "soft.csv"), "--vi", str(VI), "--exponent", "2.5"], capsys)
+    lo, hi = out["depth_interval"]
+    assert out["detected"] and abs(out["depth"] - 300) <= 1 and lo <= 300 <= hi
+    med = out["medium"]
+    assert set(med) == {"stiffness_scale", "stiffness_scale_interval", "damping", "damping_interval", "exponent",
+                        "vi", "clutter_level", "fitted_window"}
+    assert med["stiffness_scale_interval"][0] <= 0.9 <= med["stiffness_scale_interval"][1]
+    assert med["exponent"] == 2.5 and med["vi"] == pytest.approx(VI, rel=1e-4)
+
+    stiff = simulate(paper_scene(depth=None, velocity=VI, contact_coefficient=5657 * 2.0)
+                     .with_(sensor={"duration": 8.0}))
+    write_signal(tmp_path / "stiff.csv", stiff.t, stiff.v)
+    out = _cli_json([str(tmp_path / "stiff.csv"), "--vi", str(VI), "--exponent", "2.5"], capsys)
+    assert not out["detected"] and out["depth"] is None
+    assert out["medium"]["stiffness_scale_interval"][0] <= 2.0 <= out["medium"]["stiffness_scale_interval"][1]
+
+
+def test_cli_medium_table_and_its_conflicts(tmp_path, capsys):
+    """``--medium table`` gives no medium block; a fit with ``--scene`` or without a SIGNAL is refused."""
+    from minefinder.cli import run
+    from minefinder.signal_io import write_signal
+
+    r = simulate(paper_scene(depth=150, velocity=VI).with_(sensor={"duration": 6.0}))
+    write_signal(tmp_path / "s.csv", r.t, r.v)
+    out = _cli_json([str(tmp_path / "s.csv"), "--vi", str(VI), "--exponent", "2.5", "--medium", "table"], capsys)
+    assert "medium" not in out and abs(out["depth"] - 150) < 0.5
+    scene = tmp_path / "m.toml"
+    scene.write_text(paper_scene(depth=None).to_toml())
+    for args in ([str(tmp_path / "s.csv"), "--medium", "fit", "--scene", str(scene)],
+                 ["--vr", "-0.004", "--tr", "14", "--vi", "0.1", "--medium", "fit"]):
+        assert run(["estimate", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error:") and "\n" not in err and "--medium" in err, err
