@@ -60,10 +60,10 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
         import matplotlib
 
         matplotlib.use("Agg")
-        from ..plotting import save_figure, signal_report
+        from ..plotting import estimate_record_figure, save_figure
 
-        fig = signal_report(result.t, result.v, vi, table=table, estimate=est, truth=depth,
-                            title=f"minefinder demo: five grains of mass 0.5 buried at grain {depth}")
+        fig = estimate_record_figure(result.t, result.v, est, truth=[depth],
+                                     title=f"minefinder demo: five grains of mass 0.5 buried at grain {depth}")
         picture_path = out_dir / "estimate.png"
         save_figure(fig, picture_path)
     report = [

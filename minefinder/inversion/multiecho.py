@@ -26,13 +26,11 @@ from . import headwave
 from . import sequential as S
 from .bottom import bottom_data
 from .detection import TemplateBank, robust_sigma, threshold
-from .simfit import fit_objects, profile_bottom
+from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
 
 #: Two-sided 90 % normal quantile.
 Z90 = 1.6449
-#: Model floors of the fitted parameters (solver step and depth blending; grains, ln m).
-DEPTH_FLOOR, LNM_FLOOR = 0.004, 0.003
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
 #: Largest half-width of a mass interval in ln m (beyond it the mass is reported as unconstrained).

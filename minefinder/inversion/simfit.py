@@ -66,8 +66,10 @@ class ObjectFit:
     converged: bool
 
 
-#: A depth change (grains) below which an object has not moved between simulator iterations.
-MOVE_DEPTH = 1e-3
+#: Fraction of a parameter's reported spread (statistical and floor) below which it has stopped moving.
+MOVE_FRACTION = 0.25
+#: Model floors of depth (grains) and ln mass, as the inversion reports them.
+DEPTH_FLOOR, LNM_FLOOR = 0.004, 0.003
 
 
 def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
@@ -151,11 +153,17 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
             if np.all(np.abs(step[0::2]) < 1e-4) and np.all(np.abs(step[1::2]) < 1e-5):
                 break
         moved = False
+        try:
+            spread = np.sqrt(np.abs(np.diag(np.linalg.inv(F))))
+        except (np.linalg.LinAlgError, NameError):
+            spread = np.zeros(p.size)
         for k, j in enumerate(free):
             d_new, m_new = float(p[2 * k]), math.exp(float(p[2 * k + 1]))
-            # Crossing an integer depth by a hair is no movement: the blend is exact at integer depths, so a
-            # truth on one would otherwise flip the bracketing pair forever.
-            if abs(d_new - objs[j][0]) > MOVE_DEPTH or abs(math.log(m_new) - lnm0[j]) > 2e-4:
+            # Converged means: no longer moving by more than a fraction of the interval it will be reported
+            # with (statistical spread and model floor). Crossing an integer depth by a hair is no movement.
+            tol_d = MOVE_FRACTION * math.hypot(spread[2 * k], DEPTH_FLOOR)
+            tol_l = MOVE_FRACTION * math.hypot(spread[2 * k + 1], LNM_FLOOR)
+            if abs(d_new - objs[j][0]) > tol_d or abs(math.log(m_new) - lnm0[j]) > tol_l:
                 moved = True
             objs[j] = [d_new, m_new]
         if not moved:
