@@ -33,6 +33,8 @@ from .simmodel import N_UNBOUNDED, RecordModel
 Z90 = 1.6449
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
+#: Reduced chi2 of a final fit above which an object's interval spans the unexplained echo (ln m: GROSS_LNM).
+GROSS_RCHI2, GROSS_LNM = 100.0, 0.7
 #: Largest half-width of a mass interval in ln m (beyond it the mass is reported as unconstrained).
 MAX_LN_SPREAD = 5.0
 #: Relative vᵢ tolerance of a given vᵢ against the head wave's (beyond 4 σ of the fit).
@@ -175,8 +177,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         bottom.update(N=Nb, depth=depth, sigma=sig)
     echoes = []
     for e in _echoes(ctx, fits, zs, warnings, N):
-        lo_m, hi_m = e["mass_ratio_interval"]
-        if lo_m <= 1.0 <= hi_m:     # indistinguishable from a host grain: the fit absorbed a neighbour's tail
+        if e["host_like"]:          # indistinguishable from a host grain: the fit absorbed a neighbour's tail
             notes.append(f"a fit at depth {e['depth']:.1f} has a mass ratio consistent with the host's "
                          f"({e['mass_ratio']:.4g}): not an object, dropped")
             continue
@@ -305,6 +306,15 @@ def _echoes(ctx, fits, zs, warnings, N):
             sl = math.hypot(math.sqrt(vl) * scale, LNM_FLOOR)
             if not fr.converged:      # still moving between simulator iterations: allow the last swing
                 sd, sl = math.hypot(sd, UNCONVERGED_DEPTH), math.hypot(sl, UNCONVERGED_LNM)
+            host_like = abs(math.log(m)) <= Z90 * sl      # the fit itself cannot tell it from a host grain
+            if rchi2 > GROSS_RCHI2:
+                # The model misses the echo by far more than its noise: the object lies somewhere under the
+                # unexplained echo, whose extent is the object's length or the gap to a neighbour fitted into it.
+                near = [abs(o[0] - d) for o in all_objs if abs(o[0] - d) > 0.5] + [float(rm.count)]
+                sd = max(sd, min(near) / Z90)
+                sl = max(sl, GROSS_LNM / Z90)
+                warnings.append(f"the depth of the object at {d:.1f} is known only to within the unexplained echo: "
+                                f"interval widened to ±{Z90 * sd:.1f} grains")
             if Z90 * sl > MAX_LN_SPREAD:
                 warnings.append(f"the record does not constrain the mass of the object at {d:.1f}: its interval "
                                 "is unbounded")
@@ -325,7 +335,8 @@ def _echoes(ctx, fits, zs, warnings, N):
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
                             mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
                             snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
-                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count)))
+                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count),
+                            host_like=host_like))
     out.sort(key=lambda e: e["depth"])
     return out
 
