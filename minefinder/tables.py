@@ -208,10 +208,6 @@ class Table:
         }
 
 
-def _grid_text(a) -> str:
-    return ", ".join(f"{x:g}" for x in np.asarray(a))
-
-
 def _check_shapes(t: Table) -> None:
     """Raise TableError if the arrays do not fit the grids."""
     V, D, M = t.vi.size, t.depth.size, t.mass_ratio.size

@@ -4,7 +4,6 @@ that scan must exceed for a given false-alarm probability."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from statistics import NormalDist
 
 import numpy as np
@@ -46,92 +45,6 @@ def threshold(false_alarm: float, crossings: float) -> float:
     if crossings <= false_alarm:
         return single
     return max(single, math.sqrt(2.0 * math.log(crossings / false_alarm)))
-
-
-@dataclass(frozen=True)
-class ScanPeak:
-    """Best match of the scan: normalised correlation ``z`` at leading-peak time ``time`` against the template
-    of grid point (``depth_index``, ``mass_index``); the indices are None when nothing was scanned."""
-
-    z: float
-    time: float | None
-    depth_index: int | None
-    mass_index: int | None
-
-
-def scan(model, vi: float, t, r, w, floor=None) -> tuple[ScanPeak, float]:
-    """Matched-filter scan of arrival times with the calibrated light and heavy echo templates.
-
-    Each grid depth's template is tried over the arrival times it stands for (halfway to its neighbours).
-    The statistic is the fitted amplitude over its standard error, ``z = â / sqrt(1/Σs²w + floor²)`` (with
-    ``s`` normalised to a unit peak): without a floor the normalised correlation, so :func:`threshold` bounds
-    its false alarms; a floor (correlated model error, not averaged down by the samples) only lowers ``z``.
-
-    Parameters
-    ----------
-    model : minefinder.table_model.TableModel
-        The table's interpolants.
-    vi : float
-        Impulse velocity; the templates of the nearest calibrated vᵢ are used.
-    t, r, w : ndarray, shape (M,)
-        Uniform sample times, residual (record minus pristine response) and weights 1/σ² per sample.
-    floor : ndarray, shape (M,), optional
-        Model-error floor of an echo's peak amplitude at each arrival time (velocity units).
-
-    Returns
-    -------
-    (ScanPeak, float)
-        The best ``|z|`` and the expected level crossings of the whole scan (for :func:`threshold`).
-    """
-    dt = t[1] - t[0]
-    iv, wv = model.vi_weights(vi)
-    iv = iv + (1 if wv > 0.5 else 0)
-    light = int(np.argmin(np.abs(model.log_m - math.log(0.5))))
-    heavy = int(np.argmin(np.abs(model.log_m - math.log(2.0))))
-    masses = sorted({light, heavy})
-    T = model.peak_time[iv]                                             # (D, M)
-    best = ScanPeak(0.0, None, None, None)
-    crossings = 0.0
-    rw = r * w
-    t_end = t[-1]
-    for jd in range(model.depth.size):
-        for jm in masses:
-            # Arrival times this grid depth stands for: halfway to its neighbours.
-            lo = 0.5 * (T[jd - 1, jm] + T[jd, jm]) if jd > 0 else T[jd, jm] - 0.5 * (T[1, jm] - T[0, jm])
-            hi = 0.5 * (T[jd, jm] + T[jd + 1, jm]) if jd + 1 < model.depth.size else \
-                T[jd, jm] + 0.5 * (T[jd, jm] - T[jd - 1, jm])
-            if lo > t_end:
-                continue
-            # Template on the signal's time grid; sample i of s sits at (k0 + i)·dt relative to the peak.
-            t0 = model.onset_time[iv, jd, jm] - model.template_pre
-            length = model.template.shape[-1] * model.template_dt
-            k0 = int(math.floor((t0 - T[jd, jm]) / dt))
-            tk = (k0 + np.arange(int(length / dt) + 2)) * dt
-            s = model.template_at(iv, jd, jm, tk + T[jd, jm])
-            s = s / max(float(np.max(np.abs(s))), 1e-300)
-            # Correlate: shift n puts the leading peak at time n·dt (zero padding outside the record).
-            n_lo = max(int(math.floor(lo / dt)), 0)
-            n_hi = min(int(math.ceil(hi / dt)), t.size - 1)
-            if n_hi <= n_lo:
-                continue
-            a, b = n_lo + k0, n_hi + k0 + s.size
-            pad_lo, pad_hi = max(0, -a), max(0, b - t.size)
-            seg_rw = np.pad(rw[max(a, 0):min(b, t.size)], (pad_lo, pad_hi))
-            seg_w = np.pad(w[max(a, 0):min(b, t.size)], (pad_lo, pad_hi))
-            num = np.correlate(seg_rw, s, mode="valid")
-            den = np.correlate(seg_w, s * s, mode="valid")
-            shifts = np.arange(n_lo, n_hi + 1)
-            fl2 = 0.0 if floor is None else np.asarray(floor)[n_lo:n_hi + 1] ** 2
-            with np.errstate(invalid="ignore", divide="ignore"):
-                z = np.where(den > 0, (num / den) / np.sqrt(1.0 / den + fl2), 0.0)
-            k = int(np.argmax(np.abs(z)))
-            if abs(z[k]) > abs(best.z):
-                best = ScanPeak(float(z[k]), float(shifts[k] * dt), jd, jm)
-            # Light and heavy templates differ in shape: count each as its own process (an upper bound).
-            sd = np.gradient(s, dt)
-            lam2 = float(sd @ sd) / max(float(s @ s), 1e-300)
-            crossings += (n_hi - n_lo + 1) * dt * math.sqrt(lam2) / math.pi
-    return best, crossings
 
 
 def bank_entry(k0: int, s, lo: float, hi: float, dt: float, tag) -> dict:

@@ -218,8 +218,3 @@ class RecordModel:
         b = self.fine_signal(others, grains, duration)
         k = min(a.size, b.size)
         return a[:k] - b[:k]
-
-
-def lead_time(e, dt):
-    """Leading-peak time (time units from the first sample) of an echo sampled every ``dt``."""
-    return _lead_time(np.asarray(e, dtype=float), float(dt))
