@@ -66,6 +66,8 @@ class ObjectFit:
     converged: bool
 
 
+#: Extra simulator iterations allowed beyond ``outer`` while each move is below CONTRACTION × the previous.
+EXTRA_OUTER, CONTRACTION = 3, 0.5
 #: Fraction of a parameter's reported spread (statistical and floor) below which it has stopped moving.
 MOVE_FRACTION = 0.25
 #: Model floors of depth (grains) and ln mass, as the inversion reports them.
@@ -88,7 +90,8 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
     sel : ndarray of bool, shape (M,)
         Samples entering the fit.
     outer, inner : int
-        Most simulator iterations and Gauss–Newton steps per iteration.
+        Simulator iterations (up to EXTRA_OUTER more while the moves still contract) and Gauss–Newton steps
+        per iteration.
 
     Returns
     -------
@@ -101,7 +104,8 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
     converged = False
     derivs = {}                       # j -> (ln m it was taken at, T_lo it was taken at, Df)
     p = None
-    for _ in range(outer):
+    last_move = math.inf
+    for it in range(outer + EXTRA_OUTER):
         cfg = [(int(math.floor(d)) if j in free else int(round(d)), m) for j, (d, m) in enumerate(objs)]
         s0f = rm.fine_signal(cfg, grains, duration)
         s0 = rm.at(s0f, tq)
@@ -152,7 +156,7 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
             p[0::2] = _keep_apart(p[0::2], free, objs, rm.count, grains)
             if np.all(np.abs(step[0::2]) < 1e-4) and np.all(np.abs(step[1::2]) < 1e-5):
                 break
-        moved = False
+        move = 0.0                    # largest move in units of its tolerance
         try:
             spread = np.sqrt(np.abs(np.diag(np.linalg.inv(F))))
         except (np.linalg.LinAlgError, NameError):
@@ -163,12 +167,15 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
             # with (statistical spread and model floor). Crossing an integer depth by a hair is no movement.
             tol_d = MOVE_FRACTION * math.hypot(spread[2 * k], DEPTH_FLOOR)
             tol_l = MOVE_FRACTION * math.hypot(spread[2 * k + 1], LNM_FLOOR)
-            if abs(d_new - objs[j][0]) > tol_d or abs(math.log(m_new) - lnm0[j]) > tol_l:
-                moved = True
+            move = max(move, abs(d_new - objs[j][0]) / tol_d, abs(math.log(m_new) - lnm0[j]) / tol_l)
             objs[j] = [d_new, m_new]
-        if not moved:
+        if move <= 1.0:
             converged = True
             break
+        # Past ``outer`` iterations, go on only while the moves still contract.
+        if it + 1 >= outer and move > CONTRACTION * last_move:
+            break
+        last_move = move
     y = surrogate(p)
     J = _jacobian(surrogate, p, y)
     F = J.T @ (J * ww[:, None])
