@@ -306,6 +306,10 @@ def assets(tmp_path_factory) -> Assets:
     assert r.rc == 0, r.describe()
     r = run_inproc(["calibrate", "--spec", "spec.toml", "--out", "table.npz", "--backend", "serial", "-q"], root)
     assert r.rc == 0, r.describe()
+    # The children's numba cache (their own NUMBA_CACHE_DIR) is filled once here, with time to compile, so no
+    # case's short timeout is spent compiling.
+    r = run_cli(["simulate", "scene.toml", "-o", "warm.csv", "-q"], root, timeout=600)
+    assert r.rc == 0, r.describe()
     n3 = Path(SRC) / "calibration" / "paper-n3.npz"
     if not n3.is_file():   # installed layout
         n3 = Path(SRC) / "minefinder" / "calibration" / "paper-n3.npz"

@@ -58,9 +58,17 @@ def _cases(rng, tables, n, lo=25, hi=940, masses=(0.3, 0.4, 0.5, 0.6, 0.7)):
     return out
 
 
-def test_noiseless_depth_accuracy(tables, capsys):
+# The full sweeps simulate and invert tens of records (minutes on 2 cores): `slow`. The default run keeps
+# the first cases of the same seeded draws, with the same assertions.
+FULL = pytest.param("full", marks=pytest.mark.slow, id="full")
+
+
+@pytest.mark.parametrize("size", ["subset", FULL])
+def test_noiseless_depth_accuracy(tables, capsys, size):
     rng = np.random.default_rng(2024)
     cases = (_cases(rng, tables, 16) + _cases(rng, tables, 6, 20, 79) + _cases(rng, tables, 4, 925, 945))
+    if size == "subset":          # mid, shallow and near-wall depths, both exponents
+        cases = cases[:4] + cases[16:18] + cases[22:24]
     errs, pl_errs = [], []
     for exponent, d, vi, m in cases:
         res = _case(exponent, d, vi, m)
@@ -79,10 +87,13 @@ def test_noiseless_depth_accuracy(tables, capsys):
     assert errs.max() <= 1.0
 
 
-def test_noisy_intervals_are_honest(tables, capsys):
+@pytest.mark.parametrize("size", ["subset", FULL])
+def test_noisy_intervals_are_honest(tables, capsys, size):
     """Echo SNR ≈ 20 (noise σ = |leading peak| / 20): 90 % intervals cover ≥ 80 %, median error ≤ 1 grain."""
     rng = np.random.default_rng(77)
     cases = _cases(rng, tables, 30, 25, 930)
+    if size == "subset":
+        cases = cases[:10]
     covered, errs = 0, []
     for exponent, d, vi, m in cases:
         res = _case(exponent, d, vi, m)
@@ -104,8 +115,8 @@ def test_noisy_intervals_are_honest(tables, capsys):
     assert np.median(errs) <= 1.0
 
 
-@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5), (0.5, 3), (0.5, 8), (1.8, 5), (3.0, 5),
-                                        (2.5, 3)])
+@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5), (1.8, 5), (3.0, 5)] + [
+    pytest.param(m, c, marks=pytest.mark.slow) for m, c in ((0.5, 3), (0.5, 8), (2.5, 3))])
 def test_other_masses_and_counts(tables, mass, count):
     rng = np.random.default_rng(int(mass * 100) + count)
     for exponent in EXPONENTS:
@@ -120,11 +131,12 @@ def test_other_masses_and_counts(tables, mass, count):
 
 
 @pytest.mark.parametrize("noise", [0.0, 1e-4])
-def test_pristine_chain_is_not_detected(tables, noise):
+@pytest.mark.parametrize("repeats", [1, pytest.param(3, marks=pytest.mark.slow)])
+def test_pristine_chain_is_not_detected(tables, noise, repeats):
     rng = np.random.default_rng(5)
     for exponent in EXPONENTS:
         tab = tables[exponent]
-        for _ in range(3):
+        for _ in range(repeats):
             vi = _offgrid_vi(rng, tab)
             res = simulate(paper_scene(depth=None, velocity=vi, exponent=exponent))
             v = res.v + rng.normal(0.0, noise * vi, res.v.size) if noise else res.v

@@ -177,16 +177,16 @@ def test_save_to_unwritable_place_is_table_error(small_table, tmp_path):
 
 
 # -- shipped defaults -----------------------------------------------------------------------------------------
-def test_shipped_tables_exist_and_load_fast_without_numba(tmp_path):
+def test_shipped_tables_exist_and_load_without_numba(tmp_path):
+    """Loading a shipped table reads arrays only: no numba, no simulator kernels (its time, about 10 ms, is
+    reported by benchmarks/bench_estimate.py, not asserted here)."""
     assert set(available_default_tables()) == {2.5, 3.0, 3.5, 4.0}
     assert default_table_path(3) == default_table_path(3.0)
-    code = ("import sys, time; from minefinder.tables import load_default_table as f; f(2.5); "
-            "t = min((lambda t0: (f(2.5), time.perf_counter() - t0)[1])(time.perf_counter()) for _ in range(3)); "
-            "print(t, 'numba' in sys.modules)")
+    code = ("import sys; from minefinder.tables import load_default_table as f; t = f(2.5); "
+            "print(t.vi.size > 0, 'numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
-    seconds, numba_loaded = out.stdout.split()
-    assert numba_loaded == "False"
-    assert float(seconds) < 0.05
+    loaded, numba_loaded, kernels_loaded = out.stdout.split()
+    assert (loaded, numba_loaded, kernels_loaded) == ("True", "False", "False")
     total = sum(p.stat().st_size for p in available_default_tables().values())
     assert total < 6e6            # "a few MB in all"
 
