@@ -390,6 +390,89 @@ def test_checkpoints_of_another_spec_are_never_loaded(tmp_path):
         sweep.Checkpoint(parts, "b" * 64, resume=True)
 
 
+def test_checkpoint_writes_in_batches_and_a_kill_loses_only_the_pending_ones(tmp_path):
+    parts = tmp_path / "t.npz.parts"
+    code = ("import sys, os; from minefinder.calibrate import sweep; sweep.FLUSH_SECONDS = 1e9; "
+            "c = sweep.Checkpoint(sys.argv[1], 'a' * 64); "
+            "[c.add(f'point-000-{i:04d}-000', {'x': [float(i)], 'n': i}) for i in range(sweep.FLUSH_RUNS + 3)]; "
+            "assert len(list(c.directory.glob('point-*.npz'))) == sweep.FLUSH_RUNS; os.kill(os.getpid(), 9)")
+    p = subprocess.run([sys.executable, "-c", code, str(parts)], check=False, capture_output=True, text=True)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    ck = sweep.Checkpoint(parts, "a" * 64, resume=True)
+    try:   # the full batch is there, the 3 results after it are gone, and no temporary file is left
+        assert ck.keys() == {f"point-000-{i:04d}-000" for i in range(sweep.FLUSH_RUNS)}
+        assert not list(parts.glob(".*"))
+        r = ck.load("point-000-0005-000")
+        assert r["x"].tolist() == [5.0] and r["n"] == 5 and r["n"].dtype == np.int64
+    finally:
+        ck.release()
+
+
+def test_checkpoint_flushes_when_due_and_on_release(tmp_path, monkeypatch):
+    parts = tmp_path / "t.npz.parts"
+    ck = sweep.Checkpoint(parts, "a" * 64)
+    monkeypatch.setattr(sweep, "FLUSH_SECONDS", 1e9)
+    ck.add("point-000-0000-000", {"x": np.arange(3)})
+    assert ck.keys() == set()                                    # pending, not yet written
+    monkeypatch.setattr(sweep, "FLUSH_SECONDS", 0.0)
+    ck.add("point-000-0001-000", {"x": np.arange(4)})           # due: both written
+    assert ck.keys() == {"point-000-0000-000", "point-000-0001-000"}
+    monkeypatch.setattr(sweep, "FLUSH_SECONDS", 1e9)
+    ck.add("point-000-0002-000", {"x": np.zeros((0, 5)), "s": "text", "f": 1.5, "b": True})
+    ck.release()                                                 # an interrupted sweep keeps what finished
+    ck = sweep.Checkpoint(parts, "a" * 64, resume=True)
+    try:
+        r = ck.load("point-000-0002-000")
+        assert r["x"].shape == (0, 5) and r["s"] == "text" and r["f"] == 1.5 and r["b"]
+        assert ck.load("point-000-0001-000")["x"].tolist() == [0, 1, 2, 3]
+    finally:
+        ck.release()
+
+
+def test_checkpoint_damaged_byte_is_rerun_and_earlier_layout_is_read(tmp_path):
+    parts = tmp_path / "t.npz.parts"
+    ck = sweep.Checkpoint(parts, "a" * 64)
+    try:
+        ck.save("point-000-0000-000", {"x": np.arange(1000, 1010)})
+        path = ck.path("point-000-0000-000")
+        raw = bytearray(path.read_bytes())
+        raw[raw.find(np.int64(1004).tobytes())] ^= 1             # one flipped bit in the data: the CRC fails
+        path.write_bytes(bytes(raw))
+        assert ck.load("point-000-0000-000") is None and not path.exists()
+        # one member per entry, as earlier versions wrote it
+        np.savez(ck.path("point-000-0001-000"), __digest__=np.array("a" * 64), x=np.arange(3), f=np.float64(2.5))
+        r = ck.load("point-000-0001-000")
+        assert r["x"].tolist() == [0, 1, 2] and r["f"] == 2.5
+    finally:
+        ck.release()
+
+
+def test_interrupted_sweep_keeps_every_finished_run(serial_table, tmp_path, monkeypatch):
+    from minefinder.calibrate import build
+
+    out = tmp_path / "t.npz"
+    spec = small_spec()
+    calls = [0]
+    real = build.run_point
+
+    def interrupted(*args):
+        calls[0] += 1
+        if calls[0] > 5:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(sweep, "FLUSH_SECONDS", 1e9)            # nothing would be written before the end
+    monkeypatch.setattr(build, "run_point", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(spec, out, backend="serial", progress=False)
+    assert len(list(parts_directory(out).glob("point-*.npz"))) == 5
+    assert len(list(parts_directory(out).glob("pristine-*.npz"))) == len(spec.vi)
+    monkeypatch.setattr(build, "run_point", real)
+    t = calibrate(spec, out, resume=True, backend="serial", progress=False)
+    assert t.meta["build"]["runs_this_session"] == spec.n_runs - 5 - len(spec.vi)
+    assert tables_equal(serial_table, t)
+
+
 @pytest.mark.parametrize("manifest,match", [(None, "no manifest.json"), ("{not json", "corrupt"),
                                             ("[1, 2]", "corrupt")])
 def test_damaged_manifest_is_named_as_such(tmp_path, manifest, match):

@@ -1,8 +1,9 @@
 """A whole calibration: the sweep of a spec with a checkpoint per run, then the table.
 
 :func:`calibrate` runs the pristine runs, then the impurity runs (:mod:`.runs`) through :mod:`.sweep`,
-checkpointing every result in ``<out>.parts/``; :func:`assemble_table` gathers them into arrays, fits the laws
-(:mod:`.fits`) and builds the :class:`~minefinder.tables.Table`.
+checkpointing every result in ``<out>.parts/`` (written in batches, :meth:`~.sweep.Checkpoint.add`);
+:func:`assemble_table` gathers them into arrays, fits the laws (:mod:`.fits`) and builds the
+:class:`~minefinder.tables.Table`.
 """
 
 from __future__ import annotations
@@ -138,11 +139,14 @@ def _sweep(spec, plan, ckpt, backend, n_jobs, client, progress):
             todo.append(sweep.Task(_pristine_key(i), run_pristine, (spec, plan, i)))
         else:
             pristine[i] = r
-    for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-        ckpt.save(key, r)
-        pristine[int(key.split("-")[1])] = r
-        fresh += 1
-        report.advance(fresh)
+    try:
+        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+            ckpt.add(key, r)
+            pristine[int(key.split("-")[1])] = r
+            fresh += 1
+            report.advance(fresh)
+    finally:
+        ckpt.flush()              # every impurity run needs them: never leave them to a later batch
     # phase 2: impurity runs, deepest (longest) first so the last tasks are short ones
     points: dict[tuple, dict] = {}
     todo = []
@@ -163,12 +167,15 @@ def _sweep(spec, plan, ckpt, backend, n_jobs, client, progress):
                     todo.append(sweep.Task(key, run_point, (spec, plan, i, j, k, top, probe_v, inc, bottom)))
                 else:
                     points[(i, j, k)] = r
-    for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
-        ckpt.save(key, r)
-        _, i, j, k = key.split("-")
-        points[(int(i), int(j), int(k))] = r
-        fresh += 1
-        report.advance(fresh)
+    try:
+        for key, r in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
+            ckpt.add(key, r)
+            _, i, j, k = key.split("-")
+            points[(int(i), int(j), int(k))] = r
+            fresh += 1
+            report.advance(fresh)
+    finally:
+        ckpt.flush()              # an interrupted sweep keeps every result that reached this process
     return (pristine, points), fresh, done
 
 

@@ -16,14 +16,18 @@ Backends (all through joblib, so the task code is the same everywhere):
     (``pip install minefinder[cluster]``). Remote workers need the same minefinder version installed; tasks carry
     their inputs (spec, pristine signal slices), so no shared file system is needed.
 
-Results come back unordered as they finish; the *parent* writes each one to the checkpoint directory at once
-(atomically), so remote workers need no shared file system and a killed sweep keeps every result that reached
-the parent. Results never depend on the backend: each run is a deterministic function of its arguments.
+Results come back unordered as they finish; the *parent* writes them to the checkpoint directory (one file per
+run, each renamed into place complete), so remote workers need no shared file system. It writes them in batches
+(:meth:`Checkpoint.add`): once :data:`FLUSH_RUNS` results are pending or :data:`FLUSH_SECONDS` after the last
+write, and whenever the sweep stops, so a killed sweep loses at most the results that came in during its
+last second (never more than ``FLUSH_RUNS - 1``).
+Results never depend on the backend: each run is a deterministic function of its arguments.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import os
 import shutil
@@ -34,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_path, atomic_write_text
+from .._atomic import atomic_write_bytes, atomic_write_text
 from .._validate import shown
 from ..errors import CalibrationError
 
@@ -44,6 +48,13 @@ _JOBLIB_NAMES = {"loky": "loky", "threads": "threading", "dask": "dask"}
 SCHEDULER_TIMEOUT = 10.0
 MANIFEST = "manifest.json"
 LOCK = "lock"
+#: :meth:`Checkpoint.add` writes the pending results once this many have come in, or once this many seconds
+#: have passed since its last write (a file per run costs ~0.1 ms to write; syncing each to the disk would cost
+#: ~5 ms of waiting, a quarter of a typical run).
+FLUSH_RUNS = 64
+FLUSH_SECONDS = 1.0
+#: The one member of a checkpoint file: a structured record with a field per result entry.
+RECORD = "__record__"
 
 
 @dataclass(frozen=True)
@@ -187,6 +198,8 @@ class Checkpoint:
         self.directory = Path(directory)
         self.digest = digest
         self._lock_fd, self._made_lock = None, False
+        self._pending: list[tuple[str, bytes]] = []
+        self._last_flush = time.monotonic()
         self.created = not self.directory.exists()
         if self.created:
             try:
@@ -287,11 +300,36 @@ class Checkpoint:
         return {p.stem for p in self.directory.glob("*.npz") if not p.name.startswith(".")}
 
     def save(self, key: str, result: dict) -> None:
-        """Write ``result`` (a dict of arrays and scalars) atomically, stamped with the sweep's digest."""
-        arrays = {k: np.asarray(v) for k, v in result.items()}
-        with atomic_path(self.path(key)) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, __digest__=np.array(self.digest), **arrays)
+        """Write ``result`` (a dict of arrays and scalars) at once, atomically and synced to the disk, stamped
+        with the sweep's digest (any results :meth:`add` holds are written first)."""
+        self.flush()
+        atomic_write_bytes(self.path(key), _pack(self.digest, result))
+
+    def add(self, key: str, result: dict) -> None:
+        """Queue ``result`` for the next batch write; write the batch if it is due (see :data:`FLUSH_RUNS`).
+
+        The result is serialised at once (the caller may drop or reuse it). Each file of a batch is written
+        under a hidden temporary name and renamed into place complete, so a killed process leaves finished
+        results and temporary files (removed on resume), never a partial result. Files are not synced one by
+        one: after a power failure a result whose data had not reached the disk fails its CRC check on
+        resume and is run again.
+        """
+        self._pending.append((key, _pack(self.digest, result)))
+        if len(self._pending) >= FLUSH_RUNS or time.monotonic() - self._last_flush >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write every result :meth:`add` holds (each atomically renamed into place)."""
+        pending, self._pending = self._pending, []
+        written = 0
+        try:
+            for key, data in pending:
+                _write_renamed(self.path(key), data)
+                written += 1
+        except BaseException:          # what was not written stays pending
+            self._pending = pending[written:] + self._pending
+            raise
+        self._last_flush = time.monotonic()
 
     def load(self, key: str) -> dict | None:
         """The stored result, or None if it is missing or unreadable (then it is deleted and rerun).
@@ -304,7 +342,11 @@ class Checkpoint:
         path = self.path(key)
         try:
             with np.load(path, allow_pickle=False) as z:
-                out = {k: (z[k][()] if z[k].ndim == 0 else z[k]) for k in z.files}
+                if z.files == [RECORD]:
+                    rec = z[RECORD]
+                    out = {k: (rec[k][()] if rec[k].ndim == 0 else rec[k]) for k in rec.dtype.names}
+                else:                # one member per entry: the layout of earlier versions
+                    out = {k: (z[k][()] if z[k].ndim == 0 else z[k]) for k in z.files}
         except FileNotFoundError:
             return None
         except Exception:            # noqa: BLE001 - any damage means: run it again
@@ -318,12 +360,16 @@ class Checkpoint:
 
     def remove(self) -> None:
         """Delete the directory (after the table has been written) and release the lock."""
+        self._pending = []
         shutil.rmtree(self.directory, ignore_errors=True)
         self.release()
 
     def release(self, *, remove_if_created: bool = False) -> None:
         """Release the lock; with ``remove_if_created``, first delete a directory this run made and filled
         with nothing (so a refused or failed start leaves nothing behind)."""
+        if self._pending and self._lock_fd is not None:
+            with contextlib.suppress(OSError):     # keep what finished for a resume, if the disk lets us
+                self.flush()
         if remove_if_created and self.created and self._lock_fd is not None and not self.keys():
             shutil.rmtree(self.directory, ignore_errors=True)
         elif remove_if_created and self.created and self._lock_fd is None:
@@ -335,6 +381,38 @@ class Checkpoint:
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
+
+
+def _pack(digest: str, result: dict) -> bytes:
+    """``result`` and ``digest`` (as ``__digest__``) as the bytes of an ``.npz`` holding one structured record.
+
+    One member instead of one per entry: a third of the time to write and a seventh to read, and every byte
+    still under the zip's CRC.
+    """
+    arrays = {"__digest__": np.asarray(digest)}
+    for k, v in result.items():
+        if k in arrays:
+            raise ValueError(f"a result may not have an entry named {k!r}")
+        arrays[k] = np.asarray(v)
+    rec = np.empty((), dtype=[(k, a.dtype, a.shape) for k, a in arrays.items()])
+    for k, a in arrays.items():
+        rec[k] = a
+    buf = io.BytesIO()
+    np.savez(buf, **{RECORD: rec})
+    return buf.getvalue()
+
+
+def _write_renamed(path: Path, data: bytes) -> None:
+    """Write ``data`` to a hidden temporary file beside ``path`` and rename it onto ``path``."""
+    tmp = path.with_name(f".{path.stem}.{os.urandom(4).hex()}.tmp{path.suffix}")
+    try:
+        with open(tmp, "xb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def _holder(fd) -> dict:
