@@ -141,6 +141,31 @@ def test_default_simulate_runs_the_kernel_once(scene_file, tmp_path, capsys, ker
     assert summary["compile_seconds"] >= 0 and summary["warnings"] == []
 
 
+def test_simulate_builds_its_chain_model_once_and_caches_its_stiffness(scene_file, monkeypatch):
+    """The run's budget builds the model, the run reuses it; the dynamic stiffness is computed once, read-only."""
+    from minefinder import equilibrium as eq
+    from minefinder.forward import model as M
+    from minefinder.forward import simulate
+    from minefinder.scene import Scene
+
+    scene = Scene.from_toml(scene_file)
+    built, real = [], M.ChainModel.from_scene.__func__
+
+    def counting(cls, sc):
+        built.append(sc)
+        return real(cls, sc)
+
+    monkeypatch.setattr(M.ChainModel, "from_scene", classmethod(counting))
+    res = simulate(scene)
+    assert len(built) == 1
+    k = res.model.dynamic_stiffness()
+    assert k is res.model.dynamic_stiffness() and not k.flags.writeable
+    m = res.model
+    f_imp = eq.impulse_force(m.impulse_velocity, m.grain_mass, float(m.contact_coefficients.max()), m.exponent)
+    assert np.array_equal(k, eq.contact_stiffness(m.loads + f_imp, m.exponent * m.contact_coefficients, m.p))
+    assert m.max_frequency() == eq.max_frequency(k, m.masses, bottom_wall=True)
+
+
 def test_echo_runs_a_short_surface_twin_with_the_same_echo(scene_file, tmp_path, capsys, kernel_calls):
     from minefinder.echo import first_echo, predicted_bottom_onset
     from minefinder.forward import pristine_twin, simulate

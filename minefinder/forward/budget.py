@@ -13,7 +13,7 @@ import contextlib
 import contextvars
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .._limits import DEFAULT_MAX_MEMORY, MAX_GRAIN_STEPS, SECONDS_PER_GRAIN_STEP, size_text
 from .._validate import number
@@ -33,7 +33,10 @@ _LIMITS: contextvars.ContextVar = contextvars.ContextVar("minefinder_budget_limi
 
 @dataclass(frozen=True)
 class Budget:
-    """What a run needs: ``memory`` (bytes), ``grain_steps`` (an upper bound), ``seconds`` (estimated)."""
+    """What a run needs: ``memory`` (bytes), ``grain_steps`` (an upper bound), ``seconds`` (estimated).
+
+    ``model`` is the :class:`~minefinder.forward.model.ChainModel` the estimate built, for the run to reuse.
+    """
 
     grains: int
     n_steps: float
@@ -42,6 +45,7 @@ class Budget:
     memory: float
     grain_steps: float
     seconds: float
+    model: object = field(default=None, repr=False, compare=False)
 
 
 @contextlib.contextmanager
@@ -107,7 +111,7 @@ def estimate(scene: Scene, *, snapshots: float | None = None, max_memory: float 
               + n_snaps * n * BYTES_PER_SNAPSHOT_VALUE)
     work = max(n_steps, 1.0) * n
     return Budget(grains=n, n_steps=n_steps, n_samples=n_samples, n_snapshots=n_snaps, memory=memory,
-                  grain_steps=work, seconds=work * SECONDS_PER_GRAIN_STEP)
+                  grain_steps=work, seconds=work * SECONDS_PER_GRAIN_STEP, model=model)
 
 
 def check(scene: Scene, *, snapshots: float | None = None) -> Budget:

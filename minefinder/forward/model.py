@@ -137,18 +137,28 @@ class ChainModel:
         return int(self.masses.size)
 
     def dynamic_stiffness(self) -> np.ndarray:
-        """Contact stiffness with the impulse's peak force added to every static load, shape (N,).
+        """Contact stiffness with the impulse's peak force added to every static load, shape (N,), read-only.
 
         An upper bound on the stiffness any contact reaches while the pulse passes (the force bound takes
-        the stiffest contact and the reference grain mass).
+        the stiffest contact and the reference grain mass). Computed once per model: the step rule, the run's
+        budget and the light cone all ask for it.
         """
-        a = self.contact_coefficients
-        f_imp = eq.impulse_force(self.impulse_velocity, self.grain_mass, float(a.max()), self.exponent)
-        return eq.contact_stiffness(self.loads + f_imp, self.exponent * a, self.p)
+        cached = self.__dict__.get("_dynamic_stiffness")
+        if cached is None:
+            a = self.contact_coefficients
+            f_imp = eq.impulse_force(self.impulse_velocity, self.grain_mass, float(a.max()), self.exponent)
+            cached = eq.contact_stiffness(self.loads + f_imp, self.exponent * a, self.p)
+            cached.setflags(write=False)
+            self.__dict__["_dynamic_stiffness"] = cached     # the dataclass is frozen: no __setattr__
+        return cached
 
     def max_frequency(self) -> float:
         """Bound on the highest angular frequency, at the :meth:`dynamic_stiffness` (time⁻¹)."""
-        return eq.max_frequency(self.dynamic_stiffness(), self.masses, bottom_wall=self.bottom == "wall")
+        cached = self.__dict__.get("_max_frequency")
+        if cached is None:
+            cached = eq.max_frequency(self.dynamic_stiffness(), self.masses, bottom_wall=self.bottom == "wall")
+            self.__dict__["_max_frequency"] = cached
+        return cached
 
     def contacts_open(self) -> bool:
         """Whether the impulse opens the top contacts (its peak force over the top static load above

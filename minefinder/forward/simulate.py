@@ -26,7 +26,6 @@ from ..errors import SceneError
 from ..scene import Scene
 from . import _codes as C
 from . import budget
-from .model import ChainModel
 from .result import SimulationResult
 from .solver import check_resolvable, regime_warnings, resolve_duration, resolve_solver
 
@@ -61,8 +60,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     """
     from . import _kernels as K
 
-    budget.check(scene, snapshots=snapshots)   # memory and work from the scene, before anything is allocated
-    model = ChainModel.from_scene(scene)
+    # memory and work from the scene before anything is allocated; the check builds the model it needs
+    model = budget.check(scene, snapshots=snapshots).model
     check_resolvable(model)
     method, dt, _ = resolve_solver(scene, model)
     duration = resolve_duration(scene, model)
