@@ -34,7 +34,6 @@ import hashlib
 import json
 import os
 import re
-import resource
 import shutil
 import subprocess
 import sys
@@ -46,6 +45,7 @@ import numba
 import numpy as np
 
 from minefinder import bench
+from minefinder.bench.runs import best_process, process_seconds
 from minefinder.scene import paper_scene
 from minefinder.forward import AUTO_METHOD, AUTO_SAFETY, ChainModel, pristine_twin, resolve_solver, simulate
 
@@ -171,31 +171,6 @@ if twin:
 """
 
 
-def process_seconds(cmd, env=None):
-    """(wall seconds, CPU seconds of the child: user + system) of one process."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if p.returncode != 0:
-        raise RuntimeError(f"{cmd} failed: {p.stderr[-500:]}")
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), p
-
-
-def best_process(cmd, repeats, env=None):
-    """Fastest (by CPU) of ``repeats`` runs: (wall, cpu, completed process)."""
-    return min((process_seconds(cmd, env) for _ in range(repeats)), key=lambda x: x[1])
-
-
-def median_process(cmd, repeats, env=None):
-    """Median wall and CPU seconds of ``repeats`` runs, and the CPU seconds' standard error of the median."""
-    runs = [process_seconds(cmd, env) for _ in range(repeats)]
-    cpu = np.array([r[1] for r in runs])
-    return (float(np.median([r[0] for r in runs])), float(np.median(cpu)),
-            float(1.25 * cpu.std(ddof=1) / np.sqrt(cpu.size)))
-
-
 def end_to_end(sc, work: Path, repeats):
     """Whole `minefinder simulate` processes on the benchmark scene minus the same on a 10-grain scene, against
     the plain Verlet loop run as a process the same way (the start-up both pay cancels in the difference)."""
@@ -224,13 +199,52 @@ def end_to_end(sc, work: Path, repeats):
             row[f"ratio_{k}"] = row[f"verlet_{k}"] / row[f"mf_{k}"]
         # the ratio's range from the standard errors of the two medians' differences
         lo = (row["verlet_cpu"] - row["verlet_cpu_err"]) / (row["mf_cpu"] + row["mf_cpu_err"])
-        hi = (row["verlet_cpu"] + row["verlet_cpu_err"]) / max(row["mf_cpu"] - row["mf_cpu_err"], 1e-9)
+        low_mf = row["mf_cpu"] - row["mf_cpu_err"]
+        hi = (row["verlet_cpu"] + row["verlet_cpu_err"]) / low_mf if low_mf > 0 else float("inf")
         row["ratio_cpu_range"] = (lo, hi)
+        # contention only ever adds CPU time: the fastest process of each kind is the least disturbed one
+        fastest = {name: min(r[1] for r in d["big"]) - min(r[1] for r in d["small"]) for name, d in (("mf", mf),
+                                                                                                  ("verlet", vl))}
+        row["mf_cpu_min"], row["ratio_cpu_min"] = fastest["mf"], fastest["verlet"] / fastest["mf"]
         mf = {n: (None, float(np.median([r[1] for r in d]))) for n, d in mf.items()}
         vl = {n: (None, float(np.median([r[1] for r in d]))) for n, d in vl.items()}
         row["mf_small_cpu"], row["verlet_small_cpu"] = mf["small"][1], vl["small"][1]
         rows.append(row)
     return rows
+
+
+def in_process_split(sc, work: Path, repeats):
+    """CPU seconds of the `simulate` command's work in one warm process (imports and kernel loading done), split
+    into kernel and everything else, for the benchmark scene and the 10-grain scene (fastest of ``repeats``)."""
+    from minefinder.cli.simulate import run_simulate
+    from minefinder.forward import _kernels as K
+
+    paths = {"big": work / "split-big.toml", "small": work / "split-small.toml"}
+    paths["big"].write_text(sc.to_toml(), encoding="utf-8")
+    paths["small"].write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).with_(
+        sensor={"duration": DURATION}).to_toml(), encoding="utf-8")
+    kernel, real = [0.0], K.advance
+
+    def timed(*a):
+        t0 = time.thread_time()
+        out = real(*a)
+        kernel[0] += time.thread_time() - t0
+        return out
+
+    best = {}
+    K.advance = timed
+    try:
+        for _ in range(repeats + 1):            # the first round loads what a new scene size needs
+            for name, path in paths.items():
+                kernel[0] = 0.0
+                t0 = time.thread_time()
+                run_simulate(path, work / "split.csv", progress=False)
+                total = time.thread_time() - t0
+                if name not in best or total < best[name][0]:
+                    best[name] = (total, kernel[0])
+    finally:
+        K.advance = real
+    return best
 
 
 def startup(work: Path, repeats):
@@ -275,6 +289,7 @@ def calibration_overhead(repeats):
         return r
 
     best = None
+    load = os.getloadavg()[0]
     K.advance = timed
     try:
         with tempfile.TemporaryDirectory(prefix="mf-cal-") as tmp:
@@ -288,6 +303,7 @@ def calibration_overhead(repeats):
                     best = {"runs": spec.n_runs, "cpu": cpu, "wall": wall, "kernel": kernel[0]}
     finally:
         K.advance = real
+    best["load"] = load
     best["overhead"] = (best["cpu"] - best["kernel"]) / best["kernel"]
     best["per_run_ms"] = 1e3 * (best["cpu"] - best["kernel"]) / best["runs"]
     return best
@@ -375,14 +391,20 @@ def main(argv=None):
         row["speedup"] = base_seconds / row["seconds"]
 
     print("# kernel speed", file=sys.stderr)
-    floor_ns = bench.sqrt_floor_ns(n=GRAINS, repeats=5)
     kdt = dt_auto
     k_steps = int(round(10.0 / kdt))
     k_sc = sc.with_(solver={"method": AUTO_METHOD, "dt": kdt},
                     sensor={"duration": k_steps * kdt, "sample_interval": kdt})
-    k_sec, kr = min((bench.cpu_timed(simulate, k_sc, active_window=False, light_cone=False) for _ in range(R)),
-                    key=lambda x: x[0])
-    kernel_ns = 1e9 * k_sec / kr.force_evaluations
+    lin_sc = k_sc.with_(chain={"exponent": 2.0})        # force linear in the overlap: no sqrt at all
+    simulate(lin_sc.with_(sensor={"duration": 10 * kdt}))
+    pairs = []
+    for _ in range(max(R, 5)):       # interleaved, so a burst of load hits the floor and the kernel alike
+        f_ns = bench.sqrt_floor_ns(n=GRAINS, repeats=1)
+        k_sec, kr = bench.cpu_timed(simulate, k_sc, active_window=False, light_cone=False)
+        l_sec, lr = bench.cpu_timed(simulate, lin_sc, active_window=False, light_cone=False)
+        pairs.append((f_ns, 1e9 * k_sec / kr.force_evaluations, 1e9 * l_sec / lr.force_evaluations))
+    floor_ns, kernel_ns, linear_ns = (float(min(x)) for x in zip(*pairs))
+    pair_ratio = float(np.median([k / f for f, k, _ in pairs]))
     verlet_ns = 1e9 * b_sig[0] / (n_b * GRAINS)
 
     print("# CLI processes with a fresh NUMBA_CACHE_DIR", file=sys.stderr)
@@ -392,6 +414,7 @@ def main(argv=None):
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="mf-bench-") as work:
         e2e = end_to_end(sc, Path(work), max(R, 7))   # differences of ~1 s processes: more repeats
+        split = in_process_split(sc, Path(work), max(R, 5))
         boot = startup(Path(work), R)
     load_after = os.getloadavg()
     print("# calibration overhead", file=sys.stderr)
@@ -429,13 +452,18 @@ def main(argv=None):
          md_table(["kernel", "ns per grain force evaluation", "× sqrt floor", "note"], [
              ["exact-sqrt loop over 3000 doubles (the floor)", g(floor_ns), "1", "measured in this run"],
              [f"minefinder {AUTO_METHOD}, full chain", g(kernel_ns), f"{kernel_ns / floor_ns:.2f}",
-              f"dt = {kdt:.4g}, {kr.n_steps} steps"],
+              f"dt = {kdt:.4g}, {kr.n_steps} steps; median of the {len(pairs)} interleaved pairs {pair_ratio:.2f}×"],
+             [f"minefinder {AUTO_METHOD}, full chain, linear force (n = 2)", g(linear_ns),
+              f"{linear_ns / floor_ns:.2f}", "the same pass without any sqrt"],
              [f"minefinder {AUTO_METHOD}, default run above (window + cone)", g(default_kernel_ns),
               f"{default_kernel_ns / floor_ns:.2f}", "includes window bookkeeping and Hermite sampling"],
              ["baseline Verlet loop", g(verlet_ns), f"{verlet_ns / floor_ns:.2f}", "one force pass per step"]]), "",
          f"- minefinder's kernel runs at **{kernel_ns / floor_ns:.2f}×** the sqrt floor "
          f"({'within' if ok_kernel else 'NOT within'} the bar of {KERNEL_BAR:g}×): one fused kick-drift-force "
-         "pass per srkn4 stage.", "",
+         f"pass per srkn4 stage. Without any sqrt (a linear force) the same pass takes {linear_ns:.2g} ns: the "
+         "sqrt is not what bounds it, but the rest of the pass (seven loads, three stores and the carry from one "
+         "grain to the next); the floor is a scalar sqrt loop over one array. Best of each of the interleaved pairs, CPU time; load average "
+         f"{os.getloadavg()[0]:.1f}.", "",
          "## A second CLI process reuses the numba cache", "",
          md_table(["process", "wall seconds", "kernel seconds", "compile (or load) seconds", "command seconds",
                    "announced 'compiling kernels'", "cache index files", "cache data files", "index files unchanged"],
@@ -453,18 +481,29 @@ def main(argv=None):
          f"Seconds are the {GRAINS}-grain benchmark scene minus the same command on a 10-grain scene (start-up, "
          "imports and kernel loading cancel); the baseline is the plain Verlet loop above run as a process the "
          "same way.", "",
-         md_table(["run", "minefinder CPU s", "Verlet CPU s", "× (CPU)", "minefinder wall s", "Verlet wall s",
-                   "× (wall)", "10-grain process CPU s (minefinder / Verlet)"],
+         md_table(["run", "minefinder CPU s", "Verlet CPU s", "× (CPU)", "× (CPU, fastest of each)",
+                   "minefinder wall s", "Verlet wall s", "× (wall)", "10-grain process CPU s (minefinder / Verlet)"],
                   [[r["what"], f"{r['mf_cpu']:.3f} ± {r['mf_cpu_err']:.3f}",
                     f"{r['verlet_cpu']:.3f} ± {r['verlet_cpu_err']:.3f}",
-                    f"{r['ratio_cpu']:.1f} ({r['ratio_cpu_range'][0]:.0f}–{r['ratio_cpu_range'][1]:.0f})", g(r["mf_wall"]),
+                    f"{r['ratio_cpu']:.1f} ({r['ratio_cpu_range'][0]:.0f}–{r['ratio_cpu_range'][1]:.0f})".replace("inf", "∞"),
+                    f"{r['ratio_cpu_min']:.1f}", g(r["mf_wall"]),
                     g(r["verlet_wall"]), f"{r['ratio_wall']:.1f}",
                     f"{r['mf_small_cpu']:.2f} / {r['verlet_small_cpu']:.2f}"] for r in e2e]), "",
          f"- End to end, `minefinder simulate` is **{e2e[0]['ratio_cpu']:.1f}×** (CPU; range "
-         f"{e2e[0]['ratio_cpu_range'][0]:.0f}–{e2e[0]['ratio_cpu_range'][1]:.0f}×) faster than the Verlet process "
-         f"for the signal, {e2e[1]['ratio_cpu']:.1f}× with `--echo` (aim ≥ {SPEEDUP_AIM:g}×). A 10-grain "
+         f"{e2e[0]['ratio_cpu_range'][0]:.0f}–{e2e[0]['ratio_cpu_range'][1]:.0f}×)".replace("inf", "∞")
+         + " faster than the Verlet process "
+         f"for the signal ({e2e[0]['ratio_cpu_min']:.1f}× between the fastest processes of each kind), "
+         f"{e2e[1]['ratio_cpu']:.1f}× with `--echo` (aim ≥ {SPEEDUP_AIM:g}×). A 10-grain "
          f"process costs {e2e[0]['mf_small_cpu']:.2f} s CPU: a difference of tens of milliseconds is near the "
-         "resolution of whole-process timing on a shared machine.", "",
+         "resolution of whole-process timing on a shared machine.",
+         f"- Where the difference goes, measured inside one warm process (the command's own work, fastest of "
+         f"{max(R, 5)}): the benchmark scene takes {split['big'][0]:.3f} s CPU of which {split['big'][1]:.3f} s in "
+         f"the kernel, the 10-grain scene {split['small'][0]:.3f} s of which {split['small'][1]:.4f} s; the "
+         f"non-kernel difference is {(split['big'][0] - split['big'][1]) - (split['small'][0] - split['small'][1]):.3f}"
+         " s (model, budget, allocation; both write a CSV of 19 001 rows), and the Verlet loop's "
+         f"{b_sig[0]:.3f} s over the whole difference is {b_sig[0] / (split['big'][0] - split['small'][0]):.1f}×. "
+         "End to end is therefore bounded by the "
+         "kernel-only ratio.", "",
          "## Start-up", "",
          md_table(["command", "CPU seconds", "wall seconds", "imports numba"],
                   [[b["what"], g(b["cpu"]), g(b["wall"]), g(b["numba"])] for b in boot]), "",
@@ -475,8 +514,9 @@ def main(argv=None):
                    "sweep wall s"],
                   [[cal["runs"], g(cal["cpu"]), g(cal["kernel"]), f"{100 * cal['overhead']:.1f} %",
                     f"{cal['per_run_ms']:.2f}", g(cal["wall"])]]), "",
-         f"- Per-run Python overhead is **{100 * cal['overhead']:.1f} %** of kernel time (aim ≤ 10 %); wall time "
-         "adds the checkpoint's fsync per run.", ""]
+         f"- Per-run Python overhead is **{100 * cal['overhead']:.1f} %** of kernel time (aim ≤ 10 %); the "
+         "checkpoints are written in batches (one file per run, renamed into place, no fsync per run). Load "
+         f"average {cal['load']:.1f} at the start of the sweeps.", ""]
     text = "\n".join(L)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)

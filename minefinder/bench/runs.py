@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 import os
 import platform
+import resource
+import subprocess
 import time
 from dataclasses import dataclass
 
@@ -281,3 +283,28 @@ def log_message(log, message):
     """Pass ``message`` to the progress callback ``log`` (if any)."""
     if log is not None:
         log(message)
+
+
+# -- whole processes ------------------------------------------------------------------------------------------
+
+def process_seconds(cmd, env=None):
+    """``(wall seconds, CPU seconds of the child (user + system), completed process)`` of one process.
+
+    Raises
+    ------
+    RuntimeError
+        The process failed (the end of its standard error in the message).
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        raise RuntimeError(f"{cmd} failed: {p.stderr[-500:]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), p
+
+
+def best_process(cmd, repeats, env=None):
+    """The fastest (by CPU) of ``repeats`` runs of ``cmd``: ``(wall, cpu, completed process)``."""
+    return min((process_seconds(cmd, env) for _ in range(repeats)), key=lambda x: x[1])
