@@ -57,6 +57,22 @@ def test_figure_marks_echoes_and_keeps_legends_off_the_data(case):
     body = "\n".join(t.get_text() for t in fig.axes[2].texts).replace("\n    ", " ")
     for w in est.warnings:
         assert w[:60] in body
+    # the shallow object's first surface multiple (near twice its arrival) lies within the record: marked
+    first = est.echoes[0]
+    assert first.multiples and abs(first.multiples[0] - 2 * first.arrival_time) < 0.1 * first.arrival_time
+    assert any(lab == "surface multiple(s) of object 1" for lab in labels)
+    for tm in (m for e in est.echoes for m in e.multiples):
+        assert round(tm * 1.0102, 6) in x
+    assert all(m <= res.t[-1] for e in est.echoes for m in e.multiples)
+    assert "surface multiple(s) within the record" in body
+
+
+def test_every_warning_is_printed(case):
+    res, est = case
+    many = dataclasses.replace(est, warnings=tuple(f"warning number {k} of many" for k in range(25)))
+    fig = estimate_record_figure(res.t, res.v, many)
+    body = "\n".join(t.get_text() for t in fig.axes[2].texts)
+    assert all(f"warning number {k} of many" in body for k in range(25))
 
 
 def test_status_line_never_contradicts_the_statistic(case):

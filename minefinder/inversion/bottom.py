@@ -90,6 +90,7 @@ class BottomData:
 
 
 _LOADED: dict = {}
+_CHAINS: dict = {}
 
 
 def bottom_data(table):
@@ -103,8 +104,9 @@ def bottom_data(table):
     key = float(table.exponent)
     if key not in available_default_tables():
         return None
-    shipped = load_default_table(key)
-    if repr(shipped.base_scene.chain) != repr(table.base_scene.chain):
+    if key not in _CHAINS:          # loading a table costs ~50 ms: its chain is compared once per process
+        _CHAINS[key] = repr(load_default_table(key).base_scene.chain)
+    if _CHAINS[key] != repr(table.base_scene.chain):
         return None
     if key not in _LOADED:
         path = shipped_table_dir() / f"bottom-n{key:g}.npz"

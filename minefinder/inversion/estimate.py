@@ -115,7 +115,10 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
             table_model(tab).check_vi(vi)
     if exponent is not None and tab is None:
         exponent = number(exponent, "exponent", error=EstimateError, parameter="exponent")
-        _load(None, exponent)                                    # an exponent that ships, or TableError
+        from ..tables import available_default_tables
+
+        if exponent not in available_default_tables():           # (loading one to check would cost ~50 ms)
+            _load(None, exponent)                                # raises the TableError listing what ships
     res = invert(t, v, vi, table=tab, exponent=exponent, noise=noise, false_alarm=false_alarm, medium=medium)
     return _to_estimate(res)
 

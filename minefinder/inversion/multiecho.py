@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import EstimateError
 from ..table_model import table_model
 from . import headwave
+from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data
 from .detection import TemplateBank, robust_sigma, threshold
@@ -45,6 +46,8 @@ REFUSE_RCHI2 = 1e3
 MISFIT_RCHI2 = 3.0
 #: Echo separation (time units) below which objects are refitted jointly.
 INTERACT = 3.0
+#: Half-span (time units, plus 5 % of the time) around k·T in which an echo's k-th surface multiple is sought.
+MULTIPLE_SPAN = 0.4
 
 
 class RecordError(EstimateError):
@@ -144,14 +147,14 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     pristine = rm.signal([], N_UNBOUNDED)
     bd = bottom_data(tab)
     sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
-    floor = vi_used * np.where(t < S.HEAD_FLOOR_END, S.FLOOR_HEAD, S.FLOOR)
+    floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.FLOOR)
     obank = TemplateBank.objects(model, vi_used, dt)
     bbank = bd.bank(vi_used, dt) if bd is not None else None
     t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
     t_hi = min(t[-1] - 0.3, float(np.max(model.peak_time)) + 0.05)
     t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
     trials = obank.trials(t_lo, t_hi, t[-1])
-    if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, S.FLOOR * vi_used),
+    if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, SC.FLOOR * vi_used),
                                                t_lo_b, t[-1] - 0.15, threshold(false_alarm, trials)):
         trials += bbank.trials(t_lo_b, t[-1] - 0.15, t[-1])
     z_th = threshold(false_alarm, trials)
@@ -171,7 +174,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     fits = _final_fits(ctx, objects, N)
     objects = [o for fr in fits for o in [fr.objects[j] for j in fr.free]]
     if bottom is not None:
-        w = S.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
+        w = SC.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
         sel_b = (t >= bottom["T"] - 0.6) & (t <= min(bottom["T"] + 1.5, t[-1]))
         Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
         bottom.update(N=Nb, depth=depth, sigma=sig)
@@ -184,21 +187,27 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         echoes.append(e)
     if not echoes:        # what is left of the record once the bottom (if any) is explained
         cur = rm.signal([], N)
-        z_first = S.first_statistic(ctx, v - cur, S.weights(ctx, cur - pristine if bottom else None),
-                                    bottom["T"] - 0.4 if bottom else None)
+        fitted = cur - pristine if bottom else None
+        z_first = SC.first_statistic(ctx, v - cur, SC.weights(ctx, fitted), bottom["T"] - 0.4 if bottom else None,
+                                    SC.echo_floor(ctx, fitted))
     searched = _searched(ctx, model, vi_used, bottom, warnings, notes)
     if bottom is None and bd is not None:
         notes.append("no bottom echo within the record: the chain is longer than the record shows")
     b_out = None
     if bottom is not None:
         hw = max(Z90 * bottom["sigma"], 0.5)
+        mult = ()
+        if 2.0 * bottom["T"] - MULTIPLE_SPAN < t[-1]:
+            cfg_b = [(int(round(d)), m) for d, m in objects]
+            e_b = rm.fine_signal(cfg_b, N, t[-1]) - rm.fine_signal(cfg_b, N_UNBOUNDED, t[-1])
+            mult = multiple_times(e_b, rm.fine, float(bottom["T"]), float(t[-1]))
         b_out = dict(depth=float(bottom["depth"]), depth_interval=(bottom["depth"] - hw, bottom["depth"] + hw),
-                     arrival_time=float(bottom["T"]))
+                     arrival_time=float(bottom["T"]), multiples=mult)
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
                 exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
-                model_floor=S.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
+                model_floor=SC.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
                 fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
                 timing=dict(total=time.perf_counter() - clock, head=t_head, sequential=t_seq, sims=rm.n_sims,
@@ -218,7 +227,7 @@ def _noise(r, t, bd, block=1000):
 
 def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
     """Whether noise could make a bottom-bank candidate: a bottom candidate's amplitude must lie within
-    :data:`~.sequential.BOTTOM_RATIO` of the wall echo's, so when that is far beyond ``u`` standard errors of
+    :data:`~.scan.BOTTOM_RATIO` of the wall echo's, so when that is far beyond ``u`` standard errors of
     the amplitude (``sigma`` per sample) the bottom bank cannot raise false alarms and its trials are not
     counted in the threshold."""
     if t_hi <= t_lo:
@@ -228,7 +237,7 @@ def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
     if not walls:
         return False
     se = sigma / math.sqrt(min(float(e["s"] @ e["s"]) for e in bank.entries))
-    return S.BOTTOM_RATIO[0] * min(walls) < 2.0 * u * se
+    return SC.BOTTOM_RATIO[0] * min(walls) < 2.0 * u * se
 
 
 def _travel(scene):
@@ -257,14 +266,14 @@ def _final_fits(ctx, objects, N):
             cur = [i]
     groups.append(cur)
     echoes = rm.signal([(int(round(d)), m) for d, m in objects], N) - ctx["pristine"]
-    w = S.weights(ctx, echoes)
+    w = SC.weights(ctx, echoes)
     fits, objs = [], list(objects)
     seq = ctx.get("sequential_fits") or []
     for g in groups:
         if len(g) == 1 and len(seq) == len(objects):
             # an echo apart from the others: its sequential fit (the others in the model) stands
             fr = seq[g[0]]
-            j = len(fr.objects) - 1
+            j = fr.free[-1]
             fr.free, fr.arrivals = [g[0]], {g[0]: fr.arrivals[j]}
             fr.objects = [objs[i] if i != g[0] else fr.objects[j] for i in range(len(objs))]
             fits.append(fr)
@@ -322,23 +331,60 @@ def _echoes(ctx, fits, zs, warnings, N):
             z = min(zs, key=lambda x: abs(x[0] - d))[1] if zs else float("nan")
             T = float(fr.arrivals[j])
             idx = all_objs.index((int(round(d)), m)) if (int(round(d)), m) in all_objs else None
+            t_end = float(ctx["t"][-1])
             e = rm.echo(all_objs, idx, N, T + 0.3) if idx is not None else np.zeros(1)
+            mult = ()
+            if 2.0 * T - MULTIPLE_SPAN < t_end:
+                # the object alone in an unbounded chain: its multiples without the other objects' echoes
+                # (which it changes by transmission) or the bottom's
+                alone = rm.fine_signal([(int(round(d)), m)], N_UNBOUNDED, t_end)
+                ref = rm.fine_signal([], N_UNBOUNDED, t_end)
+                k = min(alone.size, ref.size)
+                mult = multiple_times(alone[:k] - ref[:k], rm.fine, T, t_end)
             k0 = min(int(round(T / rm.fine)), e.size - 1)
             near = e[max(k0 - 25, 0):k0 + 26]
             peak = float(near[int(np.argmax(np.abs(near)))]) if near.size else 0.0
             if m < model.mass[0] or m > model.mass[-1]:
                 warnings.append(f"object at {d:.1f}: mass ratio {m:.3g} lies outside the table's grid "
                                 f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated there)")
-            noise = math.sqrt(ctx["sigma"] ** 2 + (S.FLOOR * ctx["vi"]) ** 2)
+            noise = math.sqrt(ctx["sigma"] ** 2 + (SC.FLOOR * ctx["vi"]) ** 2)
             out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
                             depth_m=float(model.depth_in_metres(d)), arrival_time=T,
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
                             mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
                             snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
                             depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count),
-                            host_like=host_like))
+                            host_like=host_like, multiples=mult))
     out.sort(key=lambda e: e["depth"])
     return out
+
+
+def multiple_times(e, fine, T, t_end, most=4):
+    """Leading-peak times of the surface multiples of an echo arriving at ``T``, within ``t_end``.
+
+    The ``k``-th multiple has gone down and back ``k`` times: it peaks near ``k·T``, a little later as it
+    weakens and slows. It is located as the largest ``|e|`` within ``k·T ± (MULTIPLE_SPAN + 5 % of k·T)``
+    (``e``: the object's echo on the fine grid of step ``fine``, from t = 0).
+
+    Returns
+    -------
+    tuple of float
+        Time units; empty when the record ends before the first multiple.
+    """
+    out = []
+    for k in range(2, most + 1):
+        c = k * T
+        half = MULTIPLE_SPAN + 0.05 * c
+        full = int((c + half) / fine)
+        lo, hi = int((c - half) / fine), min(full, int(t_end / fine), e.size - 1)
+        if hi - lo < 3:
+            break
+        seg = np.abs(e[lo:hi + 1])
+        i = int(np.argmax(seg))
+        if not seg[i] > 0 or (hi < full and i >= seg.size - 3):
+            break                      # the record ends on the multiple's rise: its peak is not in it
+        out.append(float((lo + i) * fine))
+    return tuple(out)
 
 
 def _searched(ctx, model, vi, bottom, warnings, notes):

@@ -32,6 +32,10 @@ class EchoEstimate:
     count : int or None
         Grains of the object in the model that explains its echo (the table's count unless the echo called
         for another).
+    multiples : tuple of float
+        Leading-peak times of the echo's surface multiples (the echo reflected at the top grain and returned
+        from the object again) that fall within the record, from the fitted model; they are part of the
+        model, never reported as objects.
     """
 
     depth: float
@@ -45,15 +49,18 @@ class EchoEstimate:
     detection_statistic: float = float("nan")
     peak_velocity: float = float("nan")
     count: int | None = None
+    multiples: tuple = ()
 
 
 @dataclass(frozen=True)
 class BottomEstimate:
-    """The chain's end found from its echo: a rigid wall under grain ``depth`` (90 % interval)."""
+    """The chain's end found from its echo: a rigid wall under grain ``depth`` (90 % interval), with the
+    leading-peak times of that echo's surface multiples within the record (``multiples``, from the model)."""
 
     depth: float
     depth_interval: tuple
     arrival_time: float
+    multiples: tuple = ()
 
 
 @dataclass(frozen=True)

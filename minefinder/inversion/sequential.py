@@ -4,17 +4,20 @@
 
 1. residual ``r = v − model(objects so far, N)`` (N unbounded until the bottom is found; the model holds every
    surface multiple and everything after the bottom, so they never look like new objects);
-2. matched-filter scan of ``r`` (:class:`~.detection.TemplateBank`: the table's object templates and the
-   bottom templates) against noise² + floor² + (κ·envelope of the fitted echoes)²; the earliest lobe of a
+2. matched-filter scan of ``r`` (:mod:`.scan`, :class:`~.detection.TemplateBank`: the table's object
+   templates and the bottom templates) against noise² + floor² + (κ·envelope of the fitted echoes)², the
+   floors also flooring the amplitude (they are correlated over an echo); the earliest lobe of a
    significant cluster, then its strongest peak;
 3. a wall-like echo (amplitude near the bottom's at that arrival) is fitted both as the bottom (χ² profile
    over N) and as an object from a ladder of starting masses; the bottom wins unless the object fits
    significantly better, and a near tie is warned about — the bottom is never reported as an object and an
-   object is never silently taken for the bottom;
+   object is never silently taken for the bottom; once the bottom is found, the objects fitted into its
+   echo's arrival are dropped and those whose windows reached it refitted with it (:func:`_revisit`);
 4. otherwise an object: table guess → alignment by cross-correlation with one simulation → least squares in
    (depth, ln m) with the simulator (:func:`~.simfit.fit_objects`); kept only if the fitted echo, used as
    the scan's template (floor included, :func:`fitted_statistic`), is significant at the single-trial level
-   (the scan already chose the location at the stated level), else the region is masked;
+   (the scan already chose the location at the stated level) and its mass ratio is distinguishable from the
+   host's (:func:`host_like`), else the region is masked;
 5. stop when nothing significant remains.
 """
 
@@ -25,18 +28,19 @@ import math
 import numpy as np
 
 from ..errors import SceneError
-from .detection import local_peaks
-from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
+from .scan import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, echo_floor, fitted_statistic, weights
 
-#: Model error of fitted echoes per sample, relative to their envelope.
-KAPPA = 2e-3
-#: Model floor per unit impulse: late, and in the head wave (before HEAD_FLOOR_END).
-FLOOR, FLOOR_HEAD, HEAD_FLOOR_END = 2e-6, 3e-5, 1.5
-#: Cluster span and relative lobe level of the earliest-echo rule (time units, fraction of the largest |z|).
-CLUSTER, LOBE = 1.2, 0.25
-#: Bottom-bank amplitude / the wall's that makes a candidate bottom-like; object-bank amplitude / wall's above
-#: which the bottom hypothesis is also tried.
-BOTTOM_RATIO, WALL_TRY = (0.55, 1.8), 0.3
+#: What other modules take from here (the floors and weights are :mod:`.scan`'s, re-exported).
+__all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
+           "fitted_statistic", "FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
+           "MAX_OBJECTS", "RIVAL"]
+from .simfit import LNM_FLOOR, MASS_BOUNDS, fit_objects, profile_bottom
+
+#: Object-bank amplitude / the wall's above which the bottom hypothesis is also tried.
+WALL_TRY = 0.3
+#: Steps of the bottom's χ² profile from the wall lookup's length (which ignores the objects above), and the
+#: rounds of refitting the objects and profiling the bottom again once the bottom is found.
+BOTTOM_STEPS, REVISITS = 30, 3
 #: Fit window around a candidate's arrival (time units).
 WINDOW_BEFORE, WINDOW_AFTER = 0.6, 2.5
 MAX_OBJECTS = 8
@@ -46,6 +50,8 @@ COUNTS, COUNT_RCHI2 = tuple(range(1, 9)), 3.0
 #: Another count must also cut χ² to this fraction: an echo no count explains (a misfit of another cause)
 #: keeps the table's count and its misfit warning.
 COUNT_GAIN = 0.25
+#: Normal quantile within which a fitted mass ratio is taken for the host's (two-sided 90 %).
+HOST_Z = 1.6449
 #: Smallest |ln m| a fit starts from.
 MIN_LNM = 0.05
 #: Starting masses tried when an echo may be the bottom (a heavy object far outside the table's grid).
@@ -55,24 +61,14 @@ MASS_LADDER = (0.2, 0.5, 2.0, 5.0, 10.0)
 #: Reduced chi2 of a first object fit above which it is restarted from neighbouring whole depths.
 RESTART_RCHI2 = 3.0
 RESTART_OFFSETS = (1, -1, 2, -2)
+#: An object fit of a wall-like echo is restarted only while its χ² is below RIVAL × (the bottom's + threshold²).
+RIVAL = 100.0
 MASS_SEARCH = (-0.4, -0.25, -0.12, -0.05, 0.0, 0.05, 0.12, 0.25, 0.4)
 
 
-def envelope(y, dt, half=0.1):
-    """Running maximum of ``|y|`` over ±``half`` time units (shape like ``y``)."""
-    from numpy.lib.stride_tricks import sliding_window_view
 
-    k = max(int(half / dt), 1)
-    return sliding_window_view(np.pad(np.abs(y), (k, k)), 2 * k + 1).max(axis=1)
-
-
-def weights(ctx, echoes=None):
-    """Inverse per-sample variance: noise, the model floor and κ·envelope of the fitted echoes."""
-    var = ctx["sigma"] ** 2 + ctx["floor"] ** 2
-    if echoes is not None:
-        var = var + (KAPPA * envelope(echoes, ctx["dt"])) ** 2
-    return 1.0 / np.maximum(var, 1e-300)
-
+#: The words of the warning that a significant residual remains beside a fitted object (read by the refinement).
+NEARBY_RESIDUAL = "remains next to an object already fitted"
 
 def table_guess(model, vi, T, A):
     """(depth, mass ratio) of the table whose single-object features best match arrival ``T``, peak ``A``."""
@@ -103,6 +99,8 @@ def _align(ctx, objects, d0, masses, N, sel):
     lags = np.arange(-0.5, 0.5 + step / 2, step)
     tf = np.arange(ref.size) * rm.fine
     d0 = float(np.clip(round(d0), 1, N - rm.count - 1))
+    if not _overlaps(d0, objects, rm.count):
+        rm.prefetch([(cfg + [(int(d0), m)], N, dur) for m in masses])     # the first run of each mass, at once
     best = None
     for m in masses:
         d = d0
@@ -129,6 +127,9 @@ def _mass_line_search(ctx, objects, d, m, N, sel):
     with the object held at the whole depth nearest ``d`` (a start for Gauss–Newton out of a mass trap)."""
     rm, v, w = ctx["rm"], ctx["v"], ctx["w"]
     best, best_chi2 = m, math.inf
+    rm.prefetch([([(int(round(o[0])), o[1]) for o in objects] + [(int(round(d)), m * math.exp(x))], N,
+                  float(rm.t[-1]) + 2 * rm.fine) for x in MASS_SEARCH
+                 if MASS_LADDER[0] <= m * math.exp(x) <= MASS_LADDER[-1] and (m * math.exp(x) > 1) == (m > 1)])
     for delta in MASS_SEARCH:
         mm = m * math.exp(delta)
         if not MASS_LADDER[0] <= mm <= MASS_LADDER[-1] or (mm > 1) != (m > 1):
@@ -143,8 +144,9 @@ def _mass_line_search(ctx, objects, d, m, N, sel):
     return best
 
 
-def _object_fit(ctx, objects, T, a, N, sel, ladder=False):
-    """Best single-object fit of the echo at ``T`` (amplitude ``a``), or None if it points at a fitted object."""
+def _object_fit(ctx, objects, T, a, N, sel, ladder=False, rival=math.inf):
+    """Best single-object fit of the echo at ``T`` (amplitude ``a``), or None if it points at a fitted object;
+    a first fit whose χ² is not below ``rival`` is kept as it is (no restarts from neighbouring depths)."""
     d0, m0 = table_guess(ctx["model"], ctx["vi"], T, a)
     if abs(math.log(m0)) < MIN_LNM:
         # an echo weaker than the table's weakest: mass 1 (no object) is a stationary point of the fit
@@ -156,10 +158,10 @@ def _object_fit(ctx, objects, T, a, N, sel, ladder=False):
     if _overlaps(ds, objects, ctx["rm"].count):
         return None
     try:
-        fr = fit_objects(ctx["rm"], ctx["v"], ctx["w"], objects + [(ds, ms)], [len(objects)], N, sel)
+        fr = fit_objects(ctx["rm"], ctx["v"], ctx["w"], objects + [(ds, ms)], [len(objects)], N, sel, rival=rival)
     except SceneError:         # the fit walked the object into a neighbour or past the chain's end
         return None
-    if fr.chi2 / max(fr.n, 1) > RESTART_RCHI2:
+    if RESTART_RCHI2 * max(fr.n, 1) < fr.chi2 < rival:
         # Depth and mass trade off along a narrow valley with local minima a grain or two apart: a misfit
         # this large is tried again from the neighbouring whole depths, and the best fit is kept.
         d_fit, m_fit = fr.objects[-1]
@@ -207,8 +209,10 @@ def detect_all(ctx, warnings, notes):
     for _ in range(MAX_OBJECTS + 4):
         cur = rm.signal([(int(round(d)), m) for d, m in objects], N)
         r = v - cur
-        ctx["w"] = w = weights(ctx, cur - ctx["pristine"] if (objects or bottom) else None)
-        cand = _candidate(ctx, r, w, bottom, masks)
+        fitted = cur - ctx["pristine"] if (objects or bottom) else None
+        ctx["w"] = w = weights(ctx, fitted)
+        ctx["floor_now"] = echo_floor(ctx, fitted)
+        cand = candidate(ctx, r, w, bottom, masks)
         if cand is None:
             break
         T, a, z, kind, T_next = cand
@@ -224,10 +228,14 @@ def detect_all(ctx, warnings, notes):
         if len(objects) >= MAX_OBJECTS:
             warnings.append(f"stopped after {MAX_OBJECTS} objects with significant echoes left (t = {T:.3f})")
             break
-        best = _object_fit(ctx, objects, T, a, N, sel, ladder=wall_like)
         if wall_like:
-            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, int(round(nb)), sel)
+            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, int(round(nb)), sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
+        # Restarts escape depth-mass traps a grain or two from the optimum; for the object alternative of a
+        # wall-like echo they are spent only on a rival of the bottom (first fit within RIVAL of its χ²).
+        rival = RIVAL * (c_bot + ctx["z_th"] ** 2) if wall_like else math.inf
+        best = _object_fit(ctx, objects, T, a, N, sel, ladder=wall_like, rival=rival)
+        if wall_like:
             c_obj = best[0].chi2 if best else np.inf
             at_bound = best is not None and best[0].objects[-1][1] >= 0.9 * MASS_BOUNDS[1]
             if c_obj < c_bot - ctx["z_th"] ** 2 and not at_bound:
@@ -237,15 +245,27 @@ def detect_all(ctx, warnings, notes):
                     d1, m1 = best[0].objects[-1]
                     warnings.append(f"the echo at t = {T:.3f} was taken for the bottom (grain {depth:.1f}), but an "
                                     f"object of mass ratio {m1:.3g} at depth {d1:.1f} fits it about as well")
-                bottom = dict(N=Nb, depth=depth, sigma=sig, T=float(T), z=float(z))
                 N = Nb
                 _drop_below(objects, zs, fits, N, rm.count, warnings)
+                for _ in range(REVISITS):
+                    if not _revisit(ctx, objects, zs, fits, N, T, notes):
+                        break
+                    # objects the unbounded model had fitted into the bottom's echo are gone or refitted with
+                    # the bottom in the model: the chain length is profiled again with them
+                    w = weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - ctx["pristine"])
+                    N_old = Nb
+                    Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, Nb, sel, max_steps=BOTTOM_STEPS)
+                    N = Nb
+                    _drop_below(objects, zs, fits, N, rm.count, warnings)
+                    if Nb == N_old:
+                        break
+                bottom = dict(N=Nb, depth=depth, sigma=sig, T=float(T), z=float(z))
                 continue
         if best is None:
             masks.append((T - 0.3, T + 0.3))
             if abs(z) > 2 * ctx["z_th"]:
-                warnings.append(f"a significant echo at t = {T:.3f} (z = {z:.1f}) remains next to an object "
-                                "already fitted: objects closer than their echoes' length are reported as one")
+                warnings.append(f"a significant echo at t = {T:.3f} (z = {z:.1f}) {NEARBY_RESIDUAL}: objects "
+                                "closer than their echoes' length are reported as one")
             else:
                 notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) points at an object already fitted; masked")
             continue
@@ -260,6 +280,13 @@ def detect_all(ctx, warnings, notes):
             masks.append((T - 0.3, T + 0.3))
             notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) could not be fitted as an object "
                          f"(chi2 gain {gain:.3g}, fitted echo's z = {z_fit:.3g}); masked")
+            continue
+        if host_like(fr):
+            # A fit the record cannot tell from a host grain explains a residual (a neighbour's tail, model
+            # error), not an object; kept, it would be refitted jointly with that neighbour and pull it off.
+            masks.append((T - 0.3, T + 0.3))
+            notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) fits only a host-like mass ratio ({m1:.4g} at "
+                         f"{d1:.1f}); masked")
             continue
         objects.append((d1, m1))
         zs.append((d1, float(z)))
@@ -290,7 +317,7 @@ def _count_search(ctx, best, T, a, N, sel, notes):
             continue
         ctx["rm"] = rm_c = rm.with_count(c)
         try:
-            b = _object_fit(ctx, [], T, a, N, sel)
+            b = _object_fit(ctx, [], T, a, N, sel, rival=fr.chi2)     # only a count beating the table's matters
         finally:
             ctx["rm"] = rm
         if b is not None:
@@ -307,24 +334,51 @@ def _count_search(ctx, best, T, a, N, sel, notes):
     return b
 
 
-def fitted_statistic(ctx, r, e, w, T):
-    """The scan's statistic with the fitted echo as its template: ``z = â / sqrt(1/Σs²w + floor(T)²)`` for
-    ``s = e / max|e|`` and ``â = Σswr / Σs²w`` (``r``, ``e``, ``w`` over the fit's samples, shape (n,)).
+def host_like(fr, z=HOST_Z):
+    """Whether the last free object of a fit has a mass ratio within ``z`` of its spread (the fit's
+    covariance scaled by ``max(1, χ²/ν)``, with the ln m floor) of the host's, 1."""
+    lnm = math.log(fr.objects[fr.free[-1]][1])
+    var = float(fr.cov[-1, -1])
+    if not (math.isfinite(var) and var >= 0):
+        return False
+    scale = max(1.0, fr.chi2 / max(fr.n - fr.cov.shape[0], 1))
+    return abs(lnm) <= z * math.hypot(math.sqrt(var * scale), LNM_FLOOR)
 
-    The location was already chosen by the scan at the stated false-alarm level, so this only confirms that
-    the fit explains the candidate, at the single-trial level. Unlike the χ² gain it carries the model floor
-    (correlated, not averaged down by the samples): a record that differs from the model only by the
-    simulator's own error never confirms an object, while on noise it passes as often as the scan's peak.
-    """
-    peak = float(np.max(np.abs(e))) if e.size else 0.0
-    if not peak > 0:
-        return 0.0
-    s = e / peak
-    den = float(np.dot(s * s, w))
-    if not den > 0:
-        return 0.0
-    k = min(max(int(round(T / ctx["dt"])), 0), ctx["floor"].size - 1)
-    return float(np.dot(s * w, r) / den / math.sqrt(1.0 / den + ctx["floor"][k] ** 2))
+
+def _revisit(ctx, objects, zs, fits, N, T_b, notes):
+    """Objects fitted before the bottom (echo at ``T_b``) was known, with an unbounded chain, seen again
+    with the chain of ``N`` grains: those whose echoes arrive with the bottom's (within
+    :data:`WINDOW_BEFORE`) were fits of its leading edge and are dropped (their echoes are re-examined with the
+    bottom in the model); those whose fit windows reached its onset are refitted with the bottom in the model.
+    Returns whether any object was dropped or moved by more than 0.01 grain."""
+    rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
+    arrivals = [float(fr.arrivals[fr.free[-1]]) for fr in fits]
+    gone = [i for i, T in enumerate(arrivals) if T > T_b - WINDOW_BEFORE]
+    for i in gone:
+        notes.append(f"a fit at depth {objects[i][0]:.1f} (echo at t = {arrivals[i]:.3f}) was part of the bottom's "
+                     "echo: dropped, and its echo examined again with the bottom in the model")
+    changed = bool(gone)
+    keep = [i for i in range(len(objects)) if i not in gone]
+    objects[:] = [objects[i] for i in keep]
+    zs[:] = [zs[i] for i in keep]
+    fits[:] = [fits[i] for i in keep]
+    arrivals = [arrivals[i] for i in keep]
+    cfg = lambda: [(int(round(d)), m) for d, m in objects]          # noqa: E731
+    for i, T in enumerate(arrivals):
+        if T + WINDOW_AFTER < T_b - 1.0:
+            continue                   # its window ended before the bottom's echo began: its fit stands
+        w = weights(ctx, rm.signal(cfg(), N) - ctx["pristine"])
+        nxt = [a for a in arrivals if a > T + 0.5]
+        hi = min(T + WINDOW_AFTER, t[-1], (min(nxt) - 0.3) if nxt else np.inf)
+        sel = (t >= T - WINDOW_BEFORE) & (t <= hi)
+        try:
+            fr = fit_objects(rm, v, w, list(objects), [i], N, sel)
+        except SceneError:
+            continue
+        changed = changed or abs(fr.objects[i][0] - objects[i][0]) > 0.01
+        objects[i] = fr.objects[i]
+        fits[i] = fr
+    return changed
 
 
 def _drop_below(objects, zs, fits, N, count, warnings):
@@ -337,46 +391,6 @@ def _drop_below(objects, zs, fits, N, count, warnings):
     objects[:] = [objects[i] for i in keep]
     zs[:] = [zs[i] for i in keep]
     fits[:] = [fits[i] for i in keep]
-
-
-def _candidate(ctx, r, w, bottom, masks):
-    """Earliest significant echo in the residual: (T, a, z, kind, T of the next separate peak) or None."""
-    found = []
-    t_hi = ctx["t_hi"] if bottom is None else min(ctx["t_hi"], bottom["T"] - 0.4)
-    res = ctx["obank"].scan(r, w, ctx["floor"], ctx["t_lo"], t_hi)
-    if res is not None:
-        for i in local_peaks(res["z"], ctx["z_th"]):
-            found.append((float(res["t"][i]), float(res["a"][i]), float(res["z"][i]), "object"))
-    if bottom is None and ctx["bbank"] is not None:
-        resb = ctx["bbank"].scan(r, w, ctx["floor"], ctx["t_lo_b"], ctx["t"][-1] - 0.15)
-        if resb is not None:
-            for i in local_peaks(resb["z"], ctx["z_th"]):
-                T, a = float(resb["t"][i]), float(resb["a"][i])
-                n, A_wall = ctx["wall"](T)
-                if n is not None and a * A_wall > 0 and BOTTOM_RATIO[0] <= a / A_wall <= BOTTOM_RATIO[1]:
-                    found.append((T, a, float(resb["z"][i]), "bottom"))
-    found = [f for f in found if not any(lo <= f[0] <= hi for lo, hi in masks)]
-    if not found:
-        return None
-    found.sort()
-    # the earliest lobe that matters: |z| at least LOBE × the largest within CLUSTER after it (precursor
-    # correlations and noise lobes ahead of a strong echo are far weaker), then its strongest neighbour
-    for f in found:
-        near = [g for g in found if f[0] <= g[0] <= f[0] + CLUSTER]
-        if abs(f[2]) >= LOBE * max(abs(g[2]) for g in near):
-            break
-    lobe = [g for g in found if f[0] <= g[0] <= f[0] + 0.25]
-    bott = [g for g in near if g[3] == "bottom"]
-    best = max(bott or lobe, key=lambda g: abs(g[2]))
-    later = [g[0] for g in found if g[0] > best[0] + 0.5 and abs(g[2]) >= LOBE * abs(best[2])]
-    return best[0], best[1], best[2], best[3], (min(later) if later else None)
-
-
-def first_statistic(ctx, r, w, t_hi=None):
-    """Largest |z| of the object scan of the residual ``r`` up to ``t_hi`` (0 when nothing is scanned)."""
-    t_hi = ctx["t_hi"] if t_hi is None else min(t_hi, ctx["t_hi"])
-    res = ctx["obank"].scan(r, w, ctx["floor"], ctx["t_lo"], t_hi)
-    return float(np.max(np.abs(res["z"]))) if res is not None and res["z"].size else 0.0
 
 
 def wall_lookup(bd, vi):

@@ -10,7 +10,10 @@ with ``s0`` the simulation of that configuration, ``blend_j`` the time-aligned b
 record in ``ln m_j``. Gauss–Newton runs on the surrogate (no simulations); then the configuration is recentred
 and simulated again (outer loop) until the integer depths and masses settle, so at convergence the model is
 the simulator, blended between two integer depths. A mass derivative is reused (shifted to the new arrival)
-while the mass has moved by less than :data:`REUSE_LNM`.
+while the mass has moved by less than :data:`REUSE_LNM`. The runs an iteration reads are prefetched together
+(:meth:`~.simmodel.RecordModel.prefetch`, in parallel). A caller comparing the fit with an alternative (the
+bottom, another grain count) passes that alternative's χ² as ``rival``: a fit still above it after
+:data:`SCREEN_OUTER` iterations has lost and stops there.
 
 Objects that are not free enter at their nearest integer depth.
 """
@@ -70,11 +73,13 @@ class ObjectFit:
 EXTRA_OUTER, CONTRACTION = 3, 0.5
 #: Fraction of a parameter's reported spread (statistical and floor) below which it has stopped moving.
 MOVE_FRACTION = 0.25
+#: Simulator iterations after which a fit whose χ² exceeds the caller's ``rival`` stops.
+SCREEN_OUTER = 2
 #: Model floors of depth (grains) and ln mass, as the inversion reports them.
 DEPTH_FLOOR, LNM_FLOOR = 0.004, 0.003
 
 
-def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
+def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6, rival=math.inf):
     """Fit depth and ln mass of the objects ``free`` (indices into ``objects``) to the samples ``sel``.
 
     Parameters
@@ -92,6 +97,9 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
     outer, inner : int
         Simulator iterations (up to EXTRA_OUTER more while the moves still contract) and Gauss–Newton steps
         per iteration.
+    rival : float
+        χ² that matters to the caller: a fit still above it after :data:`SCREEN_OUTER` simulator iterations
+        stops there (unconverged), since more iterations would only refine a fit that has already lost.
 
     Returns
     -------
@@ -107,6 +115,7 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
     last_move = math.inf
     for it in range(outer + EXTRA_OUTER):
         cfg = [(int(math.floor(d)) if j in free else int(round(d)), m) for j, (d, m) in enumerate(objs)]
+        rm.prefetch(_needed(cfg, free, derivs, grains, duration, rm.count))
         s0f = rm.fine_signal(cfg, grains, duration)
         s0 = rm.at(s0f, tq)
         parts = {}
@@ -172,6 +181,8 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
         if move <= 1.0:
             converged = True
             break
+        if it + 1 >= SCREEN_OUTER and float(np.sum((vv - surrogate(p)) ** 2 * ww)) > rival:
+            break
         # Past ``outer`` iterations, go on only while the moves still contract.
         if it + 1 >= outer and move > CONTRACTION * last_move:
             break
@@ -187,6 +198,22 @@ def fit_objects(rm, v, w, objects, free, grains, sel, outer=4, inner=6):
     arrivals = {j: parts[j][2] + (objs[j][0] - lo[j]) * (parts[j][3] - parts[j][2]) for j in free}
     return ObjectFit(objects=[tuple(o) for o in objs], free=list(free), cov=cov, chi2=chi2, n=int(tq.size),
                      model=y, arrivals=arrivals, converged=converged)
+
+
+def _needed(cfg, free, derivs, grains, duration, count):
+    """The simulations one iteration of :func:`fit_objects` at ``cfg`` reads: the configuration, each free
+    object removed and moved one grain down, and the mass derivatives it cannot reuse."""
+    req = [(cfg, grains, duration)]
+    for j in free:
+        others = [o for i, o in enumerate(cfg) if i != j]
+        d, m = cfg[j]
+        req.append((others, grains, duration))
+        if d + 1 + count <= grains:
+            req.append((others + [(d + 1, m)], grains, duration))
+        old = derivs.get(j)
+        if old is None or abs(old[0] - math.log(m)) >= REUSE_LNM:
+            req.append((others + [(d, m * math.exp(H_LNM))], grains, duration))
+    return req
 
 
 def _shifted(rm, y, shift):
@@ -258,6 +285,7 @@ def profile_bottom(rm, v, w, objects, N0, sel, max_steps=12):
 
     N = max(int(N0), lowest + 1)
     for _ in range(max_steps):
+        rm.prefetch([(cfg, max(k, lowest), duration) for k in (N - 1, N, N + 1) if max(k, lowest) not in chi2])
         a, b, c = c2(N - 1), c2(N), c2(N + 1)
         if b <= a and b <= c:
             break

@@ -14,17 +14,21 @@ with ``e = sim(with j) − sim(without j)`` and ``T`` the leading-peak time of `
 depths and smooth in between.
 
 Simulations are kept in a process-wide cache (:data:`CACHE_BYTES` at most, least recently used dropped): the
-same (medium, vᵢ, step, objects, N) is integrated once, and a longer run serves a shorter one.
+same (medium, vᵢ, step, objects, N) is integrated once, and a longer run serves a shorter one. Callers that
+know which runs they will read next (a fit's iteration, a profile's neighbours) hand them to
+:meth:`RecordModel.prefetch`, which integrates them :data:`THREADS` at a time (the kernel releases the GIL).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import OrderedDict
 
 import numpy as np
 
+from ..errors import SceneError
 from ..table_model import catmull_rom
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
@@ -36,8 +40,22 @@ DURATION_QUANTUM = 0.5
 #: Most memory the simulation cache holds (bytes).
 CACHE_BYTES = 256 * 2**20
 
+#: Simulations run at once by :meth:`RecordModel.prefetch` (the kernel releases the GIL).
+THREADS = max(1, min(2, os.cpu_count() or 1))
+
 _CACHE: OrderedDict = OrderedDict()
+_POOL = [None]
+_WARM = [False]                   # a simulation has run in this process (the kernel is compiled or loaded)
 _CACHE_SIZE = [0]
+
+
+def _pool():
+    """The process's worker threads for :meth:`RecordModel.prefetch` (THREADS − 1 of them, made once)."""
+    if _POOL[0] is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL[0] = ThreadPoolExecutor(max_workers=max(THREADS - 1, 1), thread_name_prefix="minefinder-sim")
+    return _POOL[0]
 
 
 def clear_cache() -> None:
@@ -149,6 +167,21 @@ class RecordModel:
                                              "grains": (1,)},
                                      solver={"method": "srkn4", "dt": dt if dt is not None else "auto"})
 
+    def _request(self, objects, grains, duration):
+        """Cache key, samples wanted and the run's (rounded-up) duration of one simulation request."""
+        objs = tuple(sorted((int(d), round(float(m), 12)) for d, m in objects))
+        objs = tuple(o for o in objs if o[0] + self.count - 1 < grains)
+        n = int(round(duration / self.fine)) + 1
+        run = math.ceil(duration / DURATION_QUANTUM + 1e-9) * DURATION_QUANTUM
+        return self._key + (objs, int(grains)), n, objs, run
+
+    def _run(self, objs, grains, run):
+        from ..forward import simulate
+
+        y = simulate(self._scene(objs, grains, run)).v.copy()
+        _WARM[0] = True
+        return y
+
     def fine_signal(self, objects, grains, duration):
         """Top-grain velocity on the fine grid from t = 0 to ``duration``, shape (K,).
 
@@ -161,22 +194,48 @@ class RecordModel:
         duration : float
             Time units.
         """
-        from ..forward import simulate
-
-        objs = tuple(sorted((int(d), round(float(m), 12)) for d, m in objects))
-        objs = tuple(o for o in objs if o[0] + self.count - 1 < grains)
-        n = int(round(duration / self.fine)) + 1
-        key = self._key + (objs, int(grains))
+        key, n, objs, run = self._request(objects, grains, duration)
         hit = _cache_get(key, n)
         if hit is not None:
             return hit
-        run = math.ceil(duration / DURATION_QUANTUM + 1e-9) * DURATION_QUANTUM
         t0 = time.perf_counter()
-        y = simulate(self._scene(objs, grains, run)).v.copy()
+        y = self._run(objs, grains, run)
         self.sim_time += time.perf_counter() - t0
         self.n_sims += 1
         _cache_put(key, y)
         return y[:n]
+
+    def prefetch(self, requests):
+        """Simulate, :data:`THREADS` at a time, the ``requests`` (``(objects, grains, duration)`` triples as
+        :meth:`fine_signal` takes them) the cache cannot serve, so that the calls that follow are cache hits.
+
+        The kernel releases the GIL, so independent runs share the cores. A request that fails (an object
+        overlapping another or the wall) is skipped here: its own :meth:`fine_signal` call raises.
+        """
+        todo = {}
+        for objects, grains, duration in requests:
+            key, n, objs, run = self._request(objects, grains, duration)
+            if _cache_get(key, n) is None and (key not in todo or todo[key][2] < run):
+                todo[key] = (objs, int(grains), run)
+        if len(todo) < 2 or THREADS < 2 or not _WARM[0]:
+            return                    # one run (or a cold kernel, compiled once): nothing to share
+
+        def job(item):
+            try:
+                return item[0], self._run(*item[1])
+            except SceneError:
+                return item[0], None
+
+        t0 = time.perf_counter()
+        items = list(todo.items())
+        futures = [_pool().submit(job, item) for item in items[1:]]
+        done = [job(items[0])]        # the calling thread runs one itself
+        done += [f.result() for f in futures]
+        self.sim_time += time.perf_counter() - t0
+        for key, y in done:
+            if y is not None:
+                self.n_sims += 1
+                _cache_put(key, y)
 
     def at(self, y_fine, tq):
         """Fine-grid samples ``y_fine`` (from t = 0) interpolated at times ``tq`` (cubic; zero outside)."""

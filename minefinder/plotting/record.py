@@ -344,13 +344,22 @@ def status_line(estimate) -> str:
     return f"no echo detected (statistic {z:.2f} < {th:.2f})"
 
 
+def _mark_multiples(a, b, times, time_scale, color, whose):
+    """Vertical lines at the surface multiples' arrivals ``times`` on both axes, one legend entry."""
+    for i, tm in enumerate(times):
+        for ax in (a, b):
+            ax.axvline(tm * time_scale, color=color, lw=0.9, ls=(0, (1, 4)), alpha=0.9,
+                       label=f"surface multiple(s) of {whose}" if (ax is a and i == 0) else None)
+
+
 def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LABEL, velocity_scale=1.0,
                            velocity_label=VELOCITY_LABEL, truth=None, title=None, fig=None):
-    """The record and its residual with every object's echo and the bottom's marked.
+    """The record and its residual with every object's echo, the bottom's and their surface multiples marked.
 
     Top: the record (symlog) with the model's pristine response. Middle: the record minus the pristine
     response with the fitted model's echoes (objects, bottom, and their surface multiples and codas, which
-    the simulator holds). Each object's arrival and the bottom's are drawn as vertical lines. Legends stand
+    the simulator holds). Each object's arrival and the bottom's are drawn as vertical lines, and so is
+    every surface multiple within the record (``multiples`` of each echo and of the bottom, sparse dots). Legends stand
     beside the axes (they never cover data); the status line, the warnings and the notes fill a text panel at
     the bottom.
 
@@ -415,12 +424,14 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
         col = colors[k % len(colors)]
         for ax in (a, b):
             ax.axvline(e.arrival_time * time_scale, color=col, lw=1.0, ls=":", label=lab if ax is a else None)
+        _mark_multiples(a, b, getattr(e, "multiples", ()), time_scale, col, f"object {k + 1}")
     if estimate.bottom is not None:
         bt = estimate.bottom
         lo, hi = bt.depth_interval
         for ax in (a, b):
             ax.axvline(bt.arrival_time * time_scale, color="0.3", lw=1.0, ls="-.",
                        label=f"bottom: wall under grain {bt.depth:.0f} [{lo:.0f}, {hi:.0f}]" if ax is a else None)
+        _mark_multiples(a, b, getattr(bt, "multiples", ()), time_scale, "0.3", "the bottom")
     for ax, name in ((a, "record"), (b, "residual: record − pristine, with the fitted echoes")):
         ax.set_xlabel(time_label)
         ax.set_ylabel(velocity_label)
@@ -431,15 +442,23 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
     lines = [status_line(estimate)]
     if estimate.searched_depths is not None:
         lines.append(estimate.searched_text() + f"; vᵢ from {estimate.vi_source}; exponent {estimate.exponent:g}")
-    if fitted is not None:
-        lines.append("surface multiples and codas are in the fitted model (red), which the residual is compared "
-                     "with; they are not fitted as objects")
+    n_mult = sum(len(getattr(e, "multiples", ())) for e in estimate.echoes) + (
+        len(getattr(estimate.bottom, "multiples", ())) if estimate.bottom is not None else 0)
+    if n_mult:
+        lines.append(f"{n_mult} surface multiple(s) within the record (marked with sparse dots): they are in the "
+                     "fitted model (red), not fitted as objects")
+    elif fitted is not None:
+        lines.append("no surface multiple within the record; codas are in the fitted model (red)")
     lines += [f"WARNING: {w}" for w in estimate.warnings] or ["no warnings"]
     lines += [f"note: {n}" for n in estimate.notes[:3]]
     if len(estimate.notes) > 3:
         lines.append(f"(+ {len(estimate.notes) - 3} more notes)")
-    body = "\n".join(textwrap.fill(x, 170, subsequent_indent="    ") for x in lines[:14])
-    c.text(0.0, 1.0, body, transform=c.transAxes, va="top", ha="left", fontsize=7.5, family="monospace",
+    # every warning is printed (a long list shrinks the type rather than losing lines)
+    wrapped = [textwrap.fill(x, 170, subsequent_indent="    ") for x in lines]
+    body = "\n".join(wrapped)
+    n_lines = body.count("\n") + 1
+    c.text(0.0, 1.0, body, transform=c.transAxes, va="top", ha="left",
+           fontsize=max(4.5, min(7.5, 7.5 * 16 / n_lines)), family="monospace",
            color="darkred" if estimate.warnings else "k")
     fig.suptitle(title or f"vᵢ = {estimate.vi * velocity_scale:.4g}, contact exponent n = {estimate.exponent:g}"
                  f" — {status_line(estimate)}", fontsize=10)
