@@ -9,7 +9,8 @@ srkn4, dt = 5e-4, the fitted model's step); mass spread 1 / 3 / 10 % and diamete
 vᵢ 5 % low / high. A record is *silently wrong* when it is detected, carries no warning, and its interval misses
 the truth or its error exceeds the family's tolerance (1 grain; 0.5 for damping and vᵢ); *warned* counts
 the medium's own warnings (a head wave no ordered medium explains, echoes hidden by scattering, an echo within
-the clutter), not the routine ones (record length, unconverged fits).
+the clutter), not the routine ones (record length, unconverged fits). Each row also carries the depth σ of the
+``σ_ln s`` rule and, for a disordered medium, its disorder ensemble's RMS reading error and mass spread.
 """
 
 from __future__ import annotations
@@ -62,7 +63,11 @@ def run_one(name, depth):
                s=fit.stiffness_scale, s_interval=list(fit.stiffness_scale_interval), gamma=fit.damping,
                gamma_interval=list(fit.damping_interval), vi=fit.vi, vi_interval=list(fit.vi_interval),
                clutter_z=res.clutter.z, clutter_threshold=res.clutter.threshold, fit_seconds=fit.wall_time,
-               total_seconds=total, tol=tol)
+               total_seconds=total, tol=tol,
+               rule_sigma=fit.depth_sigma(depth) if depth else None,
+               ensemble_sigma=res.ensemble.sigma(depth) if (depth and res.ensemble is not None) else None,
+               ensemble_spread=res.ensemble.mass_spread if res.ensemble is not None else None,
+               clutter_level=fit.clutter_level)
     row["medium_covered"] = bool((s_true is None or fit.stiffness_scale_interval[0] <= s_true
                                   <= fit.stiffness_scale_interval[1])
                                  and (g_true is None or fit.damping_interval[0] <= g_true

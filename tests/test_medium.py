@@ -1,5 +1,7 @@
 """The medium fit (head wave), the clutter detector and the estimate in a fitted medium."""
 
+import math
+
 import pytest
 
 from minefinder.forward.simulate import simulate
@@ -35,6 +37,32 @@ def test_stiffness_scale_is_fitted_inside_its_interval(tab, factor):
                                   "exponent", "vi", "clutter_level", "fitted_window"}
 
 
+@pytest.mark.parametrize("grains, factor, vi", [(600, 1.0, VI), (600, 1.5, 0.2)])
+def test_a_record_made_at_the_automatic_step_is_covered(tab, grains, factor, vi):
+    """A simulated record carries its automatic step's coherent head-wave error (its step is larger than the
+    fit's on a short chain): it shifts ln s by ~6e-5 at any noise level, which the interval must carry (white
+    noise alone gave z = -1.7 and -2.2 here)."""
+    r = simulate(paper_scene(depth=None, velocity=vi, grains=grains, contact_coefficient=5657 * factor)
+                 .with_(sensor={"duration": 1.3}))
+    fit = fit_medium((r.t, r.v), vi, 2.5, table_scene=tab.base_scene)
+    lo, hi = fit.stiffness_scale_interval
+    assert lo <= factor <= hi
+    assert abs(math.log(fit.stiffness_scale / factor)) / fit.sigma_log_s < 1.2
+
+
+def test_the_noisy_n600_record_at_400_is_not_silently_wrong():
+    """The record that read 399.94 [399.90, 399.97] with no medium warning (N = 600, object at 400, σ = 2e-5,
+    noise ``default_rng(7)``): its head wave's noise pulls ln s by -2.1σ and the automatic step's error by a
+    further -0.4σ (white-noise-only covariance); the depth interval must cover the truth."""
+    import numpy as np
+
+    r = simulate(paper_scene(depth=400, velocity=VI, grains=600))
+    v = r.v + 2e-5 * np.random.default_rng(7).standard_normal(r.v.size)
+    res = estimate_in_medium((r.t, v), VI, exponent=2.5, noise=2e-5)
+    lo, hi = res.estimate.depth_interval
+    assert res.estimate.detected and lo <= 400 <= hi and abs(res.estimate.depth - 400) < 0.5
+
+
 def test_damping_and_a_wrong_vi_are_fitted(tab):
     fit = fit_medium(_head(damping=GAMMA_20), 1.05 * VI, 2.5, table_scene=tab.base_scene)
     assert fit.damping_interval[0] <= GAMMA_20 <= fit.damping_interval[1]
@@ -47,6 +75,24 @@ def test_depth_uncertainty_follows_s_to_the_0_4(tab):
     assert 0.38 < ratio < 0.42
 
 
+def test_disorder_ensemble_reads_a_stiffness_pull_as_the_rule_does(tab):
+    """An ensemble member with no travel-time scatter whose head wave pulled s by δ reads depth d as
+    ∂d/∂ln s·δ off (d ∝ s^0.4), the rule's derivative; no pull and no scatter reads no error."""
+    import numpy as np
+
+    from minefinder.inversion.medium_estimate import DisorderEnsemble, _travel
+
+    sc = paper_scene(depth=None, velocity=VI)
+    T = _travel(sc)
+    ens = DisorderEnsemble(0.0, np.array([0.0, 0.01, -0.01]), np.stack([T, T, T]), T, 2.5)
+    e = ens.errors(500.0)
+    assert abs(e[0]) < 1e-9
+    fit = fit_medium(_head(), VI, 2.5, table_scene=tab.base_scene)
+    rule = fit.depth_sigma(500.0) / fit.sigma_log_s * 0.01
+    assert e[1] == pytest.approx(rule, rel=0.05) and e[2] == pytest.approx(-rule, rel=0.05)
+    assert ens.sigma(500.0) == pytest.approx(rule * math.sqrt(2 / 3), rel=0.05)
+
+
 def test_pristine_disordered_chain_is_not_detected_and_warned(tab):
     r = simulate(paper_scene(depth=None, velocity=VI, mass_spread=0.03, seed=104).with_(sensor={"duration": 25.0}))
     fit = fit_medium((r.t, r.v), VI, 2.5, table_scene=tab.base_scene)
@@ -54,6 +100,20 @@ def test_pristine_disordered_chain_is_not_detected_and_warned(tab):
     cl = clutter_of(fit, r.t, r.v, tab)
     assert not cl.detected and cl.z < cl.threshold
     assert "hidden by the medium's own scattering" in cl.warning
+
+
+@pytest.mark.parametrize("sigma, dt", [(1e-4, 0.002), (3e-5, 0.002), (1e-4, 0.01)])
+def test_white_noise_is_not_called_scattering(tab, sigma, dt):
+    """An ordered medium under white noise: the residual decorrelates within a sample, so no scattering warning
+    (the same check on a 1 %-spread chain, whose residual stays correlated for ~0.03, warns: test above)."""
+    import numpy as np
+
+    r = simulate(paper_scene(depth=None, velocity=VI).with_(sensor={"duration": 25.0, "sample_interval": dt}))
+    v = r.v + np.random.default_rng(3).normal(0.0, sigma, r.v.size)
+    fit = fit_medium((r.t, v), VI, 2.5, table_scene=tab.base_scene)
+    cl = clutter_of(fit, r.t, v, tab)
+    assert not cl.detected and cl.warning == "", cl.warning
+    assert cl.corr_time < 2 * dt
 
 
 FAMILIES = [("stiffness", dict(contact_coefficient=5657 * f), VI, 1.0) for f in (0.8, 0.9, 1.1, 1.25, 2.0)] + \

@@ -11,7 +11,8 @@ in it, detect in the medium's clutter and carry the medium's uncertainty into th
    pristine response, mapped the same way: a detection stands only if the prewhitened statistic also exceeds the clutter
    threshold, and a disordered medium gets the warning of what its scattering hides;
 4. every depth interval is combined in quadrature with ``1.645·|∂d/∂ln s|·σ_ln s`` (``d ∝ s^0.4`` for Hertz
-   at a fixed arrival time).
+   at a fixed arrival time); in a disordered medium with the larger of that and the RMS reading error of an
+   ensemble of seeded disordered chains at the fitted disorder level (:func:`disorder_ensemble`).
 """
 
 from __future__ import annotations
@@ -41,11 +42,14 @@ class MediumEstimate:
     medium : MediumFit
         The fitted medium (``clutter_level`` set).
     clutter : ClutterResult
+    ensemble : DisorderEnsemble or None
+        A disordered medium's ensemble (when an object was detected).
     """
 
     estimate: Estimate
     medium: MediumFit
     clutter: ClutterResult
+    ensemble: DisorderEnsemble | None = None
 
     def result(self) -> Estimate:
         """The estimate with the ``medium`` block attached (what ``estimate(..., medium="fit")`` returns)."""
@@ -83,14 +87,107 @@ def clutter_noise(cl: ClutterResult, dt: float) -> float:
     return float(cl.level(T)) * math.sqrt(1.0 + 2.0 * cl.corr_time / dt)
 
 
+#: Clutter RMS at t = 10 per vᵢ per unit of (uniform) mass spread, measured on pristine disordered chains
+#: (1.3e-3·vᵢ at 1 %, 4.0e-3 at 3 %, 1.3e-2 at 10 %): turns a fitted clutter level into the ensemble's spread.
+CLUTTER_PER_MASS_SPREAD = 0.13
+#: Disordered chains simulated for a disordered record's depth intervals.
+ENSEMBLE_SIZE = 8
+
+
+@dataclass(frozen=True)
+class DisorderEnsemble:
+    """Depth errors of the fitted medium's estimator over seeded disordered chains at the fitted disorder level.
+
+    Each member is the fitted (mean) medium with uniform mass spread :attr:`mass_spread` and its own seed. Its head
+    wave is fitted (:func:`fit_medium`), and an echo from depth ``d`` of that chain (its linear round trip) is
+    read in the member's fitted ordered medium: the error of that reading is what disorder does to a depth at
+    a detected arrival time, through both the top grains' pull on the fitted stiffness and the travel-time
+    scatter of the grains above ``d``.
+
+    Attributes
+    ----------
+    mass_spread : float
+        Relative (uniform ±) mass spread of the members, from the clutter level.
+    log_s : ndarray, shape (K,)
+        ``ln(ŝ_k / ŝ)`` of each member's fit against the fitted medium it was drawn around.
+    travel : ndarray, shape (K, N)
+        Each member's linear travel time from grain 1 to every grain (record time).
+    ordered : ndarray, shape (N,)
+        The same for the fitted ordered medium.
+    exponent : float
+    """
+
+    mass_spread: float
+    log_s: np.ndarray
+    travel: np.ndarray
+    ordered: np.ndarray
+    exponent: float
+
+    def errors(self, depth: float) -> np.ndarray:
+        """Reading errors (grains, shape (K,)) at ``depth``: ordered-medium depth of each member's arrival from
+        ``depth``, seen through the member's fitted time scale, minus ``depth``."""
+        j = np.arange(self.ordered.size, dtype=float)
+        f = np.exp(self.log_s / (2.0 * (self.exponent - 1.0)))
+        tk = np.array([np.interp(depth, j, T) for T in self.travel]) * f
+        return np.interp(tk, self.ordered, j) - depth
+
+    def sigma(self, depth: float) -> float:
+        """RMS reading error (grains) at ``depth`` (offset and spread together)."""
+        e = self.errors(depth)
+        return float(np.sqrt(np.mean(e**2)))
+
+
+def _travel(sc):
+    """Linear travel time from grain 1 to each grain of a scene's chain (shape (N,)): across each contact
+    ``sqrt(m̄/k)`` with ``m̄`` the pair's mean mass (the wave's own speed, not a bound)."""
+    from .. import equilibrium as eq
+
+    ch = sc.chain
+    m, a = sc.masses(), sc.contact_coefficients()
+    k = eq.contact_stiffness(eq.contact_loads(m, ch.gravity, ch.top_load), ch.exponent * a, ch.exponent - 1.0)
+    return np.concatenate(([0.0], np.cumsum(np.sqrt(0.5 * (m[:-1] + m[1:]) / k[:-1]))))
+
+
+def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 0) -> DisorderEnsemble:
+    """Seeded disordered chains around the fitted medium at its clutter's disorder level, each head-wave fitted.
+
+    Parameters
+    ----------
+    fit : MediumFit
+        With ``clutter_level`` set.
+    size : int
+        Members ``K`` (each costs one head-wave fit, ~1 s).
+    seed : int
+        First member's seed (members use ``seed .. seed + K − 1``).
+
+    Returns
+    -------
+    DisorderEnsemble
+    """
+    from ..forward.simulate import simulate
+
+    spread = float(fit.clutter_level or 0.0) / CLUTTER_PER_MASS_SPREAD
+    base = fit.scene(duration=1.3)
+    ls, travel = [], []
+    for k in range(size):
+        sc = replace(base, chain=replace(base.chain, mass_spread=min(spread, 0.5), seed=seed + k))
+        r = simulate(sc)
+        fk = fit_medium((r.t, r.v), fit.vi, fit.exponent, table_scene=fit.table_scene)
+        ls.append(math.log(fk.stiffness_scale / fit.stiffness_scale))
+        travel.append(_travel(sc))
+    return DisorderEnsemble(spread, np.asarray(ls), np.asarray(travel), _travel(base), fit.exponent)
+
+
 def _widen(interval, depth, sigma):
     lo, hi = interval
     w = Z90 * sigma
     return (depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w))
 
 
-def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table) -> Estimate:
-    """``est`` with the clutter's verdict and warning and depth intervals widened by the medium's ``σ_ln s``."""
+def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
+                 ensemble: DisorderEnsemble | None = None) -> Estimate:
+    """``est`` with the clutter's verdict and warning and depth intervals widened by the medium's ``σ_ln s``
+    (a disordered medium: by the larger of that and its disorder ensemble's RMS reading error)."""
     model = table_model(table)
     warnings = list(est.warnings) + [w for w in (fit.message, cl.warning) if w]
     if est.detected and not cl.detected:
@@ -101,17 +198,20 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table) -> Est
                        posterior_pdf=None, **blank)
     if not est.detected or est.depth is None:
         return replace(est, warnings=tuple(warnings))
-    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, fit.depth_sigma(e.depth)),
+    def sigma(d):
+        return max(fit.depth_sigma(d), ensemble.sigma(d)) if ensemble is not None else fit.depth_sigma(d)
+
+    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, sigma(e.depth)),
                            ) for e in est.echoes)
-    interval = _widen(est.depth_interval, est.depth, fit.depth_sigma(est.depth))
+    interval = _widen(est.depth_interval, est.depth, sigma(est.depth))
     return replace(est, depth_interval=interval, echoes=echoes, warnings=tuple(warnings),
                    depth_m_interval=tuple(model.depth_in_metres(x) for x in interval))
 
 
 def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
                        noise: float | None = None, false_alarm: float = FALSE_ALARM,
-                       threshold_factor: float = THRESHOLD_FACTOR, fit: MediumFit | None = None
-                       ) -> MediumEstimate:
+                       threshold_factor: float = THRESHOLD_FACTOR, fit: MediumFit | None = None,
+                       ensemble: int = ENSEMBLE_SIZE) -> MediumEstimate:
     """Fit the medium from the record's head wave, then estimate in it (see the module docstring).
 
     Parameters
@@ -131,6 +231,9 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         Of the clutter detector.
     fit : MediumFit, optional
         A medium fit already made (skips step 1).
+    ensemble : int
+        Members of the disorder ensemble for a disordered medium's depth intervals (0: none, the ``σ_ln s``
+        rule only).
 
     Returns
     -------
@@ -157,7 +260,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         noise_t = sigma_c if noise_t is None else max(noise_t, sigma_c)
     est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
                    medium=fit.mapped_scene())
-    return MediumEstimate(apply_medium(est, fit, cl, tab), fit, cl)
+    ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
+    return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
 
 
 def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM):

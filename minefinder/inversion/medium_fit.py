@@ -15,8 +15,10 @@ is smooth in its parameters, with :func:`scipy.optimize.least_squares`:
 
 Uncertainties are the Gauss–Newton covariance ``σ̂²(JᵀJ)⁻¹``: ``σ̂²`` is the residual variance (or the told
 noise, if larger) plus a model-error floor :data:`MODEL_ERROR`·vᵢ, multiplied by the residual's correlation
-inflation ``1 + 2Σρ_k`` (the residual of a disordered or mis-modelled medium is smooth, not white). 90 %
-intervals are ±1.645σ in ``ln s``, ``γ`` (clipped at 0) and ``vᵢ``.
+inflation ``1 + 2Σρ_k`` (the residual of a disordered or mis-modelled medium is smooth, not white), plus the
+systematic term ``δδᵀ`` of the automatic step's coherent head-wave error (a simulated record's; ``δ`` is its
+projection on the parameters, ~6e-5 in ``ln s``, which white-noise σ² alone let bias ``s`` by up to 2σ on
+quiet records). 90 % intervals are ±1.645σ in ``ln s``, ``γ`` (clipped at 0) and ``vᵢ``.
 
 At a fixed arrival time a medium ``s`` times stiffer puts an echo deeper: with ``p = n − 1`` its time scale is
 ``s^(-1/(2p))``, so ``∂d/∂ln s = T/(2p·T'(d))`` on the linear round trip ``T(d)`` (``d ∝ s^0.4`` for Hertz);
@@ -45,9 +47,11 @@ HEAD_GRAINS = 160
 #: Fixed step of every fitted-medium simulation: the dashpot is first order in dt (effective
 #: ``γ·(1 + 7.4·dt)``), so damped media are simulated at this one fine step; srkn4's own error is ~1e-7·vᵢ.
 FINE_DT = 5e-4
-#: Model-error floor per vᵢ added to the head-wave residual σ: a record made at the automatic step differs
-#: from the fine-step model coherently, worth up to 8e-5 in ``s`` (a × 2).
-MODEL_ERROR = 4e-5
+#: Model-error floor per vᵢ added to the head-wave residual σ: the fine-step model's own error (~1e-7·vᵢ)
+#: with margin. The automatic step's coherent error is carried apart, as a systematic term (:func:`_step_shift`);
+#: a white floor at its size (4e-5) made quiet fine-step records' γ intervals ~10× too wide and still missed
+#: quiet automatic-step records' s.
+MODEL_ERROR = 2e-6
 #: Head-wave RMS residual per vᵢ above which the medium is not one the model describes (disorder,
 #: another contact law, or a record that does not start at the impulse).
 DISORDER_RESIDUAL = 1e-3
@@ -208,19 +212,50 @@ class _HeadModel:
         self.dt = ds / math.ceil(ds / dt - 1e-9)
         self.calls = 0
 
-    def __call__(self, log_s, gamma, vi, log_top=()):
+    def _chain(self, log_s, gamma, grains):
+        ch = self.base.chain
+        return replace(ch, grains=grains, contact_coefficient=ch.contact_coefficient * math.exp(log_s),
+                       wall_contact_coefficient=None, exponent=self.exponent, damping=max(gamma, 0.0),
+                       mass_spread=0.0, diameter_spread=0.0, material=None, wall_material=None)
+
+    def __call__(self, log_s, gamma, vi, log_top=(), dt=None):
         from ..forward.simulate import simulate
 
         self.calls += 1
         ch = self.base.chain
-        chain = replace(ch, grains=self.grains, contact_coefficient=ch.contact_coefficient * math.exp(log_s),
-                        wall_contact_coefficient=None, exponent=self.exponent, damping=max(gamma, 0.0),
-                        mass_spread=0.0, diameter_spread=0.0, material=None, wall_material=None)
         imps = tuple(Impurity(depth=k + 1, count=1, mass=ch.mass * math.exp(x)) for k, x in enumerate(log_top))
-        sc = replace(self.base, chain=chain, impurities=imps, impulse=Impulse(vi),
-                     sensor=Sensor(sample_interval=self.ds, duration=(self.n - 1) * self.ds),
-                     solver=Solver("srkn4", self.dt))
+        sc = replace(self.base, chain=self._chain(log_s, gamma, self.grains), impurities=imps,
+                     impulse=Impulse(vi), sensor=Sensor(sample_interval=self.ds, duration=(self.n - 1) * self.ds),
+                     solver=Solver("srkn4", self.dt if dt is None else dt))
         return simulate(sc).v[: self.n]
+
+    def auto_dt(self, log_s, gamma, vi) -> float:
+        """The largest automatic step of a simulated record of this medium: the short chain's (a longer chain's
+        deeper, stiffer contacts only lower the stability limit; the impulse's own bound caps both)."""
+        from ..forward.solver import resolve_solver
+
+        sc = replace(self.base, chain=self._chain(log_s, gamma, self.grains), impurities=(),
+                     impulse=Impulse(vi), sensor=Sensor(sample_interval=self.ds, duration=(self.n - 1) * self.ds),
+                     solver=Solver())
+        return float(resolve_solver(sc)[1])
+
+
+def _step_shift(model, x, unpack, J, sel) -> np.ndarray:
+    """Parameter shift ``(JᵀJ)⁻¹Jᵀ(v_auto − v_fine)`` that the automatic step's head-wave error would cause.
+
+    A record made by the simulator at its automatic step carries that step's error (~7e-6·vᵢ RMS in the head
+    wave). It is coherent: it does not average down with the samples as white noise does, and projected on the
+    parameters it shifts ``ln s`` by ~6e-5 at any noise level, more than the white-noise σ of a quiet record.
+    Its square enters the covariance as a systematic term (its sign is unknown for a record of another origin).
+    The error is that of the contact forces, taken undamped: a damped medium is simulated at a fine step (the
+    automatic step's dashpot is first order in dt, which the simulator itself warns of).
+    """
+    ls, _, vi, top = unpack(x)
+    dt_auto = model.auto_dt(ls, 0.0, vi)
+    if dt_auto <= model.dt * (1.0 + 1e-9):
+        return np.zeros(x.size)
+    e = (model(ls, 0.0, vi, top, dt=dt_auto) - model(ls, 0.0, vi, top))[sel]
+    return np.linalg.lstsq(J, e, rcond=None)[0]
 
 
 def _inflation(r) -> float:
@@ -345,12 +380,15 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         rms = float(np.sqrt(np.mean(r**2)))
         misfit[n] = rms
         if best is None or rms < best[0]:
-            best = (rms, n, x, J, r, unpack, (ds, (m - 1) * ds))
-    rms, n, x, J, r, unpack, win = best
+            best = (rms, n, x, J, r, unpack, (ds, (m - 1) * ds), model, sel)
+    rms, n, x, J, r, unpack, win, model, sel = best
     dof = max(r.size - x.size, 1)
     s2 = max(float(r @ r) / dof, float(noise) ** 2 if noise else 0.0) + (MODEL_ERROR * vi) ** 2
     infl = _inflation(r)
-    cov = np.linalg.pinv(J.T @ J) * s2 * infl
+    c0 = model.calls
+    shift = _step_shift(model, x, unpack, J, sel)
+    calls += model.calls - c0
+    cov = np.linalg.pinv(J.T @ J) * s2 * infl + np.outer(shift, shift)
     sd = np.sqrt(np.abs(np.diag(cov)))
     ls, g, vi_fit, top = unpack(x)
     sg = float(sd[1]) if fit_damping else 0.0
