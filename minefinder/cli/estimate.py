@@ -4,7 +4,7 @@
 
     minefinder estimate SIGNAL [--vi 0.1] [--exponent 2.5 | --table TABLE.npz] [--json] [--plot out.png]
                         [--noise SIGMA] [--units program|si --scene MEDIUM.toml] [--false-alarm 1e-3]
-                        [--medium fit|table]
+                        [--medium fit|table] [--refine]
     minefinder estimate --vr X --tr T --vi 0.1 [...]
 
 A SIGNAL is inverted with the simulator in the loop (every object, the bottom, warnings); features
@@ -77,6 +77,10 @@ def estimate(
         metavar="<auto|TIME>", help="Record: the impulse's time in the file's time base, or auto to find it; "
                                     "earlier samples give the offset (removed) and are dropped. Needed when "
                                     "the record does not start at the impulse.")] = None,
+    refine: Annotated[bool, typer.Option(
+        "--refine", help="Then refine every object's depth and mass and the medium's stiffness scale, damping and "
+                         "impulse jointly by least squares with the simulator in the loop (seconds per record); "
+                         "prints the refined values and the misfit (--json gains a refinement block).")] = False,
 ):
     """Estimate the depth (with a 90 % interval), mass ratio and type of a buried reflector."""
     from ..inversion import estimate_record, estimate_record_from_features
@@ -85,6 +89,8 @@ def estimate(
         raise EstimateError("--vi is required with --vr/--tr (the impulse velocity)")
     if plot is not None and signal is None:
         raise EstimateError("--plot needs a SIGNAL file")
+    if refine and signal is None:
+        raise EstimateError("--refine needs a SIGNAL file (it fits the waveform)")
     from .._validate import number
 
     # magnitudes before any arithmetic: below 1e-12 no noise model holds; above 1e100 squares overflow
@@ -123,12 +129,20 @@ def estimate(
         common["units"] = uv or getattr(record, "units", None) or "program"
         model = (medium_model or (MediumModel.table if scene is not None else MediumModel.fit)).value
         result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, **common)
+    refinement = None
+    if refine:
+        from ..inversion.refine import refine_record
+
+        refinement = result.refinement or refine_record(result, noise=noise)
     if plot is not None:
         _plot(plot, result)
     if as_json:
-        emit_json(result.record)
+        emit_json(dict(result.record, refinement=refinement.to_dict() if refinement else None) if refine
+                  else result.record)
     else:
         print(result.estimate.summary())
+        if refine:
+            print(refinement.summary() if refinement else "full-waveform refinement: no object to refine")
 
 
 def _read(path, units, time_column, value_column, scale, trigger):

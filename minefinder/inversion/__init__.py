@@ -14,6 +14,7 @@ from .estimate import estimate, estimate_from_features
 from .medium import RecordEstimate, RecordMapping, estimate_record, estimate_record_from_features
 from .medium_estimate import MediumEstimate, estimate_in_medium
 from .medium_fit import MediumFit, fit_medium
+from .refine import Refinement, refine, refine_record
 from .result import Estimate
 
 __all__ = [
@@ -23,10 +24,13 @@ __all__ = [
     "MediumFit",
     "RecordEstimate",
     "RecordMapping",
+    "Refinement",
     "estimate",
     "estimate_from_features",
     "estimate_in_medium",
     "estimate_record",
     "estimate_record_from_features",
     "fit_medium",
+    "refine",
+    "refine_record",
 ]

@@ -115,10 +115,12 @@ class RecordMapping:
             d["depth_m_interval"] = [self.depth_m(x) for x in d["depth_interval"]]
         for e in d.get("echoes") or []:
             e["arrival_time"] = e["arrival_time"] / self.time_factor
+            e["multiples"] = [x / self.time_factor for x in e.get("multiples") or []]
             e["peak_velocity"] = e["peak_velocity"] / self.velocity_factor
             e["depth_m"] = self.depth_m(e["depth"])
         if d.get("bottom"):
-            d["bottom"] = dict(d["bottom"], arrival_time=d["bottom"]["arrival_time"] / self.time_factor)
+            d["bottom"] = dict(d["bottom"], arrival_time=d["bottom"]["arrival_time"] / self.time_factor,
+                               multiples=[x / self.time_factor for x in d["bottom"].get("multiples") or []])
         d["units"] = self.units
         return d
 
@@ -139,6 +141,9 @@ class RecordEstimate:
         The table used.
     t, v : ndarray, shape (M,), or None
         The record in the table's units (None when only features were given).
+    refinement : minefinder.inversion.refine.Refinement or None
+        The full-waveform refinement the depths and masses come from, when a fitted medium left an object's
+        echo unexplained and the refinement explained it (:mod:`~minefinder.inversion.refined`).
     """
 
     estimate: Estimate
@@ -147,12 +152,14 @@ class RecordEstimate:
     table: object
     t: np.ndarray | None = None
     v: np.ndarray | None = None
+    refinement: object = None
 
 
 def estimate_record(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
                     units: str = "program",
                     medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
-                    posterior: bool = False, medium_model: str = "table") -> RecordEstimate:
+                    posterior: bool = False, medium_model: str = "table",
+                    refine_unexplained: bool = True) -> RecordEstimate:
     """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
 
     Parameters
@@ -181,6 +188,10 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         and vᵢ are fitted to the head wave and the record is estimated in that medium
         (:func:`~minefinder.inversion.estimate_in_medium`; the result gains a ``medium`` block). Fitting
         refines the table's medium, so it cannot be combined with ``medium`` (``parameter="medium"``).
+    refine_unexplained : bool
+        With ``medium_model="fit"``: when a fitted object leaves a significant residual beside its echo, refine
+        objects and medium jointly on the waveform and take the depths and masses from that refinement if it
+        explains the record (:func:`~minefinder.inversion.refined.refine_if_unexplained`; seconds).
 
     Returns
     -------
@@ -213,7 +224,12 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
                        noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm)
     tab = _load(table, est.exponent)
-    return RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
+    result = RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
+    if medium_model == "fit" and refine_unexplained:
+        from .refined import refine_if_unexplained
+
+        result = refine_if_unexplained(result, noise=noise)
+    return result
 
 
 def estimate_record_from_features(peak_velocity: float, arrival_time: float, vi: float, *, table=None,
