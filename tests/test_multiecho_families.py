@@ -195,11 +195,7 @@ EXPONENT3 = [(250, 0.5), (400, 0.5), (600, 2.0)]
 #: Objects a few tens of grains above the wall (N = 1000), whose echoes run into the bottom's; the records of
 #: ``tests/test_inversion.py``'s near-wall draws (exponent, depth, vᵢ, mass; duration "auto").
 NEAR_WALL = [(2.5, 913, 0.0162, 0.6), (2.5, 937, 0.0142, 0.5), (2.5, 945, 0.1209, 0.4), (3.0, 931, 0.0732, 0.5),
-             pytest.param(3.0, 937, 0.0303, 0.5, marks=pytest.mark.xfail(strict=True, reason=(
-                 "n = 3, vi = 0.0303, object 37 grains above a 13x stronger wall echo: the object's echo and the "
-                 "bottom's are fitted in turn, not jointly; measured 936.25 [931.25, 941.25] (covered, warned: "
-                 "reduced chi2 1.7e5), a phantom heavy object at 968.2 [963.2, 973.2] and the bottom at 985.3 "
-                 "[984.8, 985.8] for 1000 (the bottom's chi2 profile settles in a local minimum)")))]
+             (3.0, 937, 0.0303, 0.5)]
 
 
 def _case_count():

@@ -9,10 +9,11 @@
    floors also flooring the amplitude (they are correlated over an echo); the earliest lobe of a
    significant cluster, then its strongest peak;
 3. a wall-like echo (amplitude near the bottom's at that arrival) is fitted both as the bottom (χ² profile
-   over N) and as an object from a ladder of starting masses; the bottom wins unless the object fits
-   significantly better, and a near tie is warned about — the bottom is never reported as an object and an
-   object is never silently taken for the bottom; once the bottom is found, the objects fitted into its
-   echo's arrival are dropped and those whose windows reached it refitted with it (:func:`_revisit`);
+   over N from the length whose simulated bottom echo, shifted against the residual, fits best:
+   :func:`_align_bottom`) and as an object from a ladder of starting masses; the bottom wins unless the
+   object fits significantly better, and a near tie is warned about — the bottom is never reported as an
+   object and an object is never silently taken for the bottom; once the bottom is found, the objects fitted
+   into its echo's arrival are dropped and those whose windows reached it refitted with it (:func:`_revisit`);
 4. otherwise an object: table guess → alignment by cross-correlation with one simulation → least squares in
    (depth, ln m) with the simulator (:func:`~.simfit.fit_objects`); kept only if the fitted echo, used as
    the scan's template (floor included, :func:`fitted_statistic`), is significant at the single-trial level
@@ -38,9 +39,12 @@ from .simfit import LNM_FLOOR, MASS_BOUNDS, fit_objects, profile_bottom
 
 #: Object-bank amplitude / the wall's above which the bottom hypothesis is also tried.
 WALL_TRY = 0.3
-#: Steps of the bottom's χ² profile from the wall lookup's length (which ignores the objects above), and the
-#: rounds of refitting the objects and profiling the bottom again once the bottom is found.
+#: Steps of the bottom's χ² profile from its aligned start (:func:`_align_bottom`), and the rounds of
+#: refitting the objects and profiling the bottom again once the bottom is found.
 BOTTOM_STEPS, REVISITS = 30, 3
+#: Shifts (± time units) of the simulated bottom echo tried against the residual to start its profile, and
+#: the most simulations spent on that alignment.
+BOTTOM_LAGS, BOTTOM_ALIGN = 1.5, 3
 #: Fit window around a candidate's arrival (time units).
 WINDOW_BEFORE, WINDOW_AFTER = 0.6, 2.5
 MAX_OBJECTS = 8
@@ -229,7 +233,8 @@ def detect_all(ctx, warnings, notes):
             warnings.append(f"stopped after {MAX_OBJECTS} objects with significant echoes left (t = {T:.3f})")
             break
         if wall_like:
-            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, int(round(nb)), sel, max_steps=BOTTOM_STEPS)
+            nb = _align_bottom(ctx, objects, nb, N, sel)
+            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
         # Restarts escape depth-mass traps a grain or two from the optimum; for the object alternative of a
         # wall-like echo they are spent only on a rival of the bottom (first fit within RIVAL of its χ²).
@@ -297,6 +302,41 @@ def detect_all(ctx, warnings, notes):
         fits[:] = [fits[i] for i in order]
     ctx["sequential_fits"] = fits
     return objects, zs, bottom, N
+
+
+def _align_bottom(ctx, objects, nb, N, sel):
+    """A chain length to start the bottom's χ² profile from: the wall lookup's ``nb`` ignores the objects
+    above, which move the bottom echo by up to tens of grains, and the profile, oscillating with the echo's
+    period, would settle a period away. The echo simulated at ``nb`` (``objects`` in the model, ``N`` the
+    unbounded chain) is shifted by up to :data:`BOTTOM_LAGS` against the residual, unscaled (its amplitude is
+    the wall's); the best shift gives the next length, while it moves (:data:`BOTTOM_ALIGN` simulations at
+    most). The simulated length of least χ² is returned: never a worse start than the lookup's."""
+    rm, v = ctx["rm"], ctx["v"]
+    tq = rm.t[sel]
+    dur = float(tq[-1]) + 4 * rm.fine
+    cfg = [(int(round(d)), m) for d, m in objects]
+    lowest = max([d + rm.count + 2 for d, _ in cfg], default=rm.count + 3)
+    ref = rm.fine_signal(cfg, N, dur)
+    ww = ctx["w"][sel]
+    r = v[sel] - rm.at(ref, tq)
+    step = min(ctx["dt"], 0.004)
+    lags = np.arange(-BOTTOM_LAGS, BOTTOM_LAGS + step / 2, step)
+    tf = np.arange(ref.size) * rm.fine
+    n0 = max(int(round(nb)), lowest)
+    best = (math.inf, n0)
+    for _ in range(BOTTOM_ALIGN):
+        e = rm.fine_signal(cfg, n0, dur)
+        k = min(e.size, ref.size)
+        c0 = float(np.sum((r - rm.at(e[:k] - ref[:k], tq)) ** 2 * ww))
+        if c0 < best[0]:       # a shift only predicts the χ² of another length: each start tried is simulated
+            best = (c0, n0)
+        E = np.interp(tq[None, :] - lags[:, None], tf[:k], e[:k] - ref[:k], left=0.0, right=0.0)
+        chi2 = np.sum((r[None, :] - E) ** 2 * ww[None, :], axis=1)
+        n1 = max(int(round(n0 + lags[int(np.argmin(chi2))] / ctx["dT_dd"](n0))), lowest)
+        if n1 == n0:
+            break
+        n0 = n1
+    return best[1]
 
 
 def _count_search(ctx, best, T, a, N, sel, notes):
