@@ -1,6 +1,7 @@
 """The medium fit (head wave), the clutter detector and the estimate in a fitted medium."""
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -67,6 +68,27 @@ def test_damping_and_a_wrong_vi_are_fitted(tab):
     fit = fit_medium(_head(damping=GAMMA_20), 1.05 * VI, 2.5, table_scene=tab.base_scene)
     assert fit.damping_interval[0] <= GAMMA_20 <= fit.damping_interval[1]
     assert abs(fit.stiffness_scale - 1) < 1e-3 and fit.vi_interval[0] <= VI <= fit.vi_interval[1]
+
+
+def test_a_fit_started_from_a_nearby_medium_lands_where_the_scan_does(tab):
+    """The disorder ensemble starts each member's fit from the fitted medium instead of the coarse scan: from
+    a start 1 % off in s (a member's typical pull) the fit must return the scan-started values to well within
+    their σ, with fewer simulations."""
+    rec = _head(contact_coefficient=5657 * 1.25, damping=GAMMA_5)
+    cold = fit_medium(rec, VI, 2.5, table_scene=tab.base_scene)
+    near = replace(cold, stiffness_scale=cold.stiffness_scale * 1.01, damping=0.0, vi=1.02 * cold.vi)
+    warm = fit_medium(rec, VI, 2.5, table_scene=tab.base_scene, start=near, parallel=False)
+    assert abs(math.log(warm.stiffness_scale / cold.stiffness_scale)) < 0.01 * cold.sigma_log_s
+    assert abs(warm.damping - cold.damping) < 0.01 * cold.sigma_damping
+    assert abs(warm.vi - cold.vi) < 0.01 * cold.sigma_vi
+    assert warm.n_evaluations < cold.n_evaluations
+
+
+def test_map_pairwise_keeps_order_and_values():
+    from minefinder.inversion.medium_fit import map_pairwise
+
+    assert map_pairwise(lambda x: x * x, range(7)) == [x * x for x in range(7)]
+    assert map_pairwise(lambda x: -x, [3], parallel=False) == [-3]
 
 
 def test_depth_uncertainty_follows_s_to_the_0_4(tab):

@@ -181,13 +181,13 @@ def _corr_time(x, keep, dt):
 def _templates(model, vi, depths, mass, td):
     """Unit-peak echo templates (table model) on the decimated grid around each depth's arrival."""
     out = []
-    for d in depths:
-        T, A = model.features(vi, float(d), mass)
+    Ts, As = model.features(vi, np.asarray(depths, float), mass)      # all depths at once
+    for d, T, A in zip(depths, np.ravel(Ts), np.ravel(As)):
         T, A = float(T), float(A)
         if A == 0:
             continue
         t0, step, y = model.echo_waveform(vi, float(d), mass)
-        out.append((float(d), T, t0, step, y / abs(A)))
+        out.append((float(d), T, t0, step, y / abs(A), A))
     return out
 
 
@@ -254,7 +254,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
         amin_last = (np.inf, None)
         norms_light = []
         for m, items in tmpl.items():
-            for j, (d, T, t0, step, y) in enumerate(items):
+            for j, (d, T, t0, step, y, A) in enumerate(items):
                 T_prev = items[j - 1][1] if j > 0 else T - 0.05
                 T_next = items[j + 1][1] if j + 1 < len(items) else T + 0.05
                 lo, hi = 0.5 * (T_prev + T), min(0.5 * (T + T_next), t_stop)
@@ -280,7 +280,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
                 crossings += (hi - lo) * math.sqrt(float(sd @ sd) / (norm * norm)) / math.pi
                 if m == 0.5:
                     amin_last = (1.0 / norm, d)    # per unit amplitude, at the deepest scanned depth
-                    norms_light.append((d, norm))
+                    norms_light.append((d, norm, A))
         z_th = threshold_factor * _threshold(false_alarm, crossings)
         if best[1] is None:
             break
@@ -290,9 +290,8 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     hidden = z_th * amin_last[0] / vi if np.isfinite(amin_last[0]) else np.inf
     # depth beyond which a mass-0.5 echo would be hidden (per-depth detectable amplitude)
     hidden_depth = None
-    for d, norm in norms_light:
-        _, A = model.features(vi, d, 0.5)
-        if abs(float(A)) * norm < z_th:
+    for d, norm, A in norms_light:
+        if abs(A) * norm < z_th:
             hidden_depth = float(d)
             break
     ctime = _corr_time(x, keep, dtd)

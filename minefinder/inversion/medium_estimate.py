@@ -27,7 +27,7 @@ from ..table_model import table_model
 from .clutter import THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
 from .estimate import _load, estimate
-from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
+from .medium_fit import Z90, MediumFit, fit_medium, map_pairwise, pristine_background
 from .result import Estimate
 
 
@@ -57,12 +57,13 @@ class MediumEstimate:
 
 
 def clutter_of(fit: MediumFit, t, v, table, *, false_alarm: float = FALSE_ALARM,
-               threshold_factor: float = THRESHOLD_FACTOR) -> ClutterResult:
-    """:func:`clutter_scan` of a record (table medium's units, shape (M,)) against the fitted medium."""
+               threshold_factor: float = THRESHOLD_FACTOR, background=None) -> ClutterResult:
+    """:func:`clutter_scan` of a record (table medium's units, shape (M,)) against the fitted medium
+    (``background``: its :func:`pristine_background` on ``t``, if already simulated)."""
     model = table_model(table)
     f = fit.time_factor
     t, v = np.asarray(t, float), np.asarray(v, float)
-    r = (v - pristine_background(fit, t)) * f
+    r = (v - (pristine_background(fit, t) if background is None else background)) * f
     tm = t * f
     keep = tm <= model.pristine_t_end
     return clutter_scan(tm[keep], r[keep], fit.vi * f, model, false_alarm=false_alarm,
@@ -156,7 +157,7 @@ def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 
     fit : MediumFit
         With ``clutter_level`` set.
     size : int
-        Members ``K`` (each costs one head-wave fit, ~1 s).
+        Members ``K`` (each costs one head-wave fit started from ``fit``, ~0.3–0.5 s CPU; two run at once).
     seed : int
         First member's seed (members use ``seed .. seed + K − 1``).
 
@@ -168,14 +169,41 @@ def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 
 
     spread = float(fit.clutter_level or 0.0) / CLUTTER_PER_MASS_SPREAD
     base = fit.scene(duration=1.3)
-    ls, travel = [], []
-    for k in range(size):
+
+    def member(k):
+        # Members are independent: they run two at a time, each fit starting from the medium they were
+        # drawn around (their own fit lands within a few σ of it, so the coarse scan would only repeat it).
         sc = replace(base, chain=replace(base.chain, mass_spread=min(spread, 0.5), seed=seed + k))
         r = simulate(sc)
-        fk = fit_medium((r.t, r.v), fit.vi, fit.exponent, table_scene=fit.table_scene)
-        ls.append(math.log(fk.stiffness_scale / fit.stiffness_scale))
-        travel.append(_travel(sc))
-    return DisorderEnsemble(spread, np.asarray(ls), np.asarray(travel), _travel(base), fit.exponent)
+        fk = fit_medium((r.t, r.v), fit.vi, fit.exponent, table_scene=fit.table_scene, start=fit, parallel=False)
+        return math.log(fk.stiffness_scale / fit.stiffness_scale), _travel(sc)
+
+    out = map_pairwise(member, range(size))
+    return DisorderEnsemble(spread, np.asarray([o[0] for o in out]), np.asarray([o[1] for o in out]),
+                            _travel(base), fit.exponent)
+
+
+class _Background:
+    """:func:`pristine_background` of ``fit`` on ``t``, simulated on a thread of its own from construction."""
+
+    def __init__(self, fit, t):
+        import threading
+
+        self._out, self._err = None, None
+        self._thread = threading.Thread(target=self._run, args=(fit, t), daemon=True)
+        self._thread.start()
+
+    def _run(self, fit, t):
+        try:
+            self._out = pristine_background(fit, t)
+        except BaseException as e:       # re-raised in the caller's thread by result()
+            self._err = e
+
+    def result(self) -> np.ndarray:
+        self._thread.join()
+        if self._err is not None:
+            raise self._err
+        return self._out
 
 
 def _widen(interval, depth, sigma):
@@ -249,17 +277,25 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     # The record mapped onto the table's medium (exact for stiffness): the table's templates and first
     # guesses then line up with it, and only the mapped dashpot differs from the table's medium.
     f = fit.time_factor
-    cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor)
-    fit = replace(fit, clutter_level=cl.clutter_level)
+    # The fitted medium's pristine response (one full-chain run, in the kernel without the GIL) simulates on
+    # its own thread while the estimate runs: an ordered medium's estimate does not need the clutter.
+    background = _Background(fit, t)
     noise_t = None if noise is None else noise * f
+    cl = None
     if fit.disordered:
         # The estimate's white-noise model would fit the scattering itself as shallow objects: give it the
         # clutter's level at the candidate echo, inflated by its correlation (the variance of a sum of
         # correlated samples), as the noise.
+        cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
+                        background=background.result())
         sigma_c = clutter_noise(cl, (t[1] - t[0]) * f)
         noise_t = sigma_c if noise_t is None else max(noise_t, sigma_c)
     est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
                    medium=fit.mapped_scene())
+    if cl is None:
+        cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
+                        background=background.result())
+    fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
     return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
 

@@ -58,6 +58,9 @@ DISORDER_RESIDUAL = 1e-3
 #: Dashpots below this are treated as none.
 DAMPING_NEGLIGIBLE = 1e-6
 Z90 = 1.6448536269514722
+#: xtol, ftol and gtol of the head-wave least squares: converged fits then move by ~1e-6 of their σ at most
+#: (1e-12 cost 5–20 % more simulations for no visible change).
+LSQ_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -240,7 +243,7 @@ class _HeadModel:
         return float(resolve_solver(sc)[1])
 
 
-def _step_shift(model, x, unpack, J, sel) -> np.ndarray:
+def _step_shift(model, x, unpack, J, sel, parallel=True) -> np.ndarray:
     """Parameter shift ``(JᵀJ)⁻¹Jᵀ(v_auto − v_fine)`` that the automatic step's head-wave error would cause.
 
     A record made by the simulator at its automatic step carries that step's error (~7e-6·vᵢ RMS in the head
@@ -254,7 +257,8 @@ def _step_shift(model, x, unpack, J, sel) -> np.ndarray:
     dt_auto = model.auto_dt(ls, 0.0, vi)
     if dt_auto <= model.dt * (1.0 + 1e-9):
         return np.zeros(x.size)
-    e = (model(ls, 0.0, vi, top, dt=dt_auto) - model(ls, 0.0, vi, top))[sel]
+    v_auto, v_fine = map_pairwise(lambda step: model(ls, 0.0, vi, top, dt=step), (dt_auto, None), parallel)
+    e = (v_auto - v_fine)[sel]
     return np.linalg.lstsq(J, e, rcond=None)[0]
 
 
@@ -275,13 +279,34 @@ def _inflation(r) -> float:
     return float(min(max(1.0 + 2.0 * s, 1.0), n / 4.0))
 
 
-def _fit_one(model, sel, v_w, vi0, fit_damping, top_masses, scale_vi):
-    """Coarse stiffness scan, then least squares for one exponent: ``(x, J, residual, unpack)``."""
+def map_pairwise(fn, items, parallel=True) -> list:
+    """``[fn(x) for x in items]``, two at a time on :data:`~.simmodel.THREADS` = 2 cores (the simulation kernel
+    releases the GIL): the calling thread takes every other item, the shared worker thread the rest.
+
+    ``fn`` must not itself wait on the shared worker (it is the only one): pass ``parallel=False`` inside.
+    """
+    from .simmodel import THREADS, _pool
+
+    items = list(items)
+    if not parallel or THREADS < 2 or len(items) < 2:
+        return [fn(x) for x in items]
+    futures = {i: _pool().submit(fn, items[i]) for i in range(1, len(items), 2)}
+    out = {i: fn(items[i]) for i in range(0, len(items), 2)}
+    out.update({i: f.result() for i, f in futures.items()})
+    return [out[i] for i in range(len(items))]
+
+
+def _fit_one(model, sel, v_w, vi0, fit_damping, top_masses, scale_vi, start=None, parallel=True):
+    """Coarse stiffness scan, then least squares for one exponent: ``(x, J, residual, unpack)``.
+
+    ``start``: a parameter vector (this function's layout) to start the least squares from instead of the scan.
+    """
     from scipy.optimize import least_squares
 
-    grid = np.linspace(math.log(0.2), math.log(5.0), 33)
-    cost = [np.sum((model(g, 0.0, vi0)[sel] - v_w) ** 2) for g in grid]
-    x0s = float(grid[int(np.argmin(cost))])
+    if start is None:
+        grid = np.linspace(math.log(0.2), math.log(5.0), 33)
+        cost = map_pairwise(lambda g: np.sum((model(g, 0.0, vi0)[sel] - v_w) ** 2), grid, parallel)
+        x0s = float(grid[int(np.argmin(cost))])
     k = top_masses
 
     def unpack(x):
@@ -289,22 +314,47 @@ def _fit_one(model, sel, v_w, vi0, fit_damping, top_masses, scale_vi):
             return x[0], x[1], x[2], tuple(x[3:3 + k])
         return x[0], 0.0, x[1], tuple(x[2:2 + k])
 
-    def resid(x):
-        ls, g, vi, top = unpack(x)
-        return (model(ls, g, vi, top)[sel] - v_w) / scale_vi
+    last = {}
 
-    x0 = [x0s] + ([0.01] if fit_damping else []) + [vi0] + [0.0] * k
+    def resid(x):
+        key = np.asarray(x, float).tobytes()
+        r = last.get(key)
+        if r is None:
+            ls, g, vi, top = unpack(x)
+            r = (model(ls, g, vi, top)[sel] - v_w) / scale_vi
+            if len(last) > 8:
+                last.clear()
+            last[key] = r
+        return r.copy()
+
     lo = [-np.inf] + ([0.0] if fit_damping else []) + [0.0] + [math.log(0.3)] * k
     hi = [np.inf] + ([np.inf] if fit_damping else []) + [np.inf] + [math.log(3.0)] * k
+
+    def jac(x):
+        # scipy's forward difference ('2-point': step √ε·max(1, |x|) signed as x, flipped away from a bound it
+        # would cross), with the columns' simulations run two at a time; the residual at x is the last one.
+        x = np.asarray(x, float)
+        h = math.sqrt(np.finfo(float).eps) * np.where(x >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(x))
+        h = np.where((x + h < lo) | (x + h > hi), -h, h)
+        pts = [x + h[i] * (np.arange(x.size) == i) for i in range(x.size)]
+        f0 = resid(x)
+        cols = map_pairwise(resid, pts, parallel)
+        return np.stack([(c - f0) / (p[i] - x[i]) for i, (c, p) in enumerate(zip(cols, pts))], axis=1)
+
+    if start is None:
+        x0 = [x0s] + ([0.01] if fit_damping else []) + [vi0] + [0.0] * k
+    else:
+        x0 = np.clip(np.asarray(start, float), lo, hi)
     xs = [1e-2] + ([1e-2] if fit_damping else []) + [1e-2 * vi0] + [1e-2] * k
-    res = least_squares(resid, x0, bounds=(lo, hi), x_scale=xs, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                        max_nfev=200)
+    res = least_squares(resid, x0, jac=jac, bounds=(lo, hi), x_scale=xs, xtol=LSQ_TOL, ftol=LSQ_TOL,
+                        gtol=LSQ_TOL, max_nfev=200)
     return res.x, res.jac * scale_vi, res.fun * scale_vi, unpack
 
 
 def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *, table_scene: Scene,
                window: float = WINDOW_END, grains: int = HEAD_GRAINS, fit_damping: bool = True,
-               top_masses: int = 0, noise: float | None = None, dt: float = FINE_DT) -> MediumFit:
+               top_masses: int = 0, noise: float | None = None, dt: float = FINE_DT,
+               start: MediumFit | None = None, parallel: bool = True) -> MediumFit:
     """Fit stiffness scale, damping and impulse (and the exponent if not given) to a record's head wave.
 
     Parameters
@@ -332,6 +382,12 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         White-noise σ of the record (velocity units); used when larger than the residual's own.
     dt : float
         Step of the head-wave model (rounded down to divide the sample interval).
+    start : MediumFit, optional
+        A fit of a nearby medium (same exponent) to start from: its ``s``, ``γ`` (at least 0.01) and ``vᵢ``
+        replace the coarse stiffness scan, and its time scale sets the first window.
+    parallel : bool
+        Run the coarse scan's, the Jacobian's and the step term's simulations two at a time
+        (:func:`map_pairwise`); False inside a function that :func:`map_pairwise` itself runs.
 
     Returns
     -------
@@ -362,8 +418,14 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     exps = EXPONENTS if exponent is None else (float(exponent),)
     scale_vi = 1e-6 * vi
     best, misfit, calls = None, {}, 0
+    if start is not None and start.exponent not in exps:
+        start = None
     for n in exps:
-        t_hi = window
+        t_hi, x_start = window, None
+        if start is not None and start.exponent == n:
+            t_hi = window / start.time_factor
+            x_start = ([math.log(start.stiffness_scale)] + ([max(start.damping, 0.01)] if fit_damping else [])
+                       + [start.vi] + [0.0] * top_masses)
         for _ in range(2):        # the window's end follows the fitted medium's own time scale
             m = int(math.floor(min(t_hi, t[-1]) / ds + 1e-9)) + 1
             if m < 16:
@@ -371,12 +433,14 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
                                     parameter="signal")
             model = _HeadModel(table_scene, n, ds, m, grains, dt)
             sel = np.arange(m) >= 1           # v(0) = -vᵢ is the convention, not a measurement
-            x, J, r, unpack = _fit_one(model, sel, v[:m][sel], vi, fit_damping, top_masses, scale_vi)
+            x, J, r, unpack = _fit_one(model, sel, v[:m][sel], vi, fit_damping, top_masses, scale_vi,
+                                       x_start, parallel)
             calls += model.calls
             t_new = window / math.exp(x[0]) ** (1.0 / (2.0 * (n - 1.0)))
             if abs(t_new - t_hi) < 0.5 * ds:
                 break
-            t_hi = t_new
+            # the refit over the rescaled window starts where this one ended (no second coarse scan)
+            t_hi, x_start = t_new, x
         rms = float(np.sqrt(np.mean(r**2)))
         misfit[n] = rms
         if best is None or rms < best[0]:
@@ -386,7 +450,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     s2 = max(float(r @ r) / dof, float(noise) ** 2 if noise else 0.0) + (MODEL_ERROR * vi) ** 2
     infl = _inflation(r)
     c0 = model.calls
-    shift = _step_shift(model, x, unpack, J, sel)
+    shift = _step_shift(model, x, unpack, J, sel, parallel)
     calls += model.calls - c0
     cov = np.linalg.pinv(J.T @ J) * s2 * infl + np.outer(shift, shift)
     sd = np.sqrt(np.abs(np.diag(cov)))
