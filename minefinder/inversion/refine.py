@@ -32,7 +32,7 @@ import numpy as np
 from .._validate import number, positive_int
 from ..errors import EstimateError, SceneError
 from ..signal_io import as_signal
-from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative
+from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative, map_pairwise
 from .estimate import _load
 from .result import Estimate
 from .sequential import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, WINDOW_AFTER, WINDOW_BEFORE
@@ -196,7 +196,13 @@ class _Model:
         ``hold``: another evaluation's ``parts``, reused (a run ``r`` without the object enters the blend only as
         ``(1 − f)·r(t − fΔ) + f·r(t + (1 − f)Δ) − r(t)``, second order in Δ); ``hold_times``: their times too.
         """
+        y, self.parts, n = self.evaluate(x, hold, hold_times)
         self.calls += 1
+        self.n_sims += n
+        return y
+
+    def evaluate(self, x, hold=None, hold_times=False):
+        """``(y, parts, simulations run)`` at ``x``, touching no state of its own (safe on two threads)."""
         k = self.k
         d = [float(x[2 * j]) for j in range(k)]
         m = [math.exp(float(x[2 * j + 1])) for j in range(k)]
@@ -228,9 +234,7 @@ class _Model:
                 parts.append((ref, T_lo, T_hi))
             if f > 0:
                 y = y + rm.blend(e_lo, e_hi, T_lo, T_hi, f, tq) - rm.at(e_lo, tq)
-        self.parts = parts
-        self.n_sims += rm.n_sims
-        return y
+        return y, parts, rm.n_sims
 
 
 def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, noise: float | None = None,
@@ -327,16 +331,23 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
         r0 = resid(x)
         parts = memo[np.asarray(x, float).tobytes()][1]
         J = np.empty((r0.size, x.size))
-        for i in range(x.size):
+
+        def column(i):
             h = float(scale[i])
             if i < 2 * k and i % 2 == 0 and math.floor(x[i] + h) != math.floor(x[i]):
                 h = -h                  # stay on the same pair of integer depths: the runs are cached
             q = x + h * (np.arange(x.size) == i)
             if i < 2 * k and i % 2 == 0:          # depth: the same runs, blended at another fraction
-                y = model(q)
+                y, _, n = model.evaluate(q)
             else:                                  # the runs without each object are held at x
-                y = model(q, hold=parts, hold_times=i >= 2 * k)
-            J[:, i] = ((y - vq) * sw - r0) / h
+                y, _, n = model.evaluate(q, hold=parts, hold_times=i >= 2 * k)
+            return ((y - vq) * sw - r0) / h, n
+
+        # columns two at a time (the simulation kernel releases the GIL)
+        for i, (col, n) in enumerate(map_pairwise(column, range(x.size))):
+            J[:, i] = col
+            model.calls += 1
+            model.n_sims += n
         last["J"] = J
         return J
 
