@@ -315,7 +315,9 @@ def _echoes(ctx, fits, zs, warnings, N):
             sl = math.hypot(math.sqrt(vl) * scale, LNM_FLOOR)
             if not fr.converged:      # still moving between simulator iterations: allow the last swing
                 sd, sl = math.hypot(sd, UNCONVERGED_DEPTH), math.hypot(sl, UNCONVERGED_LNM)
-            host_like = abs(math.log(m)) <= Z90 * sl      # the fit itself cannot tell it from a host grain
+            # the record itself cannot tell it from a host grain (its statistical spread: the ln m floor is the
+            # model's mass error, already in the detection's floor, and would veto every weak echo)
+            host_like = abs(math.log(m)) <= Z90 * math.sqrt(vl) * scale
             if rchi2 > GROSS_RCHI2:
                 # The model misses the echo by far more than its noise: the object lies somewhere under the
                 # unexplained echo, whose extent is the object's length or the gap to a neighbour fitted into it.

@@ -35,7 +35,7 @@ from .scan import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, echo_floo
 __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
            "fitted_statistic", "FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
-from .simfit import LNM_FLOOR, MASS_BOUNDS, fit_objects, profile_bottom
+from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
 
 #: Object-bank amplitude / the wall's above which the bottom hypothesis is also tried.
 WALL_TRY = 0.3
@@ -376,13 +376,14 @@ def _count_search(ctx, best, T, a, N, sel, notes):
 
 def host_like(fr, z=HOST_Z):
     """Whether the last free object of a fit has a mass ratio within ``z`` of its spread (the fit's
-    covariance scaled by ``max(1, χ²/ν)``, with the ln m floor) of the host's, 1."""
+    covariance scaled by ``max(1, χ²/ν)``; not the ln m floor, the model's mass error, which the detection's
+    floor already holds and which would veto every weak echo) of the host's, 1."""
     lnm = math.log(fr.objects[fr.free[-1]][1])
     var = float(fr.cov[-1, -1])
     if not (math.isfinite(var) and var >= 0):
         return False
     scale = max(1.0, fr.chi2 / max(fr.n - fr.cov.shape[0], 1))
-    return abs(lnm) <= z * math.hypot(math.sqrt(var * scale), LNM_FLOOR)
+    return abs(lnm) <= z * math.sqrt(var * scale)
 
 
 def _revisit(ctx, objects, zs, fits, N, T_b, notes):
