@@ -159,7 +159,12 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         trials += bbank.trials(t_lo_b, t[-1] - 0.15, t[-1])
     z_th = threshold(false_alarm, trials)
     z_one = threshold(false_alarm, 0.0)          # the single-trial level confirming a fitted candidate
+    # A fitted medium's residual beside a real echo (its stiffness a fraction of its σ off) fits as a weak,
+    # host-like object: there the ln m model floor also enters the host-like test. In the table's own medium
+    # the detection floor already holds the model's error, and the floor there would veto every weak echo.
+    host_floor = LNM_FLOOR if medium is not None else 0.0
     ctx = dict(rm=rm, v=v, t=t, dt=dt, vi=vi_used, model=model, obank=obank, bbank=bbank, sigma=sigma,
+               host_floor=host_floor,
                floor=floor, t_lo=t_lo, t_hi=t_hi, t_lo_b=t_lo_b, z_th=z_th, z_one=z_one, pristine=pristine,
                N_unbounded=N_UNBOUNDED, wall=S.wall_lookup(bd, vi_used), dT_dd=S.dT_dd(_travel(scene0)))
     if bd is None:
@@ -315,9 +320,8 @@ def _echoes(ctx, fits, zs, warnings, N):
             sl = math.hypot(math.sqrt(vl) * scale, LNM_FLOOR)
             if not fr.converged:      # still moving between simulator iterations: allow the last swing
                 sd, sl = math.hypot(sd, UNCONVERGED_DEPTH), math.hypot(sl, UNCONVERGED_LNM)
-            # the record itself cannot tell it from a host grain (its statistical spread: the ln m floor is the
-            # model's mass error, already in the detection's floor, and would veto every weak echo)
-            host_like = abs(math.log(m)) <= Z90 * math.sqrt(vl) * scale
+            # the record cannot tell it from a host grain (see host_floor)
+            host_like = abs(math.log(m)) <= Z90 * math.hypot(math.sqrt(vl) * scale, ctx["host_floor"])
             if rchi2 > GROSS_RCHI2:
                 # The model misses the echo by far more than its noise: the object lies somewhere under the
                 # unexplained echo, whose extent is the object's length or the gap to a neighbour fitted into it.

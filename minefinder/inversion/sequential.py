@@ -286,7 +286,7 @@ def detect_all(ctx, warnings, notes):
             notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) could not be fitted as an object "
                          f"(chi2 gain {gain:.3g}, fitted echo's z = {z_fit:.3g}); masked")
             continue
-        if host_like(fr):
+        if host_like(fr, floor=ctx["host_floor"]):
             # A fit the record cannot tell from a host grain explains a residual (a neighbour's tail, model
             # error), not an object; kept, it would be refitted jointly with that neighbour and pull it off.
             masks.append((T - 0.3, T + 0.3))
@@ -374,16 +374,16 @@ def _count_search(ctx, best, T, a, N, sel, notes):
     return b
 
 
-def host_like(fr, z=HOST_Z):
+def host_like(fr, z=HOST_Z, floor=0.0):
     """Whether the last free object of a fit has a mass ratio within ``z`` of its spread (the fit's
-    covariance scaled by ``max(1, χ²/ν)``; not the ln m floor, the model's mass error, which the detection's
-    floor already holds and which would veto every weak echo) of the host's, 1."""
+    covariance scaled by ``max(1, χ²/ν)``, with ``floor`` in quadrature: the ln m model floor in a fitted
+    medium, none in the table's, whose detection floor already holds the model's error) of the host's, 1."""
     lnm = math.log(fr.objects[fr.free[-1]][1])
     var = float(fr.cov[-1, -1])
     if not (math.isfinite(var) and var >= 0):
         return False
     scale = max(1.0, fr.chi2 / max(fr.n - fr.cov.shape[0], 1))
-    return abs(lnm) <= z * math.sqrt(var * scale)
+    return abs(lnm) <= z * math.hypot(math.sqrt(var * scale), floor)
 
 
 def _revisit(ctx, objects, zs, fits, N, T_b, notes):
