@@ -85,7 +85,7 @@ def test_a_fit_started_from_a_nearby_medium_lands_where_the_scan_does(tab):
 
 
 def test_map_pairwise_keeps_order_and_values():
-    from minefinder.inversion.medium_fit import map_pairwise
+    from minefinder.inversion.simmodel import map_pairwise
 
     assert map_pairwise(lambda x: x * x, range(7)) == [x * x for x in range(7)]
     assert map_pairwise(lambda x: -x, [3], parallel=False) == [-3]

@@ -27,8 +27,9 @@ from ..table_model import table_model
 from .clutter import THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
 from .estimate import _load, estimate
-from .medium_fit import Z90, MediumFit, fit_medium, map_pairwise, pristine_background
+from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .result import Estimate
+from .simmodel import map_pairwise
 
 
 @dataclass(frozen=True)

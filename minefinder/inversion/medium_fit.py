@@ -37,6 +37,7 @@ from .. import equilibrium as eq
 from ..errors import EstimateError
 from ..scene import Impulse, Impurity, Scene, Sensor, Solver
 from ..signal_io import as_signal
+from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).
 EXPONENTS = (2.5, 3.0, 3.5, 4.0)
@@ -279,23 +280,6 @@ def _inflation(r) -> float:
     return float(min(max(1.0 + 2.0 * s, 1.0), n / 4.0))
 
 
-def map_pairwise(fn, items, parallel=True) -> list:
-    """``[fn(x) for x in items]``, two at a time on :data:`~.simmodel.THREADS` = 2 cores (the simulation kernel
-    releases the GIL): the calling thread takes every other item, the shared worker thread the rest.
-
-    ``fn`` must not itself wait on the shared worker (it is the only one): pass ``parallel=False`` inside.
-    """
-    from .simmodel import THREADS, _pool
-
-    items = list(items)
-    if not parallel or THREADS < 2 or len(items) < 2:
-        return [fn(x) for x in items]
-    futures = {i: _pool().submit(fn, items[i]) for i in range(1, len(items), 2)}
-    out = {i: fn(items[i]) for i in range(0, len(items), 2)}
-    out.update({i: f.result() for i, f in futures.items()})
-    return [out[i] for i in range(len(items))]
-
-
 def _fit_one(model, sel, v_w, vi0, fit_damping, top_masses, scale_vi, start=None, parallel=True):
     """Coarse stiffness scan, then least squares for one exponent: ``(x, J, residual, unpack)``.
 
@@ -387,7 +371,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         replace the coarse stiffness scan, and its time scale sets the first window.
     parallel : bool
         Run the coarse scan's, the Jacobian's and the step term's simulations two at a time
-        (:func:`map_pairwise`); False inside a function that :func:`map_pairwise` itself runs.
+        (:func:`~.simmodel.map_pairwise`); False inside a function that :func:`~.simmodel.map_pairwise` itself runs.
 
     Returns
     -------

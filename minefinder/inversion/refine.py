@@ -32,12 +32,12 @@ import numpy as np
 from .._validate import number, positive_int
 from ..errors import EstimateError, SceneError
 from ..signal_io import as_signal
-from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative, map_pairwise
+from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative
 from .estimate import _load
 from .result import Estimate
 from .sequential import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, WINDOW_AFTER, WINDOW_BEFORE
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, MASS_BOUNDS
-from .simmodel import FINE_DS, N_UNBOUNDED, RecordModel, _lead_time
+from .simmodel import FINE_DS, N_UNBOUNDED, RecordModel, _lead_time, map_pairwise
 
 #: Finite-difference steps of the Jacobian: depth (grains), ln m, ln s, γ, vᵢ (relative).
 STEPS = dict(depth=0.02, lnm=0.01, log_s=1e-4, damping=2e-3, vi=1e-4)

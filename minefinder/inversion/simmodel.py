@@ -58,6 +58,21 @@ def _pool():
     return _POOL[0]
 
 
+def map_pairwise(fn, items, parallel=True) -> list:
+    """``[fn(x) for x in items]``, two at a time on :data:`THREADS` = 2 cores (the simulation kernel releases
+    the GIL): the calling thread takes every other item, the shared worker thread the rest.
+
+    ``fn`` must not itself wait on the shared worker (it is the only one): pass ``parallel=False`` inside.
+    """
+    items = list(items)
+    if not parallel or THREADS < 2 or len(items) < 2:
+        return [fn(x) for x in items]
+    futures = {i: _pool().submit(fn, items[i]) for i in range(1, len(items), 2)}
+    out = {i: fn(items[i]) for i in range(0, len(items), 2)}
+    out.update({i: f.result() for i, f in futures.items()})
+    return [out[i] for i in range(len(items))]
+
+
 def clear_cache() -> None:
     """Forget every cached simulation."""
     _CACHE.clear()
@@ -228,9 +243,7 @@ class RecordModel:
 
         t0 = time.perf_counter()
         items = list(todo.items())
-        futures = [_pool().submit(job, item) for item in items[1:]]
-        done = [job(items[0])]        # the calling thread runs one itself
-        done += [f.result() for f in futures]
+        done = map_pairwise(job, items)
         self.sim_time += time.perf_counter() - t0
         for key, y in done:
             if y is not None:
