@@ -5,7 +5,7 @@ a table per family (max |depth error|, interval coverage, warned records, pristi
 
 Families (paper chain, vᵢ = 0.1, n = 2.5 told, depths 157, 463, 788 and a pristine record each):
 ``a × 0.8, 0.9, 1.1, 1.25, 2.0``; dashpot losing 5 % / 20 % of the leading peak over 500 grains (simulated at
-srkn4, dt = 5e-4, the fitted model's step); mass spread 1 / 3 / 10 % and diameter spread 3 % (seed 11); told
+srkn4, dt = 5e-4, the fitted model's step); mass spread 1 / 3 / 10 % and diameter spread 3 % (seeds 11–13); told
 vᵢ 5 % low / high. A record is *silently wrong* when it is detected, carries no warning, and its interval misses
 the truth or its error exceeds the family's tolerance (1 grain; 0.5 for damping and vᵢ); *warned* counts
 the medium's own warnings (a head wave no ordered medium explains, echoes hidden by scattering, an echo within
@@ -28,15 +28,24 @@ VI = 0.1
 MEDIUM_WARNINGS = ("differs from every modelled ordered medium", "hidden by the medium's own scattering",
                    "within the medium's own clutter")
 GAMMA_5, GAMMA_20 = 0.19723, 0.94048
+#: Seeds of the disordered chains (seed 11 unnamed in the family's name).
+SEEDS = (11, 12, 13)
 DEPTHS = (157, 463, 788, None)
+
+
+def _seed(sd):
+    return "" if sd == 11 else f", seed {sd}"
+
+
 FAMILIES = {
     **{f"a x {f:g}": (dict(contact_coefficient=5657 * f), VI, 1.0, (f, 0.0)) for f in (0.8, 0.9, 1.1, 1.25, 2.0)},
     "damping 5 %": (dict(damping=GAMMA_5), VI, 0.5, (1.0, GAMMA_5)),
     "damping 20 %": (dict(damping=GAMMA_20), VI, 0.5, (1.0, GAMMA_20)),
     "vi told -5 %": ({}, 0.95 * VI, 0.5, (1.0, 0.0)),
     "vi told +5 %": ({}, 1.05 * VI, 0.5, (1.0, 0.0)),
-    **{f"mass spread {p:g} %": (dict(mass_spread=p / 100, seed=11), VI, 1.0, (None, None)) for p in (1, 3, 10)},
-    "diameter spread 3 %": (dict(diameter_spread=0.03, seed=11), VI, 1.0, (None, None)),
+    **{f"mass spread {p:g} %{_seed(sd)}": (dict(mass_spread=p / 100, seed=sd), VI, 1.0, (1.0, None))
+       for sd in SEEDS for p in (1, 3, 10)},
+    **{f"diameter spread 3 %{_seed(sd)}": (dict(diameter_spread=0.03, seed=sd), VI, 1.0, (1.0, None)) for sd in SEEDS},
 }
 
 
@@ -67,7 +76,7 @@ def run_one(name, depth):
                rule_sigma=fit.depth_sigma(depth) if depth else None,
                ensemble_sigma=res.ensemble.sigma(depth) if (depth and res.ensemble is not None) else None,
                ensemble_spread=res.ensemble.mass_spread if res.ensemble is not None else None,
-               clutter_level=fit.clutter_level)
+               clutter_level=fit.clutter_level, basis=fit.stiffness_basis)
     row["medium_covered"] = bool((s_true is None or fit.stiffness_scale_interval[0] <= s_true
                                   <= fit.stiffness_scale_interval[1])
                                  and (g_true is None or fit.damping_interval[0] <= g_true

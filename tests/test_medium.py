@@ -35,7 +35,8 @@ def test_stiffness_scale_is_fitted_inside_its_interval(tab, factor):
     assert lo <= factor <= hi and abs(fit.stiffness_scale / factor - 1) < 2e-4
     assert fit.damping_interval[0] == 0.0 and not fit.disordered
     assert set(fit.to_dict()) == {"stiffness_scale", "stiffness_scale_interval", "damping", "damping_interval",
-                                  "exponent", "vi", "clutter_level", "fitted_window"}
+                                  "exponent", "vi", "clutter_level", "fitted_window", "stiffness_basis"}
+    assert fit.stiffness_basis == "fitted"
 
 
 @pytest.mark.parametrize("grains, factor, vi", [(600, 1.0, VI), (600, 1.5, 0.2)])
@@ -124,6 +125,42 @@ def test_pristine_disordered_chain_is_not_detected_and_warned(tab):
     assert "hidden by the medium's own scattering" in cl.warning
 
 
+def test_a_disordered_record_is_read_with_the_table_stiffness_it_cannot_rule_out():
+    """3 % mass spread: the head wave's s is pulled ~1σ off by the top grains; the Bayes factor keeps the
+    table's stiffness and the depth comes out within a grain, its interval still carrying σ_ln s."""
+    r = simulate(paper_scene(depth=463, velocity=VI, mass_spread=0.03, seed=11))
+    res = estimate_in_medium((r.t, r.v), VI, exponent=2.5)
+    est, fit = res.estimate, res.medium
+    assert fit.disordered and fit.stiffness_basis == "table" and fit.stiffness_scale == 1.0
+    lo, hi = est.depth_interval
+    assert est.detected and abs(est.depth - 463) < 1.0 and lo <= 463 <= hi
+    assert hi - lo > 2 * 1.645 * 0.8 * fit.depth_sigma(463), "the stiffness's spread stays in the interval"
+    assert any("consistent with the table's medium" in w for w in est.warnings)
+
+
+def test_the_stiffness_choice_weighs_the_head_wave_against_the_table(tab):
+    """Unit test of the Bayes factor and the conditional shift, on constructed fits."""
+    from minefinder.inversion.medium_select import choose_stiffness, table_stiffness_odds
+
+    base = fit_medium(_head(), VI, 2.5, table_scene=tab.base_scene)
+    assert choose_stiffness(base) is base                      # ordered: the head wave fixes s
+    rho = 0.6                                                   # corr(ln s, vᵢ)
+    sl, sv = 0.03, 0.002
+    cov = ((sl * sl, 0.0, rho * sl * sv), (0.0, 1e-6, 0.0), (rho * sl * sv, 0.0, sv * sv))
+    dis = replace(base, residual_rms=0.01 * VI, sigma_log_s=sl, sigma_vi=sv, covariance=cov)
+    near = replace(dis, stiffness_scale=math.exp(sl), vi=VI + rho * sv)
+    far = replace(dis, stiffness_scale=math.exp(4 * sl))
+    # B01 = sqrt(1 + τ²/σ²)·exp(-x²τ²/(2σ²(σ²+τ²))) at x = σ, τ = 0.5
+    t2, s2 = 0.25, sl * sl
+    assert table_stiffness_odds(near) == pytest.approx(math.sqrt(1 + t2 / s2) * math.exp(-0.5 * t2 / (s2 + t2)))
+    chosen = choose_stiffness(near)
+    assert chosen.stiffness_basis == "table" and chosen.stiffness_scale == 1.0
+    assert chosen.vi == pytest.approx(VI, abs=1e-12), "vᵢ moves with ln s along their covariance"
+    lo, hi = chosen.stiffness_scale_interval
+    assert lo <= 1.0 <= hi and lo <= near.stiffness_scale <= hi
+    assert table_stiffness_odds(far) < 1 and choose_stiffness(far) is far
+
+
 @pytest.mark.parametrize("sigma, dt", [(1e-4, 0.002), (3e-5, 0.002), (1e-4, 0.01)])
 def test_white_noise_is_not_called_scattering(tab, sigma, dt):
     """An ordered medium under white noise: the residual decorrelates within a sample, so no scattering warning
@@ -157,20 +194,20 @@ def test_family(tab, kind, chain, told, tol, depth):
     r = simulate(sc)
     res = estimate_in_medium((r.t, r.v), told, exponent=2.5)
     est, fit = res.estimate, res.medium
-    if kind != "disorder":          # the fitted medium's intervals cover the truth
-        s_true = chain.get("contact_coefficient", 5657.0) / 5657.0
-        assert fit.stiffness_scale_interval[0] <= s_true <= fit.stiffness_scale_interval[1]
+    s_true = chain.get("contact_coefficient", 5657.0) / 5657.0
+    assert fit.stiffness_scale_interval[0] <= s_true <= fit.stiffness_scale_interval[1]
+    if kind != "disorder":          # a disordered medium's dashpot and vᵢ stand for its top grains
         assert fit.damping_interval[0] <= chain.get("damping", 0.0) <= fit.damping_interval[1] + 1e-12
         assert fit.vi_interval[0] <= VI <= fit.vi_interval[1]
+    else:
+        assert res.clutter.warning, "a disordered medium says what its scattering hides"
     if depth is None:
         assert not est.detected
         return
-    warned = bool(res.clutter.warning)
-    assert est.detected or (kind == "disorder" and warned)
-    if est.detected:
-        lo, hi = est.depth_interval
-        assert lo <= depth <= hi, "no case silently wrong: the interval covers"
-        assert abs(est.depth - depth) <= tol or (kind == "disorder" and warned)
+    assert est.detected
+    lo, hi = est.depth_interval
+    assert lo <= depth <= hi, "no case silently wrong: the interval covers"
+    assert abs(est.depth - depth) <= tol
 
 
 def _cli_json(args, capsys):
@@ -193,7 +230,8 @@ def test_cli_fits_the_medium_by_default(tmp_path, capsys):
     assert out["detected"] and abs(out["depth"] - 300) <= 1 and lo <= 300 <= hi
     med = out["medium"]
     assert set(med) == {"stiffness_scale", "stiffness_scale_interval", "damping", "damping_interval", "exponent",
-                        "vi", "clutter_level", "fitted_window"}
+                        "vi", "clutter_level", "fitted_window", "stiffness_basis"}
+    assert med["stiffness_basis"] == "fitted"
     assert med["stiffness_scale_interval"][0] <= 0.9 <= med["stiffness_scale_interval"][1]
     assert med["exponent"] == 2.5 and med["vi"] == pytest.approx(VI, rel=1e-4)
 

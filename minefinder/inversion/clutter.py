@@ -70,6 +70,9 @@ class ClutterResult:
     warning : str
     ar : ndarray
         Whitening filter ``[1, -φ1, ..., -φp]``.
+    profile_depth, profile_z : ndarray, shape (D,)
+        Scanned table depths and, at each, the largest ``|z|`` of the light and heavy templates over the
+        arrivals that depth stands for (the last pass's).
     """
 
     detected: bool
@@ -84,6 +87,16 @@ class ClutterResult:
     warning: str
     ar: np.ndarray = field(repr=False)
     vi: float = 0.0
+    profile_depth: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    profile_z: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+    def z_at(self, depth: float) -> float:
+        """Largest scanned ``|z|`` of the two scanned depths that bracket ``depth`` (0 outside the scan)."""
+        d = self.profile_depth
+        if d.size == 0 or depth < d[0] - 1.0 or depth > d[-1] + 1.0:
+            return 0.0
+        k = int(np.searchsorted(d, depth))
+        return float(self.profile_z[max(k - 1, 0): k + 1].max())
 
     def level(self, t):
         """Clutter RMS ``σ_c(t)`` (velocity units)."""
@@ -250,6 +263,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
             sw = 1.0
         xw = xw / max(sw, 1e-300)
         best = (0.0, None)
+        profile = {}
         crossings = 0.0
         amin_last = (np.inf, None)
         norms_light = []
@@ -274,6 +288,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
                 seg = xw[n_lo: n_hi + s_w.size]
                 z = np.correlate(seg, s_w, "valid") / norm
                 kk = int(np.argmax(np.abs(z)))
+                profile[d] = max(profile.get(d, 0.0), float(abs(z[kk])))
                 if abs(z[kk]) > abs(best[0]):
                     best = (float(z[kk]), float(td[0] + (n_lo + kk - k0) * dtd))
                 sd = np.gradient(s_w, dtd)
@@ -307,4 +322,5 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
                    f"{ctime:.3g})")
     return ClutterResult(detected=bool(detected), z=abs(z), threshold=z_th, arrival_time=T, level_coef=c,
                          level_exponent=q, corr_time=ctime, hidden_level=float(hidden), hidden_depth=hidden_depth,
-                         warning=warning, ar=ar, vi=vi)
+                         warning=warning, ar=ar, vi=vi, profile_depth=np.array(sorted(profile), float),
+                         profile_z=np.array([profile[d] for d in sorted(profile)], float))

@@ -35,7 +35,8 @@ def _load(table, exponent):
 
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
-             noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None) -> Estimate:
+             noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
+             echo_test=None) -> Estimate:
     """Every buried object of a surface record (shallowest first), and the chain's bottom.
 
     The model of the record is the simulator (:mod:`.multiecho`): ``simulate(medium + objects, N, vᵢ)`` with
@@ -73,6 +74,9 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
         detection and the medium's uncertainty in the intervals (:mod:`.medium_estimate`); ``"table"`` or None
         (the default, so that a record known to be of the table's medium is not refitted): the table's base
         scene; a Scene: that medium (program units of the table). ``minefinder estimate`` fits by default.
+    echo_test : callable, optional
+        Judges each fitted echo on the record minus every other object's model (see
+        :func:`~.multiecho.invert`); the fitted medium's clutter test uses it.
 
     Returns
     -------
@@ -119,7 +123,8 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
 
         if exponent not in available_default_tables():           # (loading one to check would cost ~50 ms)
             _load(None, exponent)                                # raises the TableError listing what ships
-    res = invert(t, v, vi, table=tab, exponent=exponent, noise=noise, false_alarm=false_alarm, medium=medium)
+    res = invert(t, v, vi, table=tab, exponent=exponent, noise=noise, false_alarm=false_alarm, medium=medium,
+                 echo_test=echo_test)
     return _to_estimate(res)
 
 

@@ -3,13 +3,16 @@ in it, detect in the medium's clutter and carry the medium's uncertainty into th
 
 :func:`estimate_in_medium` is :func:`~minefinder.inversion.estimate` with ``medium="fit"``:
 
-1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ);
+1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ); a
+   disordered medium whose head-wave s the table's stiffness explains as well (Bayes factor,
+   :func:`~minefinder.inversion.medium_select.choose_stiffness`) is read with the table's stiffness;
 2. :func:`~minefinder.inversion.estimate` on the record mapped onto the table's medium by the exact
    similarity ``t·f``, ``v·f`` (``f = s^(1/(2p))``), with the mapped fitted medium
    (:meth:`MediumFit.mapped_scene`: the table's, with dashpot ``γ/f``) as the simulator's medium;
 3. :func:`~minefinder.inversion.clutter.clutter_scan` on the record minus the fitted ordered medium's own
    pristine response, mapped the same way: a detection stands only if the prewhitened statistic also exceeds the clutter
-   threshold, and a disordered medium gets the warning of what its scattering hides;
+   threshold, and a disordered medium gets the warning of what its scattering hides; there every echo must
+   also reach that threshold on its own, on the record minus the other objects (:class:`ClutterEchoTest`);
 4. every depth interval is combined in quadrature with ``1.645·|∂d/∂ln s|·σ_ln s`` (``d ∝ s^0.4`` for Hertz
    at a fixed arrival time); in a disordered medium with the larger of that and the RMS reading error of an
    ensemble of seeded disordered chains at the fitted disorder level (:func:`disorder_ensemble`).
@@ -28,6 +31,7 @@ from .clutter import THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
 from .estimate import _load, estimate
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
+from .medium_select import choose_stiffness
 from .result import Estimate
 from .simmodel import map_pairwise
 
@@ -184,6 +188,42 @@ def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 
                             _travel(base), fit.exponent)
 
 
+class ClutterEchoTest:
+    """Keeps a disordered medium's echo only if the prewhitened matched filter sees it above the clutter.
+
+    The estimate's white-noise model, even with the clutter's level as its σ, can fit a stretch of scattering
+    as an object (a strong, early stretch where the clutter is larger than at the candidate echo, or the coda
+    right behind a real echo). Each echo is therefore scanned again with :func:`clutter_scan` on the record
+    minus every other object's model, its own and the other echoes' spans left out of the clutter estimate (a
+    strong echo must not raise the clutter level that judges it), and must reach the clutter threshold at its
+    own depth (:meth:`ClutterResult.z_at`).
+
+    Parameters
+    ----------
+    model : TableModel
+    vi : float
+        Impulse in the table's medium.
+    false_alarm, threshold_factor : float
+        As for :func:`clutter_scan`.
+    """
+
+    def __init__(self, model, vi: float, false_alarm: float, threshold_factor: float):
+        self.model, self.vi = model, vi
+        self.false_alarm, self.threshold_factor = false_alarm, threshold_factor
+
+    def __call__(self, t, residual, echo, others) -> str:
+        keep = t <= self.model.pristine_t_end
+        spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *others]]
+        cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
+                          threshold_factor=self.threshold_factor, exclude=spans)
+        z = cl.z_at(echo["depth"])
+        if z >= cl.threshold:
+            return ""
+        return (f"a fit at depth {echo['depth']:.1f} ({echo['reflector']}, mass ratio {echo['mass_ratio']:.3g}) "
+                f"lies within the medium's own clutter (prewhitened statistic {z:.3g} < {cl.threshold:.3g}): "
+                "not reported as an object")
+
+
 class _Background:
     """:func:`pristine_background` of ``fit`` on ``t``, simulated on a thread of its own from construction."""
 
@@ -274,6 +314,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         tab0 = _load(table, 2.5 if exponent is None else exponent)
         fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
                          table_scene=tab0.base_scene, noise=noise)
+    fit = choose_stiffness(fit)
     tab = _load(table, fit.exponent)
     # The record mapped onto the table's medium (exact for stiffness): the table's templates and first
     # guesses then line up with it, and only the mapped dashpot differs from the table's medium.
@@ -291,8 +332,9 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
                         background=background.result())
         sigma_c = clutter_noise(cl, (t[1] - t[0]) * f)
         noise_t = sigma_c if noise_t is None else max(noise_t, sigma_c)
+    judge = ClutterEchoTest(table_model(tab), fit.vi * f, false_alarm, threshold_factor) if fit.disordered else None
     est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
-                   medium=fit.mapped_scene())
+                   medium=fit.mapped_scene(), echo_test=judge)
     if cl is None:
         cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
                         background=background.result())

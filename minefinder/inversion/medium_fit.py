@@ -99,6 +99,11 @@ class MediumFit:
     wall_time : float
         Seconds spent.
     message : str
+    covariance : tuple
+        3×3 covariance of ``(ln s, γ, vᵢ)`` (nested tuples; the γ row and column are 0 when γ is not fitted).
+    stiffness_basis : str
+        ``"fitted"``: ``s`` is the head wave's; ``"table"``: a disordered record read with the table's
+        stiffness (:func:`~minefinder.inversion.medium_select.choose_stiffness`).
     """
 
     exponent: float
@@ -121,6 +126,8 @@ class MediumFit:
     n_evaluations: int = 0
     wall_time: float = 0.0
     message: str = ""
+    covariance: tuple = ()
+    stiffness_basis: str = "fitted"
 
     @property
     def time_factor(self) -> float:
@@ -184,7 +191,7 @@ class MediumFit:
                 "stiffness_scale_interval": list(self.stiffness_scale_interval),
                 "damping": self.damping, "damping_interval": list(self.damping_interval),
                 "exponent": self.exponent, "vi": self.vi, "clutter_level": self.clutter_level,
-                "fitted_window": list(self.fitted_window)}
+                "fitted_window": list(self.fitted_window), "stiffness_basis": self.stiffness_basis}
 
     def summary(self) -> str:
         lo, hi = self.stiffness_scale_interval
@@ -439,6 +446,8 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     cov = np.linalg.pinv(J.T @ J) * s2 * infl + np.outer(shift, shift)
     sd = np.sqrt(np.abs(np.diag(cov)))
     ls, g, vi_fit, top = unpack(x)
+    idx = [0, 1, 2] if fit_damping else [0, None, 1]
+    cov3 = tuple(tuple(0.0 if i is None or j is None else float(cov[i, j]) for j in idx) for i in idx)
     sg = float(sd[1]) if fit_damping else 0.0
     svi = float(sd[2 if fit_damping else 1])
     notes = []
@@ -452,7 +461,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         vi=float(vi_fit), vi_interval=(vi_fit - Z90 * svi, vi_fit + Z90 * svi), fitted_window=win,
         residual_rms=rms, sigma_log_s=float(sd[0]), sigma_damping=sg, sigma_vi=svi, inflation=infl,
         top_mass_factors=tuple(math.exp(q) for q in top), exponent_misfit=misfit, table_scene=table_scene,
-        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes))
+        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3)
 
 
 def pristine_background(fit: MediumFit, t) -> np.ndarray:

@@ -68,7 +68,7 @@ def shipped_tables():
     return dict(_TABLES)
 
 
-def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=1e-3, medium=None):
+def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=1e-3, medium=None, echo_test=None):
     """Run the inversion on a record in program units (see the module docstring).
 
     Parameters
@@ -83,6 +83,10 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     false_alarm : float
     medium : Scene, optional
         Base scene of the model (a fitted medium); default the table's base scene.
+    echo_test : callable, optional
+        ``echo_test(t, residual, echo, others) -> str``: judges each fitted echo on the record minus the model
+        of every *other* object (pristine response and bottom included); ``others`` are the other echoes'
+        arrival times. A non-empty return is the reason the echo is dropped (a warning).
 
     Returns
     -------
@@ -190,6 +194,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                          f"({e['mass_ratio']:.4g}): not an object, dropped")
             continue
         echoes.append(e)
+    if echo_test is not None and echoes:
+        echoes, objects = _judged(echo_test, ctx, echoes, objects, N, warnings)
     if not echoes:        # what is left of the record once the bottom (if any) is explained
         cur = rm.signal([], N)
         fitted = cur - pristine if bottom else None
@@ -292,6 +298,25 @@ def _final_fits(ctx, objects, N):
             objs[j] = fr.objects[j]
         fits.append(fr)
     return fits
+
+
+def _judged(echo_test, ctx, echoes, objects, N, warnings):
+    """The echoes (and objects) ``echo_test`` keeps, shallowest first, each judged on the record minus every
+    other object still kept (a dropped fit's model would leave its own reverberation in the others' residual)."""
+    rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
+    kept_e, kept_o = [], list(objects)
+    for e in sorted(echoes, key=lambda o: o["depth"]):
+        j = int(np.argmin([abs(d - e["depth"]) for d, _ in kept_o]))
+        others = [(int(round(d)), m) for i, (d, m) in enumerate(kept_o) if i != j]
+        reason = echo_test(t, v - rm.signal(others, N), e,
+                           [o["arrival_time"] for o in echoes if o is not e and o not in kept_e] +
+                           [o["arrival_time"] for o in kept_e])
+        if reason:
+            warnings.append(reason)
+            del kept_o[j]
+        else:
+            kept_e.append(e)
+    return kept_e, kept_o
 
 
 def _echoes(ctx, fits, zs, warnings, N):

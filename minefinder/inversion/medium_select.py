@@ -1,0 +1,77 @@
+"""Which stiffness a disordered record is read with: its head wave's, or the table's medium's.
+
+A disordered chain's head wave is set by its top few grains, whose own masses and contacts pull the fitted
+stiffness scale ``ŝ`` off the bulk's by about the spread (``σ_ln s``, correlation-inflated; an ensemble of
+seeded disordered chains confirms the size: :class:`~minefinder.inversion.medium_estimate.DisorderEnsemble`).
+Echo arrivals cannot tell the bulk's stiffness apart from depth (``d ∝ s^0.4`` at a fixed arrival), so the
+head wave is the only witness, and a weak one. :func:`choose_stiffness` weighs two descriptions of the bulk
+by their Bayes factor on ``x = ln ŝ``:
+
+* ``M0``, the table's stiffness (``s = 1``): ``x ~ N(0, σ²)``;
+* ``M1``, a stiffness the record alone sets, with a prior ``ln s ~ N(0, τ²)`` (:data:`PRIOR_LOG_S`):
+  ``x ~ N(0, σ² + τ²)``.
+
+``B₀₁ = √(1 + τ²/σ²)·exp(−x²τ²/(2σ²(σ² + τ²)))``. When ``B₀₁ > 1`` (for τ = 0.5: ``|x| ≲ 1.8–2.8σ`` for
+σ = 0.1–0.01) the record is read with the table's stiffness, ``γ`` and ``vᵢ`` taken at their Gaussian
+conditional given ``ln s = 0`` (they were fitted jointly with it), and the depth intervals keep the full
+``σ_ln s``: the interval still says how far the bulk's stiffness may be from the table's. Ordered media
+(σ ~ 1e-4) are never touched: their head wave fixes ``s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from .medium_fit import Z90, MediumFit
+
+#: Prior width of ``ln s`` for a medium the user did not describe (a × 0.6 to × 1.6 within ±1σ).
+PRIOR_LOG_S = 0.5
+
+
+def table_stiffness_odds(fit: MediumFit, prior: float = PRIOR_LOG_S) -> float:
+    """Bayes factor ``B₀₁`` of the table's stiffness against a free one, given the fitted ``ln ŝ`` and ``σ_ln s``."""
+    x, s2, t2 = math.log(fit.stiffness_scale), fit.sigma_log_s ** 2, prior ** 2
+    if s2 <= 0.0:
+        return 0.0 if x != 0.0 else math.inf
+    return math.sqrt(1.0 + t2 / s2) * math.exp(-0.5 * x * x * t2 / (s2 * (s2 + t2)))
+
+
+def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
+    """The medium a record is read with.
+
+    Parameters
+    ----------
+    fit : MediumFit
+        The head-wave fit.
+    prior : float
+        ``τ``, the prior width of ``ln s`` under a free stiffness.
+
+    Returns
+    -------
+    MediumFit
+        ``fit`` itself for an ordered medium or when the record favours its own stiffness; otherwise the fit
+        with ``s = 1`` (interval: the union of the fitted one and ``exp(±1.645σ)``), ``γ`` and ``vᵢ`` at their
+        conditional given ``ln s = 0``, ``stiffness_basis = "table"`` and the reason appended to its message.
+    """
+    if not fit.disordered or len(fit.covariance) != 3:
+        return fit
+    odds = table_stiffness_odds(fit, prior)
+    if not odds > 1.0:
+        return fit
+    x = math.log(fit.stiffness_scale)
+    c = fit.covariance
+    shift = [c[i][0] / c[0][0] * (0.0 - x) if c[0][0] > 0 else 0.0 for i in range(3)]
+    gamma = max(fit.damping + shift[1], 0.0)
+    vi = fit.vi + shift[2]
+    if not (vi > 0.0 and math.isfinite(vi)):
+        return fit
+    w = Z90 * fit.sigma_log_s
+    lo, hi = fit.stiffness_scale_interval
+    chosen = replace(fit, stiffness_scale=1.0, stiffness_scale_interval=(min(lo, math.exp(-w)), max(hi, math.exp(w))),
+                     damping=gamma, vi=vi, vi_interval=(vi - Z90 * fit.sigma_vi, vi + Z90 * fit.sigma_vi),
+                     stiffness_basis="table")
+    note = (f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set by the "
+            f"top grains of a disordered medium) is consistent with the table's medium (Bayes factor "
+            f"{odds:.3g}): read with the table's stiffness; the depth intervals carry the stiffness's spread")
+    return replace(chosen, message="; ".join(m for m in (fit.message, note) if m))
