@@ -13,6 +13,8 @@ repeats:
   accuracies compared here;
 * **minefinder** — ``simulate(scene)`` with its defaults and ``pristine_twin``, timed around the whole call
   (setup included; the baseline is timed around its loop only, which favours the baseline);
+* **minefinder at the baseline's accuracy** — the same with ``[solver] echo_tolerance`` set to the baseline's
+  echo error measured in this run (so minefinder is at least as accurate as the baseline);
 * **other steps**: srkn4 at other fractions of its stability limit, for the trade-off around the default.
 
 Echo error: ``max_t |echo(t) - echo_ref(t)| / vᵢ`` over the record, the echo being the signal minus the pristine
@@ -21,8 +23,9 @@ two differ: most of an integrator's phase error is common to signal and twin and
 
 Also: ns per grain force evaluation of the kernel against an exact-sqrt loop measured in the same run; two
 ``minefinder simulate`` processes with a fresh ``NUMBA_CACHE_DIR`` (the second must load, not compile); whole
-processes end to end (the benchmark scene minus a 10-grain scene, against the Verlet loop as a process); the
-start-up of ``simulate``, ``estimate`` and ``--help``; the per-run overhead of a calibration sweep.
+processes end to end (the benchmark scene minus a 10-grain scene, against the Verlet loop as a process; for the
+defaults and at the baseline's accuracy); the start-up of ``simulate``, ``estimate`` and ``--help``
+(these whole-process measurements live in ``_endtoend.py``); the per-run overhead of a calibration sweep.
 
 Run: ``python benchmarks/bench_simulate.py [--repeats 3] [--out benchmarks/results/simulate.md]``.
 """
@@ -30,12 +33,7 @@ Run: ``python benchmarks/bench_simulate.py [--repeats 3] [--out benchmarks/resul
 from __future__ import annotations
 
 import argparse
-import hashlib
-import json
 import os
-import re
-import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -44,8 +42,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from _endtoend import cli_cache_check, end_to_end, end_to_end_section, in_process_split, startup
 from minefinder import bench
-from minefinder.bench.runs import best_process, process_seconds
 from minefinder.scene import paper_scene
 from minefinder.forward import AUTO_METHOD, AUTO_SAFETY, ChainModel, pristine_twin, resolve_solver, simulate
 
@@ -117,156 +115,6 @@ def best_simulate(sc, repeats):
         if best is None or (t2 - t0) < best[0]:
             best = (t2 - t0, t1 - t0, r, p)
     return best
-
-
-def cli_cache_check(sc, work: Path):
-    """Run `minefinder simulate` twice in fresh processes sharing an empty NUMBA_CACHE_DIR."""
-    exe = shutil.which("minefinder", path=str(Path(sys.executable).parent)) or shutil.which("minefinder")
-    cache = work / "numba-cache"
-    cache.mkdir()
-    scene_path = work / "scene.toml"
-    scene_path.write_text(sc.to_toml(), encoding="utf-8")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-
-    def index_files():
-        return {str(p.relative_to(cache)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
-                for p in sorted(cache.rglob("*.nbi"))}
-
-    # `import minefinder` (and the CLI module tree) must compile nothing.
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import minefinder, minefinder.cli, minefinder.simulate"], env=env,
-                   check=True)
-    runs = [{"what": "import minefinder.cli (fresh process, empty cache)", "seconds": time.perf_counter() - t0,
-             "index_files": len(index_files()), "data_files": len(list(cache.rglob("*.nbc")))}]
-    before = None
-    for i in (1, 2):
-        t0 = time.perf_counter()
-        p = subprocess.run([exe, "simulate", str(scene_path), "--out", str(work / f"signal{i}.csv"), "--json",
-                            "--quiet"], env=env, check=True, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        summary = json.loads(p.stdout)
-        idx = index_files()
-        runs.append({"what": f"minefinder simulate, process {i}", "seconds": wall,
-                     "kernel_seconds": summary["wall_time"], "command_seconds": summary["total_seconds"],
-                     "compile_seconds": summary["compile_seconds"],
-                     "announced": "compiling kernels" in p.stderr,
-                     "index_files": len(idx), "data_files": len(list(cache.rglob("*.nbc"))),
-                     "index_unchanged": (idx == before) if before is not None else None})
-        before = idx
-    return runs
-
-
-# -- whole processes -------------------------------------------------------------------------------------------
-
-_VERLET_PROCESS = """
-import sys
-sys.path.insert(0, {bench_dir!r})
-from bench_simulate import baseline, scene
-from minefinder.scene import paper_scene
-grains, twin = int(sys.argv[1]), sys.argv[2] == "twin"
-sc = scene() if grains > 10 else paper_scene(depth=5, velocity=0.05, grains=10).with_(sensor={{"duration": 38.0}})
-baseline(sc)
-if twin:
-    baseline(sc.pristine())
-"""
-
-
-def end_to_end(sc, work: Path, repeats):
-    """Whole `minefinder simulate` processes on the benchmark scene minus the same on a 10-grain scene, against
-    the plain Verlet loop run as a process the same way (the start-up both pay cancels in the difference)."""
-    exe = [sys.executable, "-m", "minefinder"]
-    big, small = work / "big.toml", work / "small.toml"
-    big.write_text(sc.to_toml(), encoding="utf-8")
-    small.write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).with_(sensor={"duration": DURATION})
-                     .to_toml(), encoding="utf-8")
-    out = work / "e2e.csv"
-    verlet = [sys.executable, "-c", _VERLET_PROCESS.format(bench_dir=str(Path(__file__).resolve().parent))]
-    rows = []
-    for label, flags, twin in (("signal only", [], "signal"), ("signal + echo (pristine twin)", ["--echo"], "twin")):
-        mf, vl = {}, {}
-        for _ in range(repeats):     # interleaved, so a burst of load hits every command alike
-            for n, path, g in (("big", big, GRAINS), ("small", small, 10)):
-                mf.setdefault(n, []).append(process_seconds(
-                    exe + ["simulate", str(path), "--out", str(out), "-q", "--json"] + flags)[:2])
-                vl.setdefault(n, []).append(process_seconds(verlet + [str(g), twin])[:2])
-        row = {"what": label}
-        for k, i in (("wall", 0), ("cpu", 1)):
-            for name, d in (("mf", mf), ("verlet", vl)):
-                big_s, small_s = (np.array([r[i] for r in d[n]]) for n in ("big", "small"))
-                row[f"{name}_{k}"] = float(np.median(big_s) - np.median(small_s))
-                row[f"{name}_{k}_err"] = float(1.25 * np.hypot(big_s.std(ddof=1), small_s.std(ddof=1))
-                                               / np.sqrt(repeats))
-            row[f"ratio_{k}"] = row[f"verlet_{k}"] / row[f"mf_{k}"]
-        # the ratio's range from the standard errors of the two medians' differences
-        lo = (row["verlet_cpu"] - row["verlet_cpu_err"]) / (row["mf_cpu"] + row["mf_cpu_err"])
-        low_mf = row["mf_cpu"] - row["mf_cpu_err"]
-        hi = (row["verlet_cpu"] + row["verlet_cpu_err"]) / low_mf if low_mf > 0 else float("inf")
-        row["ratio_cpu_range"] = (lo, hi)
-        # contention only ever adds CPU time: the fastest process of each kind is the least disturbed one
-        fastest = {name: min(r[1] for r in d["big"]) - min(r[1] for r in d["small"]) for name, d in (("mf", mf),
-                                                                                                  ("verlet", vl))}
-        row["mf_cpu_min"], row["ratio_cpu_min"] = fastest["mf"], fastest["verlet"] / fastest["mf"]
-        mf = {n: (None, float(np.median([r[1] for r in d]))) for n, d in mf.items()}
-        vl = {n: (None, float(np.median([r[1] for r in d]))) for n, d in vl.items()}
-        row["mf_small_cpu"], row["verlet_small_cpu"] = mf["small"][1], vl["small"][1]
-        rows.append(row)
-    return rows
-
-
-def in_process_split(sc, work: Path, repeats):
-    """CPU seconds of the `simulate` command's work in one warm process (imports and kernel loading done), split
-    into kernel and everything else, for the benchmark scene and the 10-grain scene (fastest of ``repeats``)."""
-    from minefinder.cli.simulate import run_simulate
-    from minefinder.forward import _kernels as K
-
-    paths = {"big": work / "split-big.toml", "small": work / "split-small.toml"}
-    paths["big"].write_text(sc.to_toml(), encoding="utf-8")
-    paths["small"].write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).with_(
-        sensor={"duration": DURATION}).to_toml(), encoding="utf-8")
-    kernel, real = [0.0], K.advance
-
-    def timed(*a):
-        t0 = time.thread_time()
-        out = real(*a)
-        kernel[0] += time.thread_time() - t0
-        return out
-
-    best = {}
-    K.advance = timed
-    try:
-        for _ in range(repeats + 1):            # the first round loads what a new scene size needs
-            for name, path in paths.items():
-                kernel[0] = 0.0
-                t0 = time.thread_time()
-                run_simulate(path, work / "split.csv", progress=False)
-                total = time.thread_time() - t0
-                if name not in best or total < best[name][0]:
-                    best[name] = (total, kernel[0])
-    finally:
-        K.advance = real
-    return best
-
-
-def startup(work: Path, repeats):
-    """Process time of `simulate` on a 10-grain scene, `estimate` of its record and `--help`; whether each
-    imported numba."""
-    exe = [sys.executable, "-X", "importtime", "-m", "minefinder"]
-    small = work / "tiny.toml"
-    small.write_text(paper_scene(depth=5, velocity=VELOCITY, grains=10).to_toml(), encoding="utf-8")
-    sig = work / "paper.csv"
-    paper = work / "paper.toml"
-    paper.write_text(paper_scene(depth=500, velocity=0.1).to_toml(), encoding="utf-8")
-    subprocess.run([sys.executable, "-m", "minefinder", "simulate", str(paper), "--out", str(sig), "-q"],
-                   check=True)
-    cmds = {"minefinder --help": ["--help"],
-            "minefinder simulate (10 grains)": ["simulate", str(small), "--out", str(work / "t.csv"), "-q"],
-            "minefinder estimate (paper chain record, vᵢ = 0.1)": ["estimate", str(sig), "--vi", "0.1"]}
-    rows = []
-    for name, args in cmds.items():
-        wall, cpu, p = best_process(exe + args, repeats)
-        rows.append({"what": name, "wall": wall, "cpu": cpu,
-                     "numba": any(re.search(r"\|\s+numba$", line.rstrip()) for line in p.stderr.splitlines())})
-    return rows
 
 
 def calibration_overhead(repeats):
@@ -379,6 +227,15 @@ def main(argv=None):
     default_kernel_ns = 1e9 * s1 / r.force_evaluations
 
     method, dt_auto, lim_full = resolve_solver(sc)
+    # minefinder asked for the baseline's own accuracy: echo_tolerance = the baseline's measured echo error
+    tol = rows[0]["echo_error"]
+    sc_tol = sc.with_(solver={"echo_tolerance": tol})
+    tol_name = f"echo_tolerance = {tol:.3g}"
+    print(f"# minefinder simulate, {tol_name} (the baseline's echo error)", file=sys.stderr)
+    s, s1, r_t, p_t = best_simulate(sc_tol, R)
+    add(f"**minefinder `simulate`, `{tol_name}`** (the baseline's echo error)", r_t.method, r_t.dt, s, s1,
+        r_t.grain_steps, r_t.force_evaluations, r_t.v, p_t.v,
+        f"{AUTO_METHOD} at {r_t.dt / lim_full:.3g} × limit; window + light cone; deepest grain {r_t.max_window}")
     for safety in RECOMMENDED_SAFETIES:
         name = f"other step: {AUTO_METHOD} at {safety:g} × limit"
         print(f"# {name}", file=sys.stderr)
@@ -413,15 +270,16 @@ def main(argv=None):
     print("# whole processes: end to end, start-up", file=sys.stderr)
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="mf-bench-") as work:
-        e2e = end_to_end(sc, Path(work), max(R, 7))   # differences of ~1 s processes: more repeats
-        split = in_process_split(sc, Path(work), max(R, 5))
-        boot = startup(Path(work), R)
+        variants = {"defaults": sc, tol_name: sc_tol}
+        e2e = end_to_end(variants, GRAINS, Path(work), max(R, 7))   # differences of ~1 s processes: more repeats
+        split = in_process_split(variants, Path(work), max(R, 5))
+        boot = startup(Path(work), R, VELOCITY)
     load_after = os.getloadavg()
     print("# calibration overhead", file=sys.stderr)
     cal = calibration_overhead(R)
 
     # -- report -------------------------------------------------------------------------------------------
-    d = rows[2]
+    d, t = rows[2], rows[3]
     ok_speed = d["speedup"] >= SPEEDUP_BAR
     ok_acc = d["echo_error"] <= ACCURACY_BAR and rows[0]["echo_error"] <= ACCURACY_BAR
     ok_kernel = kernel_ns <= KERNEL_BAR * floor_ns
@@ -445,8 +303,12 @@ def main(argv=None):
          f"({'meets' if ok_speed else 'MISSES'} the ≥ {SPEEDUP_BAR:g}× bar; aim {SPEEDUP_AIM:g}×), at echo error "
          f"{d['echo_error']:.2g} against the baseline's {rows[0]['echo_error']:.2g} "
          f"({'both within' if ok_acc else 'NOT within'} {ACCURACY_BAR:g}).",
+         f"- **At the baseline's accuracy** (`{tol_name}`, the baseline's own echo error): **{t['speedup']:.1f}×** "
+         f"faster than the baseline ({t['speedup'] / d['speedup']:.2f}× the defaults' speed-up) at echo error "
+         f"{t['echo_error']:.2g} ({'within' if t['echo_error'] <= tol else 'NOT within'} the tolerance), "
+         f"{t['grain_steps'] / d['grain_steps']:.2f}× the defaults' grain-steps.",
          "- Other steps: " + "; ".join(
-             f"{r['name'].split(': ')[1]}: {r['speedup']:.1f}× at echo error {r['echo_error']:.2g}" for r in rows[3:])
+             f"{r['name'].split(': ')[1]}: {r['speedup']:.1f}× at echo error {r['echo_error']:.2g}" for r in rows[4:])
          + ".", "",
          "## Kernel speed", "",
          md_table(["kernel", "ns per grain force evaluation", "× sqrt floor", "note"], [
@@ -462,7 +324,7 @@ def main(argv=None):
          f"({'within' if ok_kernel else 'NOT within'} the bar of {KERNEL_BAR:g}×): one fused kick-drift-force "
          f"pass per srkn4 stage. Without any sqrt (a linear force) the same pass takes {linear_ns:.2g} ns: the "
          "sqrt is not what bounds it, but the rest of the pass (seven loads, three stores and the carry from one "
-         "grain to the next); the floor is a scalar sqrt loop over one array. Best of each of the interleaved pairs, CPU time; load average "
+         "grain to the next); the floor is a plain sqrt loop over one array, which the compiler vectorises as it does the fused pass. Best of each of the interleaved pairs, CPU time; load average "
          f"{os.getloadavg()[0]:.1f}.", "",
          "## A second CLI process reuses the numba cache", "",
          md_table(["process", "wall seconds", "kernel seconds", "compile (or load) seconds", "command seconds",
@@ -474,36 +336,9 @@ def main(argv=None):
          f"`simulate` process compiles and writes the cache ({cli[1]['seconds']:.1f} s), the second loads it "
          f"({cli[2]['seconds']:.1f} s; index files {'unchanged' if cli[2]['index_unchanged'] else 'CHANGED'}): "
          f"{'reused' if ok_cache else 'NOT reused'}.", "",
-         "## End to end: whole processes", "",
-         f"Each command run as its own process {max(R, 7)} times, interleaved; medians of CPU time (user + system of "
-         f"the child; wall time beside it), ± the standard error of the difference. Load average {load_before[0]:.1f} before, {load_after[0]:.1f} after, on "
-         f"{machine['usable_cores']} cores: wall times are inflated by other processes, CPU times much less. "
-         f"Seconds are the {GRAINS}-grain benchmark scene minus the same command on a 10-grain scene (start-up, "
-         "imports and kernel loading cancel); the baseline is the plain Verlet loop above run as a process the "
-         "same way.", "",
-         md_table(["run", "minefinder CPU s", "Verlet CPU s", "× (CPU)", "× (CPU, fastest of each)",
-                   "minefinder wall s", "Verlet wall s", "× (wall)", "10-grain process CPU s (minefinder / Verlet)"],
-                  [[r["what"], f"{r['mf_cpu']:.3f} ± {r['mf_cpu_err']:.3f}",
-                    f"{r['verlet_cpu']:.3f} ± {r['verlet_cpu_err']:.3f}",
-                    f"{r['ratio_cpu']:.1f} ({r['ratio_cpu_range'][0]:.0f}–{r['ratio_cpu_range'][1]:.0f})".replace("inf", "∞"),
-                    f"{r['ratio_cpu_min']:.1f}", g(r["mf_wall"]),
-                    g(r["verlet_wall"]), f"{r['ratio_wall']:.1f}",
-                    f"{r['mf_small_cpu']:.2f} / {r['verlet_small_cpu']:.2f}"] for r in e2e]), "",
-         f"- End to end, `minefinder simulate` is **{e2e[0]['ratio_cpu']:.1f}×** (CPU; range "
-         f"{e2e[0]['ratio_cpu_range'][0]:.0f}–{e2e[0]['ratio_cpu_range'][1]:.0f}×)".replace("inf", "∞")
-         + " faster than the Verlet process "
-         f"for the signal ({e2e[0]['ratio_cpu_min']:.1f}× between the fastest processes of each kind), "
-         f"{e2e[1]['ratio_cpu']:.1f}× with `--echo` (aim ≥ {SPEEDUP_AIM:g}×). A 10-grain "
-         f"process costs {e2e[0]['mf_small_cpu']:.2f} s CPU: a difference of tens of milliseconds is near the "
-         "resolution of whole-process timing on a shared machine.",
-         f"- Where the difference goes, measured inside one warm process (the command's own work, fastest of "
-         f"{max(R, 5)}): the benchmark scene takes {split['big'][0]:.3f} s CPU of which {split['big'][1]:.3f} s in "
-         f"the kernel, the 10-grain scene {split['small'][0]:.3f} s of which {split['small'][1]:.4f} s; the "
-         f"non-kernel difference is {(split['big'][0] - split['big'][1]) - (split['small'][0] - split['small'][1]):.3f}"
-         " s (model, budget, allocation; both write a CSV of 19 001 rows), and the Verlet loop's "
-         f"{b_sig[0]:.3f} s over the whole difference is {b_sig[0] / (split['big'][0] - split['small'][0]):.1f}×. "
-         "End to end is therefore bounded by the "
-         "kernel-only ratio.", "",
+         *end_to_end_section(e2e, split, b_sig[0], grains=GRAINS, repeats=max(R, 7), split_repeats=max(R, 5),
+                             cores=machine["usable_cores"], load=(load_before[0], load_after[0]), aim=SPEEDUP_AIM,
+                             md_table=md_table, g=g),
          "## Start-up", "",
          md_table(["command", "CPU seconds", "wall seconds", "imports numba"],
                   [[b["what"], g(b["cpu"]), g(b["wall"]), g(b["numba"])] for b in boot]), "",

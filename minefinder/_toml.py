@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from dataclasses import fields
 
 from ._limits import MAX_TOML_BYTES, read_regular
 from ._validate import shown
@@ -32,6 +33,11 @@ def read_toml_text(text: str, what: str, error: type[Exception]) -> dict:
         raise error(f"{what} is not valid TOML: {shown(str(exc), 200)[1:-1]}") from None
     except RecursionError:
         raise error(f"{what} is not valid TOML: nested too deeply") from None
+
+
+def dataclass_table(obj) -> dict:
+    """A dataclass's fields as a TOML table mapping, fields that are None (optional and unset) left out."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
 
 
 def toml_value(v) -> str:

@@ -29,6 +29,11 @@ def shown(value: Any, limit: int = MAX_SHOWN) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def shown_key(key: Any) -> str:
+    """A TOML key as a message shows it: bare if it is a plain identifier, else as :func:`shown` quotes it."""
+    return key if isinstance(key, str) and key.isidentifier() and len(key) <= MAX_SHOWN else shown(key)
+
+
 def number(value: Any, name: str, *, error: type[MinefinderError] = MinefinderError, minimum: float | None = None,
            maximum: float | None = None, strict_min: bool = False, strict_max: bool = False,
            integer: bool = False, parameter: str | None = None) -> float | int:

@@ -29,6 +29,7 @@ The TOML schema is a public contract::
     [solver]
     method = "auto"                # "verlet", "gear3", "srkn4" (Blanes-Moan, 4th-order symplectic)
     dt = "auto"
+    echo_tolerance = 1e-4          # optional: the echo error / vᵢ that dt = "auto" may reach
 
 Values are in the paper's program units. Every validation error is a :class:`SceneError` whose message
 names the offending field.
@@ -41,9 +42,9 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ._scene_materials import apply_materials, check_physics, refuse_orphan_materials
-from ._toml import read_toml_file, read_toml_text, toml_tables, toml_value
+from ._toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
 from ._scene_disorder import DISTRIBUTIONS, disorder_factors
-from ._validate import number, shown
+from ._validate import number, shown, shown_key
 from .errors import SceneError
 
 METHODS = ("auto", "verlet", "gear3", "srkn4")
@@ -199,10 +200,12 @@ class Sensor:
 
 @dataclass(frozen=True)
 class Solver:
-    """Integrator (``auto``, ``verlet``, ``gear3``, ``srkn4``) and step (a number or ``"auto"``)."""
+    """Integrator (``auto``, ``verlet``, ``gear3``, ``srkn4``), step (a number or ``"auto"``) and the echo error /
+    vᵢ (dimensionless) the automatic srkn4 step may reach (None: the default; :mod:`minefinder.forward.solver`)."""
 
     method: str = "auto"
     dt: float | str = "auto"
+    echo_tolerance: float | None = None
 
     def __post_init__(self):
         method = METHOD_ALIASES.get(self.method, self.method) if isinstance(self.method, str) else self.method
@@ -214,6 +217,14 @@ class Solver:
                 raise SceneError(f'solver.dt must be a positive number or "auto", got {shown(self.dt)}')
         else:
             object.__setattr__(self, "dt", _number("solver", "dt", self.dt, minimum=0, strict_min=True))
+        if self.echo_tolerance is None:
+            return
+        object.__setattr__(self, "echo_tolerance", _number("solver", "echo_tolerance", self.echo_tolerance,
+                                                           minimum=0, strict_min=True))
+        if self.dt != "auto":
+            raise SceneError(f'solver.echo_tolerance steers only dt = "auto": drop it or solver.dt = {self.dt:g}')
+        if method not in ("auto", "srkn4"):
+            raise SceneError(f'solver.echo_tolerance was validated for srkn4 only, got solver.method = "{method}"')
 
 
 _SECTIONS = {"chain": Chain, "impulse": Impulse, "sensor": Sensor, "solver": Solver}
@@ -379,10 +390,13 @@ class Scene:
         return replace(self, impurities=())
 
     def with_(self, **sections) -> "Scene":
-        """Copy with sections or section fields replaced: ``scene.with_(impulse={"velocity": 0.01})``."""
+        """Copy with sections or section fields replaced: ``scene.with_(impulse={"velocity": 0.01})`` (a numeric
+        solver ``dt`` given without ``echo_tolerance`` drops the tolerance: it steers only the automatic step)."""
         changes = {}
         for name, value in sections.items():
             if isinstance(value, dict):
+                if name == "solver" and value.get("dt", "auto") != "auto" and "echo_tolerance" not in value:
+                    value = {**value, "echo_tolerance": None}
                 value = replace(getattr(self, name), **value)
             elif name == "impurities":
                 value = tuple(value)
@@ -436,10 +450,10 @@ class Scene:
     def to_dict(self) -> dict:
         """Mapping of the TOML schema (optional fields that are unset are left out)."""
         out = {"units": self.units}
-        out.update({name: _as_dict(getattr(self, name)) for name in _SECTIONS})
+        out.update({name: dataclass_table(getattr(self, name)) for name in _SECTIONS})
         out["sensor"]["grains"] = list(self.sensor.grains)
         if self.impurities:
-            out["impurity"] = [_as_dict(imp) for imp in self.impurities]
+            out["impurity"] = [dataclass_table(imp) for imp in self.impurities]
         # Materials were resolved into masses and coefficients when the scene was read: write those, so the
         # output reads back to the same scene (a material beside a mass would be a contradiction).
         for section in [out["chain"], *out.get("impurity", [])]:
@@ -461,22 +475,13 @@ class Scene:
         return "\n".join(lines)
 
 
-def _key(k) -> str:
-    """A TOML key as a message shows it: bare if it is a plain identifier, else quoted and truncated."""
-    return k if isinstance(k, str) and k.isidentifier() and len(k) <= 60 else shown(k)
-
-
-def _as_dict(obj) -> dict:
-    return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
-
-
 def _build(klass, section, data):
     if not isinstance(data, dict):
         raise SceneError(f"[{section}] must be a table")
     names = {f.name for f in fields(klass)}
     unknown = sorted(set(data) - names)
     if unknown:
-        raise SceneError(f"unknown key {section}.{_key(unknown[0])} (known: {', '.join(sorted(names))})")
+        raise SceneError(f"unknown key {section}.{shown_key(unknown[0])} (known: {', '.join(sorted(names))})")
     try:
         return klass(**data)
     except SceneError as exc:

@@ -162,3 +162,64 @@ def recommend_default(choice: dict, candidates: list[dict]) -> dict:
                     "strong_ratio": OPENING_FORCE_RATIO},
         "speedup_vs_current": f_normal / current if method == AUTO_METHOD else math.nan,
     }
+
+
+def auto_envelope(candidates: list[dict]) -> dict:
+    """The validated accuracy envelope of the automatic step: worst echo error against the step fraction.
+
+    Cases (impulse, depth) are split into the regimes :func:`recommend_default` uses (``"normal"``; and
+    ``"opening"``, above :data:`STRONG_IMPULSE_RATIO`, where contacts open). For each regime and measured fraction:
+
+    * ``worst`` — the largest echo error over the regime's cases at that fraction;
+    * ``envelope`` — the largest at that fraction *or any smaller one* (the bound :func:`envelope_fraction`
+      applies, over every case at once): a tolerance met by ``envelope`` at ``f`` is met at every measured
+      fraction up to ``f``, so an erratic dip at a larger step is never taken for a validated one;
+    * ``monotone`` — whether every case's error grew with the fraction up to this one (it does while the
+      contacts stay closed; where they open it does not, which the envelope absorbs);
+    * ``failed`` — cases whose run failed (diverged) at this fraction; the envelope is infinite from there.
+
+    Parameters
+    ----------
+    candidates : list of dict
+        Rows of :func:`~minefinder.bench.forward.candidate_rows`.
+
+    Returns
+    -------
+    dict
+        ``{regime: [{"fraction", "worst", "envelope", "monotone", "failed", "worst_case"}, ...]}``, fractions
+        ascending; ``worst_case`` is the ``(velocity, depth)`` of the worst error.
+    """
+    out = {}
+    for regime in ("normal", "opening"):
+        sub = [r for r in candidates if (r["impulse_load_ratio"] > STRONG_IMPULSE_RATIO) == (regime == "opening")]
+        cases = sorted({(r["velocity"], r["depth"]) for r in sub})
+        if not cases:
+            continue
+        errs = {(r["velocity"], r["depth"], r["dt_fraction"]): r["echo_error"] for r in sub}
+        fracs = sorted({r["dt_fraction"] for r in sub})
+        rows, envelope, monotone = [], 0.0, True
+        for j, f in enumerate(fracs):
+            at = {c: errs.get((*c, f), math.inf) for c in cases}
+            at = {c: (e if isinstance(e, float) and math.isfinite(e) else math.inf) for c, e in at.items()}
+            worst_case = max(at, key=at.get)
+            worst = at[worst_case]
+            envelope = max(envelope, worst)
+            if j:
+                monotone = monotone and all(at[c] >= errs.get((*c, fracs[j - 1]), math.inf) for c in cases)
+            rows.append({"fraction": f, "worst": worst, "envelope": envelope, "monotone": monotone,
+                         "failed": sum(1 for e in at.values() if not math.isfinite(e)), "worst_case": worst_case})
+        out[regime] = rows
+    return out
+
+
+def envelope_constants(envelope: dict, digits: int = 2) -> dict:
+    """``{regime: ((fraction, envelope error), ...)}`` of :func:`auto_envelope`, finite points only, errors
+    rounded *up* to ``digits`` significant digits (a shipped bound never understates a measured error)."""
+    def up(x):
+        if x <= 0:
+            return 0.0
+        scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+        return float(f"{math.ceil(x / scale - 1e-9) * scale:.{digits}g}")
+
+    return {regime: tuple((r["fraction"], up(r["envelope"])) for r in rows if math.isfinite(r["envelope"]))
+            for regime, rows in envelope.items()}

@@ -28,8 +28,14 @@ import time
 
 from .downstream import downstream_rows, downstream_summary
 from .forward import candidate_rows, drift_rows, forward_rows, kernel_rows, scaling_rows, shortcut_rows
-from .frontier import TARGET_ECHO_ERROR, choose_method, cost_at_error, recommend_default
+from .frontier import (TARGET_ECHO_ERROR, auto_envelope, choose_method, cost_at_error, envelope_constants,
+                       recommend_default)
 from .runs import METHODS, References, log_message, machine_info, warm_up
+
+#: Step fractions of the stability limit at which the automatic step's accuracy envelope is measured
+#: (:func:`run_envelope`; the ``full`` profile's candidates): the default's neighbourhood and up to 0.9, for
+#: users who ask for less accuracy (``[solver] echo_tolerance``).
+ENVELOPE_FRACTIONS = (0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 
 #: Sizes of a run. ``tiny`` is for the smoke test, ``quick`` must finish in < 2 min on 2 cores, ``full``
 #: in < 30 min. ``halvings[v][method]`` is how many times the step is halved below the stability limit.
@@ -60,7 +66,7 @@ PROFILES = {
                   1.0: {"verlet": 8, "gear3": 6, "srkn4": 6}},
         ref_dt=1.25e-4, repeats=5, energy_interval=0.5,
         candidate_velocities=(0.01, 0.05, 0.1, 0.3, 0.5, 0.7, 1.0), candidate_depths=(200, 500, 900),
-        candidate_fractions=(0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.4),
+        candidate_fractions=ENVELOPE_FRACTIONS,
         shortcut_cases=((1000, 500), (10000, 1000)), scaling_grains=(1000, 3000, 10000),
         scaling_depth_grains=10000, scaling_depths=(200, 500, 1000, 2000), scaling_errors=True,
         drift_steps=2_000_000, drift_dts=(5e-4, 1e-3, 2e-3), kernel_grains=1000, kernel_duration=20.0,
@@ -108,6 +114,44 @@ def run_accuracy_cost(profile_name: str = "quick", log=None) -> dict:
     summary["must_show"] = must_show(summary)
     summary["seconds"] = time.perf_counter() - t0
     return summary
+
+
+def run_envelope(profile_name: str = "full", log=None) -> dict:
+    """Measure the automatic step's accuracy envelope: srkn4 at :data:`ENVELOPE_FRACTIONS` of its stability
+    limit over the profile's candidate impulses and depths (the accuracy-cost study's candidate section alone).
+
+    This is what :data:`minefinder.forward.solver.AUTO_ENVELOPE` ships (``full`` profile: the paper's N = 1000
+    chain, vᵢ 0.01–0.3 with contacts closed and 0.5–1 with contacts opening, impurity at 200, 500, 900; each
+    case against its own srkn4 reference at dt = 1.25e-4).
+
+    Returns
+    -------
+    dict
+        ``rows`` (candidate rows), ``envelope`` (:func:`~minefinder.bench.frontier.auto_envelope`),
+        ``constants`` (:func:`~minefinder.bench.frontier.envelope_constants`), ``profile``, ``seconds``.
+    """
+    profile = dict(PROFILES[profile_name], candidate_fractions=ENVELOPE_FRACTIONS)
+    t0 = time.perf_counter()
+    log_message(log, "warming up the kernels")
+    warm_up()
+    rows = candidate_rows(profile, References(profile["ref_dt"], log), "srkn4", log)
+    env = auto_envelope(rows)
+    return {"rows": rows, "envelope": env, "constants": envelope_constants(env), "profile": profile_name,
+            "seconds": time.perf_counter() - t0}
+
+
+def format_envelope(result: dict) -> str:
+    """:func:`run_envelope`'s result as text: a table per regime and the constants as a Python literal."""
+    out = [f"# srkn4 accuracy envelope ({result['profile']} profile, {result['seconds']:.0f} s)"]
+    for regime, rows in result["envelope"].items():
+        out.append(f"## {regime}: fraction, worst echo error / vi, envelope (worst up to it), monotone, "
+                   "failed, worst case (vi, depth)")
+        out += [f"{r['fraction']:6g}  {r['worst']:.3e}  {r['envelope']:.3e}  {r['monotone']!s:5}  {r['failed']}  "
+                f"{r['worst_case']}" for r in rows]
+    lines = ",\n".join(f"    {k!r}: ({', '.join(f'({f:g}, {e:.2g})' for f, e in v)})"
+                        for k, v in result["constants"].items())
+    out.append("AUTO_ENVELOPE = {\n" + lines + ",\n}")
+    return "\n".join(out)
 
 
 def must_show(summary: dict) -> dict:

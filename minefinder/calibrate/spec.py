@@ -17,7 +17,7 @@ import numpy as np
 
 from .._toml import read_toml_file, read_toml_text, toml_inline, toml_tables, toml_value
 from .._limits import MAX_GRID_POINTS, MAX_RUNS, MAX_TABLE_ARRAY_BYTES, MAX_TEMPLATE_SAMPLES, size_text
-from .._validate import number, positive, positive_int, shown
+from .._validate import number, positive, positive_int, shown, shown_key
 from ..errors import CalibrationError, SceneError
 from ..scene import Impurity, Scene
 
@@ -95,11 +95,6 @@ def parse_grid(value, name: str, *, integer: bool = False) -> tuple:
             v = int(round(v))
         out.append(v)
     return tuple(sorted(set(out)))
-
-
-def _key(k) -> str:
-    """A TOML key as a message shows it: bare if it is a plain identifier, else quoted and truncated."""
-    return k if isinstance(k, str) and k.isidentifier() and len(k) <= 60 else shown(k)
 
 
 def _check_count(count: float, name: str, text: str) -> None:
@@ -343,7 +338,7 @@ class CalibrationSpec:
                  "solver", "template", "fit", "scene", "impurity_contact_ratio", "impurity_host_contact_ratio"}
         bad = sorted(set(cal) - known)
         if bad:
-            raise CalibrationError(f"unknown key calibration.{_key(bad[0])} (known: {', '.join(sorted(known))})")
+            raise CalibrationError(f"unknown key calibration.{shown_key(bad[0])} (known: {', '.join(sorted(known))})")
         scene_path = overrides.pop("scene", None)
         try:
             if scene_path is not None:
@@ -385,7 +380,7 @@ class CalibrationSpec:
                 raise CalibrationError(f"calibration.{sub} must be a table, got {shown(table)}")
             bad = sorted(set(table) - set(mapping))
             if bad:
-                raise CalibrationError(f"unknown key calibration.{sub}.{_key(bad[0])} (known: "
+                raise CalibrationError(f"unknown key calibration.{sub}.{shown_key(bad[0])} (known: "
                                        f"{', '.join(mapping)})")
             for k, attr in mapping.items():
                 if k in table:

@@ -12,8 +12,10 @@
 from .model import OPENING_FORCE_RATIO, ChainModel
 from .result import SimulationResult
 from .simulate import kernels_ready, pristine_twin, simulate
-from .solver import AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, STABILITY_LIMIT, resolve_duration, resolve_solver
+from .solver import (AUTO_ENVELOPE, AUTO_METHOD, AUTO_SAFETY, AUTO_SAFETY_OPENING, STABILITY_LIMIT, resolve_duration,
+                     resolve_solver, tolerance_fraction)
 
-__all__ = ["AUTO_METHOD", "AUTO_SAFETY", "AUTO_SAFETY_OPENING", "OPENING_FORCE_RATIO", "STABILITY_LIMIT",
+__all__ = ["AUTO_ENVELOPE", "AUTO_METHOD", "AUTO_SAFETY", "AUTO_SAFETY_OPENING", "OPENING_FORCE_RATIO",
+           "STABILITY_LIMIT",
            "ChainModel", "SimulationResult", "kernels_ready", "pristine_twin", "resolve_duration", "resolve_solver",
-           "simulate"]
+           "simulate", "tolerance_fraction"]

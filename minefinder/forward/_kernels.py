@@ -30,6 +30,7 @@ is off so results do not depend on vector width, which keeps the active window b
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numba
@@ -444,6 +445,7 @@ ADVANCE_SIGNATURE = numba.int64(
     numba.float64, numba.int64, numba.int64, numba.int64, numba.int64, numba.int64, _f1, numba.float64, _i1,
     numba.float64, _f2, _f2, numba.int64, _f2, _f2, numba.boolean, _f1, _f1, numba.boolean[::1], _f2, _i1)
 _ENTRY = advance     # the dispatcher itself, whatever a caller's namespace later calls ``advance``
+_PREPARE_LOCK = threading.Lock()
 
 
 def cache_is_warm() -> bool | None:
@@ -471,7 +473,12 @@ def prepare() -> float:
     """
     if _ENTRY.overloads:
         return 0.0
-    t0 = time.perf_counter()
-    _ENTRY.compile(ADVANCE_SIGNATURE.args)
-    _ENTRY.disable_compile()
-    return time.perf_counter() - t0
+    # Threads simulating at once (the estimate's worker pool) must not both compile: the second would find
+    # compilation disabled by the first.
+    with _PREPARE_LOCK:
+        if _ENTRY.overloads:
+            return 0.0
+        t0 = time.perf_counter()
+        _ENTRY.compile(ADVANCE_SIGNATURE.args)
+        _ENTRY.disable_compile()
+        return time.perf_counter() - t0

@@ -97,6 +97,8 @@ def estimate(scene: Scene, *, snapshots: float | None = None, max_memory: float 
         n_steps = duration / dt
         n_samples = duration / scene.sensor.sample_interval + 1.0
         stride = round(snapshots / dt) if snapshots is not None else math.inf
+    except SceneError:      # a refusal of the resolution itself (a SceneError is a ValueError) keeps its message
+        raise
     except (ZeroDivisionError, OverflowError, ValueError, FloatingPointError):
         raise SceneError("the scene's step or duration is degenerate (check its time scales: chain.mass, "
                          "chain.contact_coefficient, chain.gravity, sensor.sample_interval, solver.dt)") from None

@@ -21,6 +21,23 @@ AUTO_SAFETY = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.3}
 #: Where the impulse opens contacts at the top (:meth:`ChainModel.contacts_open`), the Hertz force is only
 #: C¹ there and srkn4's order drops: use this safety instead.
 AUTO_SAFETY_OPENING = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.15}
+#: The validated accuracy of srkn4's automatic step, which ``[solver] echo_tolerance`` chooses from: per regime
+#: ("normal"; "opening" where :meth:`ChainModel.contacts_open`), pairs (fraction of the stability limit, the
+#: largest echo error / vᵢ measured at that fraction or any smaller one, rounded up to 2 digits). Measured by
+#: :func:`minefinder.bench.run_envelope` (the accuracy-cost study's candidates, "full" profile: the paper's
+#: N = 1000 chain with 5 grains of mass 0.5 at depth 200, 500 and 900; vᵢ 0.01, 0.05, 0.1, 0.3 with the
+#: contacts closed, 0.5, 0.7, 1 with them opening; each against srkn4 at dt = 1.25e-4; 49 s on 2 cores).
+#: Closed, every case's error grows monotonically with the fraction, at about 4th order all the way to 0.9;
+#: opening, it is erratic in dt (it depends on where in a step a contact re-closes), hence the running maximum.
+#: The default fractions above sit on these curves (0.3: 4.4e-6; 0.15 opening: 8.1e-6).
+AUTO_ENVELOPE = {
+    "normal": ((0.1, 5.5e-08), (0.125, 1.4e-07), (0.15, 2.7e-07), (0.2, 8.3e-07), (0.25, 2.1e-06),
+               (0.3, 4.4e-06), (0.4, 1.4e-05), (0.5, 3.5e-05), (0.6, 7.4e-05), (0.7, 1.4e-04), (0.8, 2.4e-04),
+               (0.9, 3.6e-04)),
+    "opening": ((0.1, 6.0e-06), (0.125, 6.0e-06), (0.15, 8.1e-06), (0.2, 2.7e-05), (0.25, 3.2e-05),
+                (0.3, 6.5e-05), (0.4, 8.5e-05), (0.5, 4.2e-04), (0.6, 4.2e-04), (0.7, 9.4e-04), (0.8, 9.4e-04),
+                (0.9, 9.4e-04)),
+}
 #: ``dt = "auto"`` also resolves the impulse's first collision: ω_imp·dt <= this, with ω_imp the frequency
 #: of the top contact under its static load plus the impulse's peak force (binds for light top grains).
 IMPULSE_RESOLUTION = 0.5
@@ -65,19 +82,33 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     dt, dt_limit : float
         The step and the method's stability limit for this chain (time units).
 
+    Notes
+    -----
+    ``dt = "auto"`` is :data:`AUTO_SAFETY` × the limit (:data:`AUTO_SAFETY_OPENING` where the impulse opens
+    contacts); with ``solver.echo_tolerance`` it is instead the largest fraction of :data:`AUTO_ENVELOPE` (in the
+    scene's regime) whose measured echo error is within the tolerance (:func:`tolerance_fraction`), and the
+    impulse-resolution bound scales with it, so it sits where it does at the default fraction (on the validation
+    chains it never binds). Then, either way, the dashpot bound and the sample-interval rounding.
+
     Raises
     ------
     SceneError
-        If an explicit ``dt`` exceeds the method's stability limit.
+        If an explicit ``dt`` exceeds the method's stability limit, or ``echo_tolerance`` is below the
+        smallest validated echo error of the scene's regime.
     """
     if model is None:
         model = ChainModel.from_scene(scene)
     method = AUTO_METHOD if scene.solver.method == "auto" else scene.solver.method
     dt_limit = STABILITY_LIMIT[method] / model.max_frequency()
     if scene.solver.dt == "auto":
-        dt = (AUTO_SAFETY_OPENING if model.contacts_open() else AUTO_SAFETY)[method] * dt_limit
+        opening = model.contacts_open()
+        safety = (AUTO_SAFETY_OPENING if opening else AUTO_SAFETY)[method]
+        tol = scene.solver.echo_tolerance
+        # Without a tolerance, fraction / safety is exactly 1: the default step is unchanged to the bit.
+        fraction = safety if tol is None else tolerance_fraction(tol, "opening" if opening else "normal")
+        dt = fraction * dt_limit
         if method == "srkn4":
-            dt = min(dt, IMPULSE_RESOLUTION / model.impulse_frequency())
+            dt = min(dt, IMPULSE_RESOLUTION * (fraction / safety) / model.impulse_frequency())
         rate = damping_rate(scene, model)
         if rate > 0:
             dt = min(dt, DAMPING_RESOLUTION / rate)
@@ -92,6 +123,38 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
             raise SceneError(f"solver.dt = {dt:g} exceeds the stability limit {dt_limit:.4g} of method "
                              f"{method} for this scene")
     return method, dt, dt_limit
+
+
+def tolerance_fraction(tolerance: float, regime: str = "normal") -> float:
+    """The largest fraction of the stability limit whose validated echo error is within ``tolerance``.
+
+    Parameters
+    ----------
+    tolerance : float
+        Echo error relative to vᵢ (dimensionless), ``solver.echo_tolerance``.
+    regime : {"normal", "opening"}
+        Whether the impulse opens contacts (:meth:`ChainModel.contacts_open`).
+
+    Returns
+    -------
+    float
+        A fraction of :data:`AUTO_ENVELOPE`; above the largest validated error, the largest fraction (the
+        tolerance is then met with room).
+
+    Raises
+    ------
+    SceneError
+        If ``tolerance`` is below the smallest validated error.
+    """
+    envelope = AUTO_ENVELOPE[regime]
+    ok = [f for f, err in envelope if err <= tolerance]   # a prefix: the envelope grows with the fraction
+    if not ok:
+        f0, e0 = envelope[0]
+        where = " where the impulse opens contacts" if regime == "opening" else ""
+        raise SceneError(f"solver.echo_tolerance = {tolerance:g} is below the smallest echo error validated for "
+                         f"the automatic step{where} ({e0:g}·vᵢ, at {f0:g} × the stability limit): ask for at "
+                         f"least {e0:g}, or give an explicit solver.dt")
+    return ok[-1]
 
 
 def resolve_duration(scene: Scene, model: ChainModel | None = None) -> float:
@@ -147,8 +210,8 @@ def check_resolvable(model: ChainModel) -> None:
 
 
 def regime_warnings(scene: Scene, model: ChainModel, method: str) -> list[str]:
-    """Why ``dt = "auto"``'s accuracy (echo error below 5e-6·vᵢ) is not established for ``scene`` (empty:
-    the scene lies in the validated regime, or its step was given explicitly).
+    """Why ``dt = "auto"``'s accuracy (:data:`AUTO_ENVELOPE`: by default an echo error below 5e-6·vᵢ) is not
+    established for ``scene`` (empty: the scene lies in the validated regime, or its step was given explicitly).
     """
     if scene.solver.dt != "auto":
         return []
@@ -168,5 +231,5 @@ def regime_warnings(scene: Scene, model: ChainModel, method: str) -> list[str]:
                    f"on chains{hint}")
     if scene.chain.damping > 0:
         out.append("chain.damping: the dashpot is integrated to second order in dt, and the automatic step's "
-                   f"error bound (5e-6·vᵢ on the echo) was validated without damping{hint}")
+                   f"echo-error bound was validated without damping{hint}")
     return out
