@@ -283,3 +283,33 @@ def test_every_scene_uses_the_one_kernel_signature():
     assert len(K.advance.signatures) == 1
     assert K.advance.signatures[0] == K.ADVANCE_SIGNATURE.args
     assert K.cache_is_warm() is True
+
+
+def test_threads_preparing_the_kernel_at_once_compile_it_once(tmp_path):
+    """The estimate's worker threads simulate at once; in a fresh process with an empty cache the second used
+    to find compilation disabled by the first (``RuntimeError``). Run in a child with a cache of its own."""
+    import os
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import threading
+        from minefinder.forward import _kernels as K
+        errors, go = [], threading.Barrier(2)
+        def prepare():
+            go.wait()
+            try:
+                K.prepare()
+            except Exception as e:
+                errors.append(repr(e))
+        threads = [threading.Thread(target=prepare) for _ in range(2)]
+        [t.start() for t in threads]
+        [t.join() for t in threads]
+        assert not errors, errors
+        assert len(K.advance.signatures) == 1
+        print("ok")
+    """)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr[-2000:]
