@@ -259,3 +259,32 @@ def test_cli_medium_table_and_its_conflicts(tmp_path, capsys):
         assert run(["estimate", *args]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("error:") and "\n" not in err and "--medium" in err, err
+
+
+def test_a_dashpot_consistent_with_none_is_modelled_as_none(tab):
+    """Noise fits a little dashpot; only one whose 90 % interval clears 0 is simulated (at the damped model's
+    fine step, ~12× the cost)."""
+    fit = fit_medium(_head(), VI, 2.5, table_scene=tab.base_scene)
+    noisy = replace(fit, damping=0.0008, sigma_damping=0.0026)
+    assert not noisy.damped and noisy.scene().chain.damping == 0.0 and noisy.scene().solver.dt == "auto"
+    real = replace(fit, damping=GAMMA_5, sigma_damping=0.01)
+    assert real.damped and real.scene().chain.damping == GAMMA_5
+
+
+def test_two_objects_under_white_noise_are_not_called_scattering():
+    """With two objects the clutter scan's one masked candidate leaves the other echo in its level estimate:
+    the level and the warning come from the record minus the estimate's whole model."""
+    import numpy as np
+
+    from minefinder.scene import Impurity
+
+    sc = paper_scene(depth=300, velocity=VI, contact_coefficient=5657 * 1.25)
+    sc = sc.with_(impurities=sc.impurities + (Impurity(depth=520, count=5, mass=0.5),))
+    r = simulate(sc)
+    v = r.v + np.random.default_rng(3).normal(0.0, 2e-5, r.v.size)
+    res = estimate_in_medium((r.t, v), VI, exponent=2.5, noise=2e-5)
+    est = res.estimate
+    assert [round(e.depth) for e in est.echoes] == [300, 520]
+    assert all(e.depth_interval[0] <= d <= e.depth_interval[1] for e, d in zip(est.echoes, (300, 520)))
+    assert not res.medium.damped and not res.clutter.warning
+    assert not any("scattering" in w for w in est.warnings)

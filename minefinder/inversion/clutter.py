@@ -37,8 +37,10 @@ from .detection import threshold as _threshold
 CLUTTER_DT = 0.005
 #: AR order of the clutter's correlation model (0.1 time units at CLUTTER_DT).
 AR_ORDER = 20
-#: A residual counts as the medium's scattering when its correlation time exceeds this many samples.
-CORRELATED = 2.0
+#: A residual counts as the medium's scattering when its correlation time exceeds this many samples (of the
+#: decimated series or the record, the coarser): white noise measures 0.003–0.005 time units, the fit's own
+#: residual around two fitted echoes under white noise 0.011, disorder of 0.5–1 % 0.024–0.03.
+CORRELATED = 3.0
 
 #: Clutter floor per vᵢ: below this the record is as clean as the simulator itself.
 FLOOR = 1e-5
@@ -312,8 +314,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     ctime = _corr_time(x, keep, dtd)
     warning = ""
     # White noise decorrelates within a sample of the decimated series (or of a coarser record); a medium's
-    # scattering stays correlated over several (0.024-0.03 time units measured for 0.5-1 % spreads, against
-    # 0.003-0.005 for white noise): only a correlated residual is called scattering.
+    # scattering stays correlated over several (see CORRELATED): only a correlated residual is called scattering.
     dt_rec = float(np.median(np.diff(t[sel]))) if np.count_nonzero(sel) > 1 else dtd
     if hidden > 10 * floor and ctime > CORRELATED * max(dtd, dt_rec):
         deep = f"; a mass-0.5 object below grain {hidden_depth:.0f} would be hidden" if hidden_depth else ""

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..signal_io import as_signal
 from ..table_model import table_model
-from .clutter import THRESHOLD_FACTOR, ClutterResult, clutter_scan
+from .clutter import FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
 from .estimate import _load, estimate
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
@@ -338,9 +338,30 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     if cl is None:
         cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
                         background=background.result())
+    cl = _clutter_without_objects(cl, est, t * f, v * f, fit.vi * f, tab, false_alarm, threshold_factor)
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
     return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
+
+
+def _clutter_without_objects(cl: ClutterResult, est: Estimate, tm, vm, vi_m, table, false_alarm,
+                             threshold_factor) -> ClutterResult:
+    """``cl`` with its level, correlation and warning measured on the record minus the estimate's whole model.
+
+    The clutter scan leaves one candidate out of its level estimate (enough for one object); with two or more
+    objects the others' echoes and tails count as a correlated "clutter" (measured: a × 1.25 with objects at 300
+    and 520 under white noise read "echoes weaker than 0.052·vi are hidden … growing as t^1.63"). The verdict on the first
+    echo (``detected``, ``z``) stays the first scan's. ``tm``, ``vm``, ``vi_m``: in the table's medium.
+    """
+    model_fn = est.curves.get("model") if est.curves else None
+    if len(est.echoes) < 2 or model_fn is None or not (cl.warning or cl.clutter_level > 10 * FLOOR):
+        return cl
+    model = table_model(table)
+    r = vm - model_fn()
+    keep = tm <= model.pristine_t_end
+    clean = clutter_scan(tm[keep], r[keep], vi_m, model, false_alarm=false_alarm, threshold_factor=threshold_factor)
+    return replace(cl, level_coef=clean.level_coef, level_exponent=clean.level_exponent, corr_time=clean.corr_time,
+                   hidden_level=clean.hidden_level, hidden_depth=clean.hidden_depth, warning=clean.warning)
 
 
 def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM):

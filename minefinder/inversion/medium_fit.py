@@ -141,7 +141,10 @@ class MediumFit:
 
     @property
     def damped(self) -> bool:
-        return self.damping > DAMPING_NEGLIGIBLE and not self.disordered
+        """A dashpot the head wave establishes: above :data:`DAMPING_NEGLIGIBLE` and its 90 % interval clear
+        of 0. A γ consistent with none (noise fits a little) is modelled as none: a damped model needs the fine
+        step, ~12× the simulations' cost, for a loss the record does not show."""
+        return (self.damping > max(DAMPING_NEGLIGIBLE, Z90 * self.sigma_damping)) and not self.disordered
 
     def scene(self, *, depth: int | None = None, mass: float = 0.5, count: int = 5, duration=30.0,
               sample_interval: float | None = None) -> Scene:
