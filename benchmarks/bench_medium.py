@@ -34,7 +34,7 @@ DEPTHS = (157, 463, 788, None)
 
 
 def _seed(sd):
-    return "" if sd == 11 else f", seed {sd}"
+    return "" if sd == 11 else f" (seed {sd})"
 
 
 FAMILIES = {

@@ -288,3 +288,18 @@ def test_two_objects_under_white_noise_are_not_called_scattering():
     assert all(e.depth_interval[0] <= d <= e.depth_interval[1] for e, d in zip(est.echoes, (300, 520)))
     assert not res.medium.damped and not res.clutter.warning
     assert not any("scattering" in w for w in est.warnings)
+
+
+@pytest.mark.parametrize("factor, spread, depth, basis", [(1.05, 0.03, 463, "table"), (1.03, 0.01, 788, "fitted")])
+def test_a_stiffer_disordered_medium_read_with_the_table_stays_covered(factor, spread, depth, basis):
+    """A bulk a few % stiffer under disorder: the head wave cannot tell it from the table's (Bayes factor > 1),
+    so the interval spans the head wave's own reading too; where the echo's shape then leaves a residual that
+    the head wave's stiffness explains (a × 1.03, 1 %, 788: a phantom "heavy" fit beside the echo), that
+    reading is kept."""
+    r = simulate(paper_scene(depth=depth, velocity=VI, seed=31, mass_spread=spread,
+                             contact_coefficient=5657 * factor))
+    res = estimate_in_medium((r.t, r.v), VI, exponent=2.5)
+    est, fit = res.estimate, res.medium
+    assert fit.stiffness_basis == basis and len(est.echoes) == 1
+    lo, hi = est.depth_interval
+    assert est.detected and lo <= depth <= hi

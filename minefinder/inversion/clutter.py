@@ -75,6 +75,9 @@ class ClutterResult:
     profile_depth, profile_z : ndarray, shape (D,)
         Scanned table depths and, at each, the largest ``|z|`` of the light and heavy templates over the
         arrivals that depth stands for (the last pass's).
+    profile_amin : ndarray, shape (D,)
+        The smallest leading-peak amplitude (velocity units) that would reach the threshold at each scanned
+        depth (the light template's; ``hidden_level`` is its last entry per vᵢ).
     """
 
     detected: bool
@@ -91,6 +94,7 @@ class ClutterResult:
     vi: float = 0.0
     profile_depth: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     profile_z: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    profile_amin: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     def z_at(self, depth: float) -> float:
         """Largest scanned ``|z|`` of the two scanned depths that bracket ``depth`` (0 outside the scan)."""
@@ -99,6 +103,14 @@ class ClutterResult:
             return 0.0
         k = int(np.searchsorted(d, depth))
         return float(self.profile_z[max(k - 1, 0): k + 1].max())
+
+    def detectable_at(self, depth: float) -> float:
+        """Smallest leading-peak amplitude (velocity units) the threshold lets through at ``depth`` (0 outside
+        the scan): interpolated between the scanned depths."""
+        d = self.profile_depth
+        if d.size == 0 or self.profile_amin.size != d.size or depth < d[0] - 1.0 or depth > d[-1] + 1.0:
+            return 0.0
+        return float(np.interp(depth, d, self.profile_amin))
 
     def level(self, t):
         """Clutter RMS ``σ_c(t)`` (velocity units)."""
@@ -299,6 +311,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
                     amin_last = (1.0 / norm, d)    # per unit amplitude, at the deepest scanned depth
                     norms_light.append((d, norm, A))
         z_th = threshold_factor * _threshold(false_alarm, crossings)
+        amin = {d: z_th / norm for d, norm, _ in norms_light}
         if best[1] is None:
             break
         keep = keep0 & ~((td >= best[1] - 0.5) & (td <= best[1] + mask_after))
@@ -324,4 +337,5 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     return ClutterResult(detected=bool(detected), z=abs(z), threshold=z_th, arrival_time=T, level_coef=c,
                          level_exponent=q, corr_time=ctime, hidden_level=float(hidden), hidden_depth=hidden_depth,
                          warning=warning, ar=ar, vi=vi, profile_depth=np.array(sorted(profile), float),
-                         profile_z=np.array([profile[d] for d in sorted(profile)], float))
+                         profile_z=np.array([profile[d] for d in sorted(profile)], float),
+                         profile_amin=np.array([amin.get(d, np.inf) for d in sorted(profile)], float))

@@ -32,6 +32,7 @@ from .detection import FALSE_ALARM
 from .estimate import _load, estimate
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
+from .sequential import NEARBY_RESIDUAL
 from .result import Estimate
 from .simmodel import map_pairwise
 
@@ -196,7 +197,8 @@ class ClutterEchoTest:
     right behind a real echo). Each echo is therefore scanned again with :func:`clutter_scan` on the record
     minus every other object's model, its own and the other echoes' spans left out of the clutter estimate (a
     strong echo must not raise the clutter level that judges it), and must reach the clutter threshold at its
-    own depth (:meth:`ClutterResult.z_at`).
+    own depth (:meth:`ClutterResult.z_at`), with a leading peak no weaker than the clutter lets through there
+    (:meth:`ClutterResult.detectable_at`).
 
     Parameters
     ----------
@@ -217,11 +219,17 @@ class ClutterEchoTest:
         cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
                           threshold_factor=self.threshold_factor, exclude=spans)
         z = cl.z_at(echo["depth"])
-        if z >= cl.threshold:
-            return ""
-        return (f"a fit at depth {echo['depth']:.1f} ({echo['reflector']}, mass ratio {echo['mass_ratio']:.3g}) "
-                f"lies within the medium's own clutter (prewhitened statistic {z:.3g} < {cl.threshold:.3g}): "
-                "not reported as an object")
+        what = f"a fit at depth {echo['depth']:.1f} ({echo['reflector']}, mass ratio {echo['mass_ratio']:.3g})"
+        if z < cl.threshold:
+            return (f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
+                    f"{cl.threshold:.3g}): not reported as an object")
+        # A weak fit beside a strong echo inherits the strong one's statistic; its own echo must be one the
+        # clutter lets through at its depth (the level the scattering warning announces).
+        amp, a_min = abs(float(echo.get("peak_velocity", math.inf))), cl.detectable_at(echo["depth"])
+        if amp < a_min:
+            return (f"{what} has an echo of {amp / self.vi:.2g}·vi, weaker than the {a_min / self.vi:.2g}·vi the "
+                    "medium's own scattering lets through at that depth: not reported as an object")
+        return ""
 
 
 class _Background:
@@ -247,10 +255,13 @@ class _Background:
         return self._out
 
 
-def _widen(interval, depth, sigma):
+def _widen(interval, depth, sigma, shift=0.0):
+    """``interval`` combined in quadrature with ``±1.645·sigma``; with ``shift``, united with the same interval
+    moved by it (the reading in the head wave's own stiffness, when the table's was chosen)."""
     lo, hi = interval
     w = Z90 * sigma
-    return (depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w))
+    lo, hi = depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w)
+    return (min(lo, lo + shift), max(hi, hi + shift))
 
 
 def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
@@ -270,9 +281,15 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
     def sigma(d):
         return max(fit.depth_sigma(d), ensemble.sigma(d)) if ensemble is not None else fit.depth_sigma(d)
 
-    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, sigma(e.depth)),
+    def shift(d):
+        # read with the table's stiffness: the head wave's own reading stays inside the interval
+        if fit.stiffness_basis != "table" or not fit.head_wave_stiffness:
+            return 0.0
+        return fit.depth_log_s(d) * math.log(fit.head_wave_stiffness / fit.stiffness_scale)
+
+    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, sigma(e.depth), shift(e.depth)),
                            ) for e in est.echoes)
-    interval = _widen(est.depth_interval, est.depth, sigma(est.depth))
+    interval = _widen(est.depth_interval, est.depth, sigma(est.depth), shift(est.depth))
     return replace(est, depth_interval=interval, echoes=echoes, warnings=tuple(warnings),
                    depth_m_interval=tuple(model.depth_in_metres(x) for x in interval))
 
@@ -314,8 +331,38 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         tab0 = _load(table, 2.5 if exponent is None else exponent)
         fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
                          table_scene=tab0.base_scene, noise=noise)
+    head = fit
     fit = choose_stiffness(fit)
     tab = _load(table, fit.exponent)
+    est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
+    if fit.stiffness_basis == "table" and _unexplained(est):
+        # The echo may disagree with the table's stiffness (its shape leaves a significant residual beside the
+        # fitted object): read it in the head wave's own stiffness, and keep that reading if it explains the
+        # echo with fewer objects (the table's needed an extra fit beside it; a residual of the clutter alone,
+        # as in pristine-bulk disorder, does not qualify).
+        est1, cl1, bg1 = _estimate_in(head, t, v, tab, noise, false_alarm, threshold_factor)
+        if not _unexplained(est1) and len(est1.echoes) < len(est.echoes):
+            fit, est, cl, background = replace(head, message="; ".join(m for m in (
+                head.message, "the table's stiffness needs an extra object beside an echo that the head wave's own "
+                "stiffness explains alone: read with the head wave's") if m)), est1, cl1, bg1
+    f = fit.time_factor
+    if cl is None:
+        cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
+                        background=background.result())
+    cl = _clutter_without_objects(cl, est, t * f, v * f, fit.vi * f, tab, false_alarm, threshold_factor)
+    fit = replace(fit, clutter_level=cl.clutter_level)
+    ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
+    return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
+
+
+def _unexplained(est: Estimate) -> bool:
+    """A significant residual remains beside a fitted object (the multi-echo inversion's warning)."""
+    return bool(est.echoes) and any(NEARBY_RESIDUAL in w for w in est.warnings)
+
+
+def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):
+    """The estimate of a record (its own units) in ``fit``'s medium: ``(Estimate, ClutterResult or None,
+    _Background)``; the clutter is scanned first only in a disordered medium (the estimate's noise)."""
     # The record mapped onto the table's medium (exact for stiffness): the table's templates and first
     # guesses then line up with it, and only the mapped dashpot differs from the table's medium.
     f = fit.time_factor
@@ -335,13 +382,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     judge = ClutterEchoTest(table_model(tab), fit.vi * f, false_alarm, threshold_factor) if fit.disordered else None
     est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
                    medium=fit.mapped_scene(), echo_test=judge)
-    if cl is None:
-        cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
-                        background=background.result())
-    cl = _clutter_without_objects(cl, est, t * f, v * f, fit.vi * f, tab, false_alarm, threshold_factor)
-    fit = replace(fit, clutter_level=cl.clutter_level)
-    ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
-    return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
+    return est, cl, background
 
 
 def _clutter_without_objects(cl: ClutterResult, est: Estimate, tm, vm, vi_m, table, false_alarm,

@@ -104,6 +104,8 @@ class MediumFit:
     stiffness_basis : str
         ``"fitted"``: ``s`` is the head wave's; ``"table"``: a disordered record read with the table's
         stiffness (:func:`~minefinder.inversion.medium_select.choose_stiffness`).
+    head_wave_stiffness : float or None
+        The head wave's own fitted ``s`` when the table's was chosen (``stiffness_basis = "table"``), else None.
     """
 
     exponent: float
@@ -128,6 +130,7 @@ class MediumFit:
     message: str = ""
     covariance: tuple = ()
     stiffness_basis: str = "fitted"
+    head_wave_stiffness: float | None = None
 
     @property
     def time_factor(self) -> float:
@@ -184,9 +187,13 @@ class MediumFit:
         return replace(self.table_scene, chain=replace(ch, exponent=self.exponent, damping=gamma),
                        impurities=(), impulse=Impulse(self.vi * self.time_factor))
 
+    def depth_log_s(self, depth: float) -> float:
+        """``∂d/∂ln s`` (grains) at ``depth`` and a fixed arrival time."""
+        return depth_log_s_derivative(self.table_scene, self.exponent, depth)
+
     def depth_sigma(self, depth: float) -> float:
         """One-σ depth uncertainty (grains) from the stiffness scale at ``depth``: ``|∂d/∂ln s|·σ_ln s``."""
-        return abs(depth_log_s_derivative(self.table_scene, self.exponent, depth)) * self.sigma_log_s
+        return abs(self.depth_log_s(depth)) * self.sigma_log_s
 
     def to_dict(self) -> dict:
         """The ``medium`` block of an estimate's JSON."""

@@ -13,8 +13,10 @@ by their Bayes factor on ``x = ln ŝ``:
 
 ``B₀₁ = √(1 + τ²/σ²)·exp(−x²τ²/(2σ²(σ² + τ²)))``. When ``B₀₁ > 1`` (for τ = 0.5: ``|x| ≲ 1.8–2.8σ`` for
 σ = 0.1–0.01) the record is read with the table's stiffness, ``γ`` and ``vᵢ`` taken at their Gaussian
-conditional given ``ln s = 0`` (they were fitted jointly with it), and the depth intervals keep the full
-``σ_ln s``: the interval still says how far the bulk's stiffness may be from the table's. Ordered media
+conditional given ``ln s = 0`` (they were fitted jointly with it), and each depth interval keeps the full
+``σ_ln s`` and also spans the reading in the head wave's own stiffness
+(:func:`~minefinder.inversion.medium_estimate.apply_medium`): a bulk as stiff as the head wave says stays
+covered. Ordered media
 (σ ~ 1e-4) are never touched: their head wave fixes ``s``.
 """
 
@@ -52,7 +54,8 @@ def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
     MediumFit
         ``fit`` itself for an ordered medium or when the record favours its own stiffness; otherwise the fit
         with ``s = 1`` (interval: the union of the fitted one and ``exp(±1.645σ)``), ``γ`` and ``vᵢ`` at their
-        conditional given ``ln s = 0``, ``stiffness_basis = "table"`` and the reason appended to its message.
+        conditional given ``ln s = 0``, ``stiffness_basis = "table"``, the head wave's own ``s`` in ``head_wave_stiffness`` and the reason
+        appended to its message.
     """
     if not fit.disordered or len(fit.covariance) != 3:
         return fit
@@ -70,7 +73,7 @@ def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
     lo, hi = fit.stiffness_scale_interval
     chosen = replace(fit, stiffness_scale=1.0, stiffness_scale_interval=(min(lo, math.exp(-w)), max(hi, math.exp(w))),
                      damping=gamma, vi=vi, vi_interval=(vi - Z90 * fit.sigma_vi, vi + Z90 * fit.sigma_vi),
-                     stiffness_basis="table")
+                     stiffness_basis="table", head_wave_stiffness=fit.stiffness_scale)
     note = (f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set by the "
             f"top grains of a disordered medium) is consistent with the table's medium (Bayes factor "
             f"{odds:.3g}): read with the table's stiffness; the depth intervals carry the stiffness's spread")
