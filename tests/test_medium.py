@@ -271,6 +271,17 @@ def test_a_dashpot_consistent_with_none_is_modelled_as_none(tab):
     assert real.damped and real.scene().chain.damping == GAMMA_5
 
 
+def test_a_weak_fit_on_a_strong_echos_shoulder_is_not_an_object():
+    """1 % mass spread and an unmodelled dashpot: the echo's shape differs from the ordered model's and the
+    inversion fitted two near-host "objects" (0.969, 0.978) 18 and 12 grains above the real one (0.67)."""
+    sc = paper_scene(depth=500, velocity=VI, mass_spread=0.01, seed=46, damping=0.5)
+    r = simulate(sc.with_(solver={"method": "srkn4", "dt": 5e-4}))
+    est = estimate_in_medium((r.t, r.v), VI, exponent=2.5).estimate
+    lo, hi = est.depth_interval
+    assert len(est.echoes) == 1 and lo <= 500 <= hi and abs(est.depth - 500) < 1.0
+    assert sum("shoulder" in w for w in est.warnings) == 2
+
+
 def test_two_objects_under_white_noise_are_not_called_scattering():
     """With two objects the clutter scan's one masked candidate leaves the other echo in its level estimate:
     the level and the warning come from the record minus the estimate's whole model."""
@@ -290,16 +301,15 @@ def test_two_objects_under_white_noise_are_not_called_scattering():
     assert not any("scattering" in w for w in est.warnings)
 
 
-@pytest.mark.parametrize("factor, spread, depth, basis", [(1.05, 0.03, 463, "table"), (1.03, 0.01, 788, "fitted")])
-def test_a_stiffer_disordered_medium_read_with_the_table_stays_covered(factor, spread, depth, basis):
+@pytest.mark.parametrize("factor, spread, depth", [(1.05, 0.03, 463), (1.03, 0.01, 788)])
+def test_a_stiffer_disordered_medium_read_with_the_table_stays_covered(factor, spread, depth):
     """A bulk a few % stiffer under disorder: the head wave cannot tell it from the table's (Bayes factor > 1),
-    so the interval spans the head wave's own reading too; where the echo's shape then leaves a residual that
-    the head wave's stiffness explains (a × 1.03, 1 %, 788: a phantom "heavy" fit beside the echo), that
-    reading is kept."""
+    so the interval spans the head wave's own reading too; the echo's shape then differs from the model's and
+    a weak fit on its shoulder (a × 1.03, 1 %, 788: "heavy" 1.019 twelve grains above it) is not an object."""
     r = simulate(paper_scene(depth=depth, velocity=VI, seed=31, mass_spread=spread,
                              contact_coefficient=5657 * factor))
     res = estimate_in_medium((r.t, r.v), VI, exponent=2.5)
     est, fit = res.estimate, res.medium
-    assert fit.stiffness_basis == basis and len(est.echoes) == 1
+    assert fit.stiffness_basis == "table" and len(est.echoes) == 1
     lo, hi = est.depth_interval
     assert est.detected and lo <= depth <= hi

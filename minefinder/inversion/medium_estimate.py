@@ -32,7 +32,6 @@ from .detection import FALSE_ALARM
 from .estimate import _load, estimate
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
-from .sequential import NEARBY_RESIDUAL
 from .result import Estimate
 from .simmodel import map_pairwise
 
@@ -189,6 +188,11 @@ def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 
                             _travel(base), fit.exponent)
 
 
+#: A fit within ``SHOULDER_SPAN·depth + SHOULDER_GRAINS`` grains of an echo whose ``|ln m|`` is at least
+#: ``SHOULDER_RATIO`` times its own is that echo's shoulder (disordered media only; see :class:`ClutterEchoTest`).
+SHOULDER_SPAN, SHOULDER_GRAINS, SHOULDER_RATIO = 0.05, 5.0, 4.0
+
+
 class ClutterEchoTest:
     """Keeps a disordered medium's echo only if the prewhitened matched filter sees it above the clutter.
 
@@ -198,7 +202,11 @@ class ClutterEchoTest:
     minus every other object's model, its own and the other echoes' spans left out of the clutter estimate (a
     strong echo must not raise the clutter level that judges it), and must reach the clutter threshold at its
     own depth (:meth:`ClutterResult.z_at`), with a leading peak no weaker than the clutter lets through there
-    (:meth:`ClutterResult.detectable_at`).
+    (:meth:`ClutterResult.detectable_at`). A weak fit on the shoulder of a far stronger echo (within
+    :data:`SHOULDER_SPAN` of its depth, a quarter of its ``|ln m|`` or less) is dropped first: the ordered
+    model's echo shape differs from a disordered (or disordered and damped) medium's, and the inversion fits the
+    difference as a neighbour (mass 1 %, dashpot 0.5, object at 500: "light" 0.969 and 0.978 at 481.7 and 487.9
+    beside 0.67 at 499.8).
 
     Parameters
     ----------
@@ -214,12 +222,21 @@ class ClutterEchoTest:
         self.false_alarm, self.threshold_factor = false_alarm, threshold_factor
 
     def __call__(self, t, residual, echo, others) -> str:
+        what = f"a fit at depth {echo['depth']:.1f} ({echo['reflector']}, mass ratio {echo['mass_ratio']:.3g})"
+        lnm = abs(math.log(echo["mass_ratio"]))
+        for o in others:
+            # A weak fit on the shoulder of a far stronger echo: in a disordered medium that is the strong
+            # echo's shape differing from the ordered model's (scattering, an unmodelled dashpot), not an object.
+            if (abs(o["depth"] - echo["depth"]) <= SHOULDER_SPAN * echo["depth"] + SHOULDER_GRAINS
+                    and abs(math.log(o["mass_ratio"])) >= SHOULDER_RATIO * lnm):
+                return (f"{what} lies on the shoulder of the far stronger echo of the object at {o['depth']:.1f} "
+                        f"(mass ratio {o['mass_ratio']:.3g}): that echo's shape differs from the model's; not "
+                        "reported as an object")
         keep = t <= self.model.pristine_t_end
-        spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *others]]
+        spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *(o["arrival_time"] for o in others)]]
         cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
                           threshold_factor=self.threshold_factor, exclude=spans)
         z = cl.z_at(echo["depth"])
-        what = f"a fit at depth {echo['depth']:.1f} ({echo['reflector']}, mass ratio {echo['mass_ratio']:.3g})"
         if z < cl.threshold:
             return (f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
                     f"{cl.threshold:.3g}): not reported as an object")
@@ -331,20 +348,9 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         tab0 = _load(table, 2.5 if exponent is None else exponent)
         fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
                          table_scene=tab0.base_scene, noise=noise)
-    head = fit
     fit = choose_stiffness(fit)
     tab = _load(table, fit.exponent)
     est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
-    if fit.stiffness_basis == "table" and _unexplained(est):
-        # The echo may disagree with the table's stiffness (its shape leaves a significant residual beside the
-        # fitted object): read it in the head wave's own stiffness, and keep that reading if it explains the
-        # echo with fewer objects (the table's needed an extra fit beside it; a residual of the clutter alone,
-        # as in pristine-bulk disorder, does not qualify).
-        est1, cl1, bg1 = _estimate_in(head, t, v, tab, noise, false_alarm, threshold_factor)
-        if not _unexplained(est1) and len(est1.echoes) < len(est.echoes):
-            fit, est, cl, background = replace(head, message="; ".join(m for m in (
-                head.message, "the table's stiffness needs an extra object beside an echo that the head wave's own "
-                "stiffness explains alone: read with the head wave's") if m)), est1, cl1, bg1
     f = fit.time_factor
     if cl is None:
         cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
@@ -353,11 +359,6 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
     return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
-
-
-def _unexplained(est: Estimate) -> bool:
-    """A significant residual remains beside a fitted object (the multi-echo inversion's warning)."""
-    return bool(est.echoes) and any(NEARBY_RESIDUAL in w for w in est.warnings)
 
 
 def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):

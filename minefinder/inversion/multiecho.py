@@ -85,8 +85,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         Base scene of the model (a fitted medium); default the table's base scene.
     echo_test : callable, optional
         ``echo_test(t, residual, echo, others) -> str``: judges each fitted echo on the record minus the model
-        of every *other* object (pristine response and bottom included); ``others`` are the other echoes'
-        arrival times. A non-empty return is the reason the echo is dropped (a warning).
+        of every *other* object (pristine response and bottom included); ``others`` are the other echoes (the
+        kept ones and those not judged yet). A non-empty return is the reason the echo is dropped (a warning).
 
     Returns
     -------
@@ -309,8 +309,7 @@ def _judged(echo_test, ctx, echoes, objects, N, warnings):
         j = int(np.argmin([abs(d - e["depth"]) for d, _ in kept_o]))
         others = [(int(round(d)), m) for i, (d, m) in enumerate(kept_o) if i != j]
         reason = echo_test(t, v - rm.signal(others, N), e,
-                           [o["arrival_time"] for o in echoes if o is not e and o not in kept_e] +
-                           [o["arrival_time"] for o in kept_e])
+                           [o for o in echoes if o is not e and o not in kept_e] + kept_e)
         if reason:
             warnings.append(reason)
             del kept_o[j]
