@@ -351,11 +351,10 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     fit = choose_stiffness(fit)
     tab = _load(table, fit.exponent)
     est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
-    f = fit.time_factor
     if cl is None:
         cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
                         background=background.result())
-    cl = _clutter_without_objects(cl, est, t * f, v * f, fit.vi * f, tab, false_alarm, threshold_factor)
+    cl = _clutter_without_objects(cl, est, fit, t, v, tab, false_alarm, threshold_factor)
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
     return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
@@ -386,22 +385,21 @@ def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor
     return est, cl, background
 
 
-def _clutter_without_objects(cl: ClutterResult, est: Estimate, tm, vm, vi_m, table, false_alarm,
+def _clutter_without_objects(cl: ClutterResult, est: Estimate, fit: MediumFit, t, v, table, false_alarm,
                              threshold_factor) -> ClutterResult:
     """``cl`` with its level, correlation and warning measured on the record minus the estimate's whole model.
 
     The clutter scan leaves one candidate out of its level estimate (enough for one object); with two or more
     objects the others' echoes and tails count as a correlated "clutter" (measured: a × 1.25 with objects at 300
-    and 520 under white noise read "echoes weaker than 0.052·vi are hidden … growing as t^1.63"). The verdict on the first
-    echo (``detected``, ``z``) stays the first scan's. ``tm``, ``vm``, ``vi_m``: in the table's medium.
+    and 520 under white noise read "echoes weaker than 0.052·vi are hidden … growing as t^1.63"). The verdict
+    on the first echo (``detected``, ``z``) stays the first scan's. ``t``, ``v``: the record in its own units.
     """
     model_fn = est.curves.get("model") if est.curves else None
     if len(est.echoes) < 2 or model_fn is None or not (cl.warning or cl.clutter_level > 10 * FLOOR):
         return cl
-    model = table_model(table)
-    r = vm - model_fn()
-    keep = tm <= model.pristine_t_end
-    clean = clutter_scan(tm[keep], r[keep], vi_m, model, false_alarm=false_alarm, threshold_factor=threshold_factor)
+    # the estimate's model is in the table's medium (t·f, v·f): back to the record's units as the background
+    clean = clutter_of(fit, t, v, table, false_alarm=false_alarm, threshold_factor=threshold_factor,
+                       background=model_fn() / fit.time_factor)
     return replace(cl, level_coef=clean.level_coef, level_exponent=clean.level_exponent, corr_time=clean.corr_time,
                    hidden_level=clean.hidden_level, hidden_depth=clean.hidden_depth, warning=clean.warning)
 

@@ -304,14 +304,15 @@ def _judged(echo_test, ctx, echoes, objects, N, warnings):
     """The echoes (and objects) ``echo_test`` keeps, shallowest first, each judged on the record minus every
     other object still kept (a dropped fit's model would leave its own reverberation in the others' residual)."""
     rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
-    kept_e, kept_o = [], list(objects)
+    kept_e, kept_o, dropped = [], list(objects), []
     for e in sorted(echoes, key=lambda o: o["depth"]):
         j = int(np.argmin([abs(d - e["depth"]) for d, _ in kept_o]))
         others = [(int(round(d)), m) for i, (d, m) in enumerate(kept_o) if i != j]
-        reason = echo_test(t, v - rm.signal(others, N), e,
-                           [o for o in echoes if o is not e and o not in kept_e] + kept_e)
+        rest = [o for o in echoes if o is not e and not any(o is x for x in dropped)]
+        reason = echo_test(t, v - rm.signal(others, N), e, rest)
         if reason:
             warnings.append(reason)
+            dropped.append(e)
             del kept_o[j]
         else:
             kept_e.append(e)
