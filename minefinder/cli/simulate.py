@@ -79,7 +79,7 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
     if snapshots:
         positive(snapshot_interval, "snapshot interval", parameter="snapshot_interval")
     from ..echo import first_echo, predicted_bottom_onset, search_end
-    from ..forward import kernels_ready, pristine_twin, resolve_solver, simulate as run
+    from ..forward import kernels_ready, pristine_twin, simulate as run
     from ..scene import Scene
     from ..signal_io import Signal, write_signal
     from ..snapshots import write_snapshots
@@ -129,7 +129,7 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
         "method": result.method,
         "dt": result.dt,
         # the step as a fraction of the method's stability limit, and the echo tolerance it was chosen for
-        "dt_fraction": result.dt / resolve_solver(result.scene, result.model)[2],
+        "dt_fraction": result.dt / result.dt_limit,
         "echo_tolerance": scene.solver.echo_tolerance,
         "n_steps": result.n_steps,
         "grain_steps": result.grain_steps,

@@ -46,6 +46,8 @@ class SimulationResult:
     warnings : list of str
         Why the automatic step's accuracy is not guaranteed for this scene (it lies outside the regime in
         which the step rule was validated); empty for ordinary scenes.
+    dt_limit : float
+        The method's stability-limit step for this chain (``dt / dt_limit`` is the step's fraction of it).
     """
 
     scene: Scene
@@ -67,6 +69,7 @@ class SimulationResult:
     model: ChainModel | None = field(default=None, repr=False)
     compile_seconds: float = 0.0
     warnings: list = field(default_factory=list)
+    dt_limit: float = float("nan")
 
     @property
     def v(self) -> np.ndarray:

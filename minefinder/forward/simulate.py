@@ -63,7 +63,7 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     # memory and work from the scene before anything is allocated; the check builds the model it needs
     model = budget.check(scene, snapshots=snapshots).model
     check_resolvable(model)
-    method, dt, _ = resolve_solver(scene, model)
+    method, dt, dt_limit = resolve_solver(scene, model)
     duration = resolve_duration(scene, model)
     n = model.grains
     n_steps = max(1, math.ceil(duration / dt - 1e-9))
@@ -148,7 +148,7 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
         method=method, dt=dt, n_steps=n_steps, grain_steps=int(istate[C.IS_GRAIN_STEPS]),
         force_evaluations=int(istate[C.IS_GRAIN_STEPS]) * int(C.EVALS_PER_STEP[code]),
         max_window=max_window, wall_time=wall, model=model, compile_seconds=compile_seconds,
-        warnings=regime_warnings(scene, model, method))
+        warnings=regime_warnings(scene, model, method), dt_limit=dt_limit)
     if leading_peaks:
         peak_v, peak_t = _refine_peaks(peak_v, peak_t, peak_aux, dt)
         reached = peak_v > 0
