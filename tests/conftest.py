@@ -31,3 +31,19 @@ def small_scene(grains=200, depth=100, velocity=0.01, **kw):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+#: A small scene file for command-line tests: 300 grains, an impurity run at 120, a second sensor at grain 60.
+CLI_SCENE = """
+[chain]
+grains = 300
+[[impurity]]
+depth = 120
+count = 5
+mass = 0.5
+[impulse]
+velocity = 0.05
+[sensor]
+grains = [1, 60]
+duration = "auto"
+"""

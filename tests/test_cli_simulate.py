@@ -12,27 +12,16 @@ import pytest
 from minefinder.cli import run
 from minefinder.signal_io import read_signal
 
+from .conftest import CLI_SCENE
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-SCENE = """
-[chain]
-grains = 300
-[[impurity]]
-depth = 120
-count = 5
-mass = 0.5
-[impulse]
-velocity = 0.05
-[sensor]
-grains = [1, 60]
-duration = "auto"
-"""
 
 
 @pytest.fixture
 def scene_file(tmp_path):
     p = tmp_path / "scene.toml"
-    p.write_text(SCENE)
+    p.write_text(CLI_SCENE)
     return p
 
 

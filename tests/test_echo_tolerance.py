@@ -16,6 +16,8 @@ from minefinder.forward import (AUTO_ENVELOPE, AUTO_SAFETY, AUTO_SAFETY_OPENING,
                                 tolerance_fraction)
 from minefinder.scene import Chain, Impulse, Impurity, Scene, Sensor, paper_scene
 
+from .conftest import CLI_SCENE
+
 #: ``dt = "auto"`` of these scenes before ``echo_tolerance`` existed (repr of the float): the default step,
 #: bit for bit, including where the impulse-resolution, dashpot and sample-interval bounds bind.
 DEFAULT_STEPS = {
@@ -160,19 +162,7 @@ def test_bad_tolerances_are_scene_errors(solver, needle):
     assert needle in str(exc.value) and "\n" not in str(exc.value)
 
 
-SCENE = """
-[chain]
-grains = 300
-[[impurity]]
-depth = 120
-count = 5
-mass = 0.5
-[impulse]
-velocity = 0.05
-[sensor]
-duration = "auto"
-[solver]
-"""
+SCENE = CLI_SCENE + "[solver]\n"
 
 
 @pytest.mark.parametrize("solver, needle", [
