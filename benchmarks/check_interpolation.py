@@ -2,7 +2,7 @@
 
 For a table (default: every shipped table), simulate fresh grid points half-way (geometrically) between the
 table's depths, and between its vᵢ, with the table's own solver, step and feature code, and compare their
-``peak_time`` and ``peak_velocity`` with the inversion's interpolant, :class:`minefinder.table_model.TableModel`.
+``peak_time`` and ``peak_velocity`` with the inversion's interpolant, :class:`minefinder.tables.model.TableModel`.
 Time errors are converted to grains of depth with the local slope of the arrival time, ``d peak_time / d depth``;
 ``peak_velocity`` (v_r) errors are relative.
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from minefinder.calibrate import CalibrationSpec, calibrate
-from minefinder.table_model import TableModel
+from minefinder.tables.model import TableModel
 from minefinder.tables import available_default_tables, load_table
 
 

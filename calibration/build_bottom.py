@@ -39,7 +39,7 @@ def _scene(table, vi, grains, duration):
 
 
 def _round_trip(table, grains):
-    from minefinder import equilibrium as eq
+    from minefinder.physics import equilibrium as eq
 
     ch = table.base_scene.chain
     masses = np.full(int(grains), ch.mass)

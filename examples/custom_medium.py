@@ -32,14 +32,14 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 
-from minefinder import plotting  # noqa: E402
-from minefinder.calibrate import CalibrationSpec, calibrate  # noqa: E402
-from minefinder.errors import MinefinderError  # noqa: E402
-from minefinder.inversion import estimate  # noqa: E402
-from minefinder.scene import Chain, Impurity, Scene, Sensor  # noqa: E402
-from minefinder.signal_io import write_signal  # noqa: E402
-from minefinder.forward import simulate  # noqa: E402
-from minefinder.tables import load_default_table  # noqa: E402
+from minefinder import plotting
+from minefinder.calibrate import CalibrationSpec, calibrate
+from minefinder.base.errors import MinefinderError
+from minefinder.inversion import estimate
+from minefinder.scene import Chain, Impurity, Scene, Sensor
+from minefinder.io import write_signal
+from minefinder.forward import simulate
+from minefinder.tables import load_default_table
 
 
 def main(argv=None):

@@ -33,12 +33,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from minefinder import plotting  # noqa: E402
-from minefinder.echo import search_end  # noqa: E402
-from minefinder.inversion import estimate  # noqa: E402
-from minefinder.scene import paper_scene  # noqa: E402
-from minefinder.forward import pristine_twin, simulate  # noqa: E402
-from minefinder.tables import load_default_table, load_table  # noqa: E402
+from minefinder import plotting
+from minefinder.echo import search_end
+from minefinder.inversion import estimate
+from minefinder.scene import paper_scene
+from minefinder.forward import pristine_twin, simulate
+from minefinder.tables import load_default_table, load_table
 
 VI = 0.1
 

@@ -42,7 +42,7 @@ PRE = 1000           # samples recorded before the tap
 def make_recording(path: Path, depth: int, seed: int) -> None:
     """Simulate the paper's chain and write the top grain's velocity the way a sound card would."""
     from minefinder.scene import paper_scene
-    from minefinder.simulate import simulate
+    from minefinder.forward import simulate
 
     res = simulate(paper_scene(depth=depth, velocity=VI))
     rng = np.random.default_rng(seed)

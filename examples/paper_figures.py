@@ -31,11 +31,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from minefinder import plotting  # noqa: E402
-from minefinder.calibrate import fit_common_exponent, fit_power_law  # noqa: E402
-from minefinder.scene import paper_scene  # noqa: E402
-from minefinder.echo import echo_features  # noqa: E402
-from minefinder.forward import ChainModel, simulate  # noqa: E402
+from minefinder import plotting
+from minefinder.calibrate import fit_common_exponent, fit_power_law
+from minefinder.scene import paper_scene
+from minefinder.echo import echo_features
+from minefinder.forward import ChainModel, simulate
 
 VI = 0.1
 FIT_RANGE = (40, 900)
@@ -194,7 +194,7 @@ def fig3a(out, dpi, numbers):
 
 def get_table(n, tables_dir, workdir, notes):
     """The table of the paper's medium for exponent ``n``: from ``tables_dir``, shipped, or calibrated now."""
-    from minefinder.errors import TableError
+    from minefinder.base.errors import TableError
     from minefinder.tables import load_default_table, load_table
 
     try:

@@ -21,14 +21,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from minefinder import plotting  # noqa: E402
-from minefinder.inversion import estimate  # noqa: E402
-from minefinder.table_model import table_model  # noqa: E402
-from minefinder.scene import Impurity, paper_scene  # noqa: E402
-from minefinder.signal_io import read_signal, write_signal  # noqa: E402
-from minefinder.echo import echo_features  # noqa: E402
-from minefinder.forward import pristine_twin, simulate  # noqa: E402
-from minefinder.tables import load_default_table  # noqa: E402
+from minefinder import plotting
+from minefinder.inversion import estimate
+from minefinder.tables.model import table_model
+from minefinder.scene import Impurity, paper_scene
+from minefinder.io import read_signal, write_signal
+from minefinder.echo import echo_features
+from minefinder.forward import pristine_twin, simulate
+from minefinder.tables import load_default_table
 
 ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 ap.add_argument("--quick", action="store_true")

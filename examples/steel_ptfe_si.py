@@ -24,7 +24,7 @@ import numpy as np
 
 from minefinder.cli import run
 from minefinder.scene import Scene
-from minefinder.signal_io import write_signal
+from minefinder.io import write_signal
 from minefinder.forward import simulate
 
 HERE = Path(__file__).resolve().parent

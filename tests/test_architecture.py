@@ -14,20 +14,15 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "minefinder"
 
-#: Layer of each top-level module or subpackage of ``minefinder`` (higher layers may import lower ones).
+#: Layer of each subpackage of ``minefinder`` (a module's layer is its folder's; higher layers may import lower ones).
 LAYERS = {
-    "__init__": 0, "errors": 0, "_atomic": 0, "_validate": 0, "_toml": 0, "_limits": 0,
-    "units": 1, "scales": 1, "materials": 1, "equilibrium": 1,
-    "scene": 2, "_scene_materials": 2, "_scene_disorder": 2,
-    "forward": 3, "simulate": 3,
-    "echo": 4, "signal_io": 4, "_signal_checks": 4, "_signal_csv": 4, "_signal_npz": 4, "snapshots": 4, "records": 4,
-    "tables": 5, "table_model": 5, "table_laws": 5, "_table_checks": 5,
-    "calibrate": 6,
-    "inversion": 7,
-    "plotting": 8,
-    "bench": 9,
-    "cli": 10, "__main__": 10,
+    "base": 0, "physics": 1, "scene": 2, "forward": 3, "echo": 4, "io": 4, "tables": 5, "calibrate": 6,
+    "inversion": 7, "plotting": 8, "bench": 9, "cli": 10,
 }
+#: The only modules allowed flat at ``minefinder/``: the package, its entry point and the re-export shims of old
+#: import paths (each with the layer of what it re-exports).
+FLAT = {"__init__": 0, "__main__": 10, "errors": 0, "simulate": 3, "signal_io": 4, "records": 4}
+UNITS = {**LAYERS, **FLAT}
 LAYER_NAMES = {0: "base", 1: "physics", 2: "scene", 3: "forward", 4: "echo and signal I/O", 5: "tables",
                6: "calibrate", 7: "inversion", 8: "plotting", 9: "bench", 10: "cli"}
 MAX_LINES = 500
@@ -71,27 +66,27 @@ def _imported_units(path: Path) -> set[tuple[str, int]]:
             elif node.module:
                 targets = [node.module.split(".") + [a.name] for a in node.names]
         for t in targets:
-            if t and t[0] == "minefinder" and len(t) > 1 and t[1] in LAYERS:
+            if t and t[0] == "minefinder" and len(t) > 1 and t[1] in UNITS:
                 out.add((t[1], node.lineno))
     return out
 
 
 def test_every_module_has_a_layer():
-    missing = sorted({_unit(p) for p in _modules()} - set(LAYERS))
+    missing = sorted({_unit(p) for p in _modules()} - set(UNITS))
     assert not missing, f"give these modules a layer in tests/test_architecture.py and the README: {missing}"
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_imports_point_down(path):
     unit = _unit(path)
-    layer = LAYERS[unit]
+    layer = UNITS[unit]
     bad = []
     for target, line in sorted(_imported_units(path)):
         if target == unit:
             continue
-        if (target == "cli" and unit != "__main__") or LAYERS[target] > layer:
+        if (target == "cli" and unit != "__main__") or UNITS[target] > layer:
             bad.append(f"line {line}: {unit} ({LAYER_NAMES[layer]}) imports {target} "
-                       f"({LAYER_NAMES[LAYERS[target]]})")
+                       f"({LAYER_NAMES[UNITS[target]]})")
     assert not bad, "\n".join(bad)
 
 
@@ -136,8 +131,122 @@ def test_module_size(path):
 
 def test_the_checker_sees_a_violation(tmp_path):
     """The import parser finds relative and absolute imports (so the tests above can fail)."""
-    fake = PACKAGE / "scene.py"
+    fake = PACKAGE / "scene" / "schema.py"
     found = {u for u, _ in _imported_units(fake)}
-    assert "errors" in found and "_toml" in found
+    assert "base" in found
     cli_app = PACKAGE / "cli" / "app.py"
-    assert "errors" in {u for u, _ in _imported_units(cli_app)}
+    assert "base" in {u for u, _ in _imported_units(cli_app)}
+
+
+def test_no_flat_modules_but_the_package_entry_and_shims():
+    flat = sorted(p.stem for p in PACKAGE.glob("*.py"))
+    extra = sorted(set(flat) - set(FLAT))
+    assert not extra, f"move these flat modules into their layer's folder: {extra}"
+
+
+def _type_checking_lines(tree: ast.AST) -> set[int]:
+    """Line numbers inside ``if TYPE_CHECKING:`` blocks (imports there never run)."""
+    lines = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", None)) == "TYPE_CHECKING":
+            for child in node.body:
+                lines.update(range(child.lineno, child.end_lineno + 1))
+    return lines
+
+
+def _module_names() -> dict[str, Path]:
+    return {".".join(_dotted(p)): p for p in _modules()}
+
+
+def _runtime_imports(path: Path, modules: dict[str, Path]) -> set[str]:
+    """Every minefinder module that running ``path`` may import, at module level or inside a function.
+
+    ``from P import name`` is module ``P.name`` when that is a module, else ``P``; importing a module also runs the
+    ``__init__`` of each package above it, except the importer's own packages (already running).
+    """
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skip = _type_checking_lines(tree)
+    here = _dotted(path)
+    package = here if path.name == "__init__.py" else here[:-1]
+    found = set()
+    for node in ast.walk(tree):
+        if getattr(node, "lineno", None) in skip:
+            continue
+        targets = []
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)]
+                mod = ".".join(base + (node.module.split(".") if node.module else []))
+            else:
+                mod = node.module or ""
+            targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names]
+        own = {".".join(package[:i]) for i in range(1, len(package) + 1)}
+        for target in targets:
+            if not target.startswith("minefinder"):
+                continue
+            parts = target.split(".")
+            for i in range(1, len(parts) + 1):
+                name = ".".join(parts[:i])
+                if name in modules and name not in own and name != ".".join(here):
+                    found.add(name)
+    return found
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm, iterative)."""
+    index, low, on, stack, out, counter = {}, {}, set(), [], [], [0]
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            node, children = work[-1]
+            for child in children:
+                if child not in index:
+                    index[child] = low[child] = counter[0]
+                    counter[0] += 1
+                    stack.append(child)
+                    on.add(child)
+                    work.append((child, iter(sorted(graph.get(child, ())))))
+                    break
+                if child in on:
+                    low[node] = min(low[node], index[child])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        member = stack.pop()
+                        on.discard(member)
+                        component.append(member)
+                        if member == node:
+                            break
+                    if len(component) > 1:
+                        out.append(sorted(component))
+    return out
+
+
+def _import_graph() -> dict[str, set[str]]:
+    modules = _module_names()
+    return {name: _runtime_imports(path, modules) for name, path in modules.items()}
+
+
+def test_no_import_circle_at_runtime():
+    """No module imports itself back through others, counting imports inside functions."""
+    circles = _circles(_import_graph())
+    assert not circles, "import circles: " + "; ".join(" <-> ".join(c) for c in circles)
+
+
+def test_the_circle_finder_finds_a_circle():
+    assert _circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _circles({"a": {"b"}, "b": set()}) == []
+    graph = _import_graph()
+    assert "minefinder.base.errors" in graph["minefinder.scene.schema"]

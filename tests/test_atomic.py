@@ -1,4 +1,4 @@
-"""Tests of minefinder._atomic: files appear complete or not at all."""
+"""Tests of minefinder.base.atomic: files appear complete or not at all."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from minefinder import _atomic
-from minefinder._atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
-from minefinder.errors import OutputError
+from minefinder.base import atomic as _atomic
+from minefinder.base.atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
+from minefinder.base.errors import OutputError
 
 
 def listing(directory: Path) -> list[str]:

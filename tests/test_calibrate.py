@@ -17,7 +17,7 @@ from minefinder.calibrate import (CalibrationSpec, calibrate, fit_common_exponen
                                   make_plan, parse_grid, parts_directory, run_point, run_pristine)
 from minefinder.cli import run
 from minefinder.cli.app import error_line
-from minefinder.errors import CalibrationError
+from minefinder.base.errors import CalibrationError
 from minefinder.scene import Chain, Impurity, Scene
 from minefinder.echo import echo_features
 from minefinder.forward import simulate

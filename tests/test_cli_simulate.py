@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from minefinder.cli import run
-from minefinder.signal_io import read_signal
+from minefinder.io import read_signal
 
-from .conftest import CLI_SCENE
+from tests.conftest import CLI_SCENE
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -82,7 +82,7 @@ def test_demo_end_to_end(tmp_path, capsys):
 def test_import_compiles_nothing():
     """`import minefinder`, the CLI's module and the forward model's Python layer load neither numba nor the
     kernels."""
-    code = ("import sys, minefinder, minefinder.cli, minefinder.forward, minefinder.simulate, minefinder.signal_io; "
+    code = ("import sys, minefinder, minefinder.cli, minefinder.forward, minefinder.simulate, minefinder.io.signal; "
             "print('numba' in sys.modules, 'minefinder.forward._kernels' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
@@ -132,7 +132,7 @@ def test_default_simulate_runs_the_kernel_once(scene_file, tmp_path, capsys, ker
 
 def test_simulate_builds_its_chain_model_once_and_caches_its_stiffness(scene_file, monkeypatch):
     """The run's budget builds the model, the run reuses it; the dynamic stiffness is computed once, read-only."""
-    from minefinder import equilibrium as eq
+    from minefinder.physics import equilibrium as eq
     from minefinder.forward import model as M
     from minefinder.forward import simulate
     from minefinder.scene import Scene

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from minefinder.errors import SceneError
+from minefinder.base.errors import SceneError
 from minefinder.forward.model import ChainModel
 from minefinder.forward.simulate import simulate
 from minefinder.scene import Chain, Scene, paper_scene

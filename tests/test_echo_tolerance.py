@@ -11,12 +11,12 @@ import pytest
 
 from minefinder.bench.runs import compare_runs, echo_run
 from minefinder.cli import run
-from minefinder.errors import SceneError
+from minefinder.base.errors import SceneError
 from minefinder.forward import (AUTO_ENVELOPE, AUTO_SAFETY, AUTO_SAFETY_OPENING, ChainModel, resolve_solver,
                                 tolerance_fraction)
 from minefinder.scene import Chain, Impulse, Impurity, Scene, Sensor, paper_scene
 
-from .conftest import CLI_SCENE
+from tests.conftest import CLI_SCENE
 
 #: ``dt = "auto"`` of these scenes before ``echo_tolerance`` existed (repr of the float): the default step,
 #: bit for bit, including where the impulse-resolution, dashpot and sample-interval bounds bind.

@@ -8,11 +8,11 @@ import pytest
 
 matplotlib.use("Agg")
 
-from minefinder.forward import simulate  # noqa: E402
-from minefinder.inversion import estimate  # noqa: E402
-from minefinder.plotting import estimate_record_figure  # noqa: E402
-from minefinder.plotting.record import status_line  # noqa: E402
-from minefinder.scene import Impurity, paper_scene  # noqa: E402
+from minefinder.forward import simulate
+from minefinder.inversion import estimate
+from minefinder.plotting import estimate_record_figure
+from minefinder.plotting.record import status_line
+from minefinder.scene import Impurity, paper_scene
 
 
 @pytest.fixture(scope="module")

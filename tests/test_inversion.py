@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from minefinder.cli import run
-from minefinder.errors import EstimateError, MinefinderError
+from minefinder.base.errors import EstimateError, MinefinderError
 from minefinder.inversion import estimate, estimate_from_features
 from minefinder.scene import Impurity, paper_scene
-from minefinder.signal_io import write_signal
+from minefinder.io import write_signal
 from minefinder.echo import echo_features
 from minefinder.forward import pristine_twin, simulate
 from minefinder.tables import load_default_table
@@ -224,7 +224,7 @@ def test_cli_estimate_json_contract(tables, tmp_path, capsys):
 
 
 def test_cli_estimate_si_matches_program_units(tables, tmp_path, capsys):
-    from minefinder.units import PROGRAM
+    from minefinder.physics.units import PROGRAM
 
     vi = 0.05
     res = _case(2.5, 612, vi)
@@ -340,7 +340,7 @@ def test_bottom_is_found_not_assumed(tables):
 def test_record_in_si_maps_onto_the_table(tables):
     """estimate_record of an SI record: the table-unit estimate, expressed back in SI (the CLI's --json)."""
     from minefinder.inversion import RecordMapping, estimate_record
-    from minefinder.units import PROGRAM
+    from minefinder.physics.units import PROGRAM
 
     tab = tables[2.5]
     vi = 0.05

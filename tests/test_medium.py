@@ -221,7 +221,7 @@ def _cli_json(args, capsys):
 
 def test_cli_fits_the_medium_by_default(tmp_path, capsys):
     """``minefinder estimate`` on an a × 0.9 record and on a pristine a × 2 record (``--medium fit`` is the default)."""
-    from minefinder.signal_io import write_signal
+    from minefinder.io import write_signal
 
     soft = simulate(paper_scene(depth=300, velocity=VI, contact_coefficient=5657 * 0.9))
     write_signal(tmp_path / "soft.csv", soft.t, soft.v)
@@ -246,7 +246,7 @@ def test_cli_fits_the_medium_by_default(tmp_path, capsys):
 def test_cli_medium_table_and_its_conflicts(tmp_path, capsys):
     """``--medium table`` gives no medium block; a fit with ``--scene`` or without a SIGNAL is refused."""
     from minefinder.cli import run
-    from minefinder.signal_io import write_signal
+    from minefinder.io import write_signal
 
     r = simulate(paper_scene(depth=150, velocity=VI).with_(sensor={"duration": 6.0}))
     write_signal(tmp_path / "s.csv", r.t, r.v)

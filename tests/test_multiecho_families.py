@@ -37,7 +37,7 @@ from minefinder.inversion.bottom import bottom_data
 from minefinder.inversion.medium_estimate import estimate_in_medium
 from minefinder.scene import Impurity, paper_scene
 from minefinder.tables import load_default_table
-from minefinder.table_model import table_model
+from minefinder.tables.model import table_model
 
 
 def _scene(objects, vi=0.05, grains=1000, duration=30.0, exponent=2.5, solver=None, sample_interval=None, **chain):

@@ -13,12 +13,12 @@ import pytest  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from minefinder import plotting  # noqa: E402
-from minefinder.cli import run  # noqa: E402
-from minefinder.errors import MinefinderError, SignalError  # noqa: E402
-from minefinder.scene import paper_scene  # noqa: E402
-from minefinder.signal_io import write_signal  # noqa: E402
-from minefinder.forward import pristine_twin, simulate  # noqa: E402
+from minefinder import plotting
+from minefinder.cli import run
+from minefinder.base.errors import MinefinderError, SignalError
+from minefinder.scene import paper_scene
+from minefinder.io import write_signal
+from minefinder.forward import pristine_twin, simulate
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -71,7 +71,7 @@ def test_plot_signal_returns_axes_on_given_and_new_axes(record, estimates):
 
 
 def test_plot_echo_and_posterior(record, estimates, table):
-    from minefinder.table_model import table_model
+    from minefinder.tables.model import table_model
 
     t, v, p = record
     found, empty = estimates
@@ -88,7 +88,7 @@ def test_plot_echo_and_posterior(record, estimates, table):
 
 
 def test_reports_are_figures(record, estimates, table):
-    from minefinder.table_model import table_model
+    from minefinder.tables.model import table_model
 
     t, v, p = record
     fig = plotting.signal_report(t, v, 0.1, table=table, truth=300)

@@ -1,4 +1,4 @@
-"""Tests of minefinder.records: WAV and oscilloscope-CSV records with a gain, an offset and pre-trigger samples."""
+"""Tests of minefinder.io.records: WAV and oscilloscope-CSV records with a gain, an offset and pre-trigger samples."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ import pytest
 from scipy.io import wavfile
 
 from minefinder.cli.app import run
-from minefinder.errors import SignalError
+from minefinder.base.errors import SignalError
 from minefinder.inversion import estimate
-from minefinder.records import read_record
-from minefinder.signal_io import write_signal
+from minefinder.io import read_record
+from minefinder.io import write_signal
 
 VI = 0.1
 DEPTH = 437
@@ -28,7 +28,7 @@ PRE = 1000            # samples recorded before the impulse
 def bench(tmp_path_factory):
     """A simulated record with noise, and the same record as a sensor wrote it (volts, offset, pre-trigger)."""
     from minefinder.scene import paper_scene
-    from minefinder.simulate import simulate
+    from minefinder.forward import simulate
 
     res = simulate(paper_scene(depth=DEPTH, velocity=VI))
     rng = np.random.default_rng(7)

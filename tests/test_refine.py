@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from minefinder.errors import EstimateError, MinefinderError
+from minefinder.base.errors import EstimateError, MinefinderError
 from minefinder.forward.simulate import simulate
 from minefinder.inversion.medium_estimate import estimate_in_medium
 from minefinder.inversion.refine import Refinement, refine
@@ -153,7 +153,7 @@ def test_cli_refine_on_a_pristine_record_and_bad_use(tmp_path, capsys):
     """``--refine`` adds only the ``refinement`` key (null with nothing to refine); features cannot be refined."""
     import json
 
-    from minefinder.signal_io import write_signal
+    from minefinder.io import write_signal
 
     r = simulate(paper_scene(depth=None, velocity=VI).with_(sensor={"duration": 6.0}))
     write_signal(tmp_path / "p.csv", r.t, r.v)
@@ -171,7 +171,7 @@ def test_cli_refine_on_a_pristine_record_and_bad_use(tmp_path, capsys):
 def test_cli_refine_json_and_text(tmp_path, capsys):
     import json
 
-    from minefinder.signal_io import write_signal
+    from minefinder.io import write_signal
 
     t, v = _record(157, contact_coefficient=5657 * 1.25)
     write_signal(tmp_path / "s.csv", t, v)

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from minefinder.errors import SceneError
+from minefinder.base.errors import SceneError
 from minefinder.scene import Chain, Impurity, Scene, paper_scene
 
 EXAMPLE = """

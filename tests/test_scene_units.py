@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from minefinder.cli import run
-from minefinder.errors import SceneError
+from minefinder.base.errors import SceneError
 from minefinder.scene import Scene, paper_scene
 from minefinder.forward import pristine_twin, simulate
-from minefinder.units import PROGRAM
+from minefinder.physics.units import PROGRAM
 
 STEEL = """
 units = "si"
@@ -105,7 +105,7 @@ def test_simulate_writes_si_signal(tmp_path, capsys):
 
 
 def test_simulate_units_flag_converts_the_output(tmp_path):
-    from minefinder.signal_io import read_signal
+    from minefinder.io import read_signal
 
     p = tmp_path / "paper.toml"
     p.write_text(paper_scene(depth=100, velocity=0.05).with_(chain={"grains": 200}).to_toml())

@@ -1,4 +1,4 @@
-"""Tests of minefinder.signal_io (Signal, as_signal, read_signal, write_signal and the CSV / NPZ files)."""
+"""Tests of minefinder.io.signal (Signal, as_signal, read_signal, write_signal and the CSV / NPZ files)."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from minefinder import _signal_csv, _signal_npz, signal_io
-from minefinder.errors import MinefinderError, SignalError
-from minefinder.signal_io import UNIFORM_RTOL, Signal, as_signal, read_signal, write_signal
+from minefinder.io import csv as _signal_csv, npz as _signal_npz, signal as signal_io
+from minefinder.base.errors import MinefinderError, SignalError
+from minefinder.io import UNIFORM_RTOL, Signal, as_signal, read_signal, write_signal
 
 
 # --------------------------------------------------------------------------------------------------

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from minefinder.forward import _kernels as K
-from minefinder.errors import SceneError
+from minefinder.base.errors import SceneError
 from minefinder.scene import Impurity, paper_scene
 from minefinder.echo import echo_features
 from minefinder.forward import STABILITY_LIMIT, resolve_solver, simulate
 
-from .conftest import echo_of, small_scene
+from tests.conftest import echo_of, small_scene
 
 
 def _order(method, dts, scene):

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from minefinder.forward import _kernels as K
-from minefinder.equilibrium import contact_loads, static_overlaps
+from minefinder.physics.equilibrium import contact_loads, static_overlaps
 from minefinder.scene import Chain, Impurity, Scene, paper_scene
 from minefinder.echo import echo_features
 from minefinder.forward import ChainModel, simulate
 
-from .conftest import echo_of
+from tests.conftest import echo_of
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "echo_sweep.csv"
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from minefinder.cli import run
-from minefinder.errors import TableError
+from minefinder.base.errors import TableError
 from minefinder.scene import Chain, Scene
-from minefinder.table_laws import LocalSlopes, PerViLaws, PowerLawFit, RPoint, TableLaws
+from minefinder.tables.laws import LocalSlopes, PerViLaws, PowerLawFit, RPoint, TableLaws
 from minefinder.tables import (SCHEMA_VERSION, Table, available_default_tables, default_table_path, load_default_table,
                                load_table, make_table, resolve_table, save_table, tables_equal)
 
@@ -79,9 +79,9 @@ def test_polarity_and_timing(small_table):
 
 
 def test_table_model_reproduces_grid_points(small_table):
-    """The one interpolant (minefinder.table_model) is exact on the grid and monotone in depth between it."""
-    from minefinder.errors import EstimateError
-    from minefinder.table_model import TableModel
+    """The one interpolant (minefinder.tables.model) is exact on the grid and monotone in depth between it."""
+    from minefinder.base.errors import EstimateError
+    from minefinder.tables.model import TableModel
 
     t = small_table
     model = TableModel(t)

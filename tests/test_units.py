@@ -1,4 +1,4 @@
-"""Tests of minefinder.units and minefinder.materials.
+"""Tests of minefinder.physics.units and minefinder.physics.materials.
 
 The central test, :func:`test_dimensionless_traces_agree_across_unit_systems`, proves the exact
 scaling of the gravitationally loaded power-law chain: a small chain integrated in physical units in
@@ -13,31 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from minefinder.errors import MinefinderError, SceneError
-from minefinder.materials import (
-    ALIASES,
-    MATERIALS,
-    Material,
-    effective_modulus,
-    effective_radius,
-    get_material,
-    hertz_coefficient,
-    hertz_coefficient_wall,
-    implied_youngs_modulus,
-    material_names,
-    sphere_mass,
-)
-from minefinder.units import (
-    KINDS,
-    PROGRAM,
-    SI,
-    Scales,
-    UnitSystem,
-    characteristic_scales,
-    convert,
-    from_dimensionless,
-    to_dimensionless,
-)
+from minefinder.base.errors import MinefinderError, SceneError
+from minefinder.physics.materials import (ALIASES, MATERIALS, Material, effective_modulus, effective_radius,
+                                          get_material, hertz_coefficient, hertz_coefficient_wall,
+                                          implied_youngs_modulus, material_names, sphere_mass)
+from minefinder.physics.units import (KINDS, PROGRAM, SI, Scales, UnitSystem, characteristic_scales, convert,
+                                      from_dimensionless, to_dimensionless)
 
 HERTZ = 2.5
 PAPER_A = 5657.0  # program units, Hong & Kim

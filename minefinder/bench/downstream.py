@@ -47,7 +47,7 @@ def downstream_spec(size: dict, **changes):
     from dataclasses import replace
 
     from ..calibrate import CalibrationSpec
-    from ..tables import shipped_table_dir
+    from ..tables.format import shipped_table_dir
 
     spec = CalibrationSpec.from_toml(shipped_table_dir() / "paper-n2.5.toml", vi=list(size["vi"]),
                                      depths=list(size["depths"]), mass_ratios=list(size["masses"]))
@@ -64,7 +64,7 @@ def stability_limit(spec) -> float:
 
     The lightest impurity at the deepest depth at the largest vᵢ: the highest frequency of any run.
     """
-    from ..scene import Impurity
+    from ..scene.schema import Impurity
     from ..forward import resolve_solver
 
     sc = spec.base_scene.with_(
@@ -109,7 +109,7 @@ def downstream_cases(size: dict, log=None) -> list[dict]:
     (log-uniform in the middle half), masses drawn from ``case_masses``; noiseless. Every case is integrated
     by srkn4 at a quarter of its own automatic step, shortcuts on (they are exact).
     """
-    from ..scene import Impurity, paper_scene
+    from ..scene.schema import Impurity, paper_scene
     from ..forward import resolve_solver, simulate
 
     rng = np.random.default_rng(DOWNSTREAM_SEED)

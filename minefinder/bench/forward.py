@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..scene import Scene, paper_scene
+from ..scene.schema import Scene, paper_scene
 from .frontier import convergence_order, mark_frontier
 from .runs import (METHODS, EchoRun, References, compare_runs, cpu_timed, echo_run, energy_error, log_message,
                    new_row, run_cost, sqrt_floor_ns)
@@ -118,7 +118,7 @@ def opened_contacts(scene: Scene, interval: float = 0.004) -> int:
 
 def impulse_load_ratio(scene: Scene) -> float:
     """The impulse's peak dynamic force over the static load of the top contact (how hard the top is hit)."""
-    from .. import equilibrium as eq
+    from ..physics import equilibrium as eq
 
     ch = scene.chain
     f_imp = eq.impulse_force(scene.impulse.velocity, ch.mass, ch.contact_coefficient, ch.exponent)

@@ -32,7 +32,7 @@ def write_csv(rows: list[dict], path) -> None:
     """One row per configuration, columns :data:`COLUMNS` (full precision), written atomically."""
     import csv
 
-    from .._atomic import atomic_path
+    from ..base.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
@@ -60,7 +60,7 @@ def write_figure(summary: dict, path) -> None:
 
 def write_readme(summary: dict, path, *, csv_name="accuracy_cost.csv", png_name="accuracy_cost.png") -> None:
     """The results' README: machine, must-show figures, recommendation and one table per section."""
-    from .._atomic import atomic_write_text
+    from ..base.atomic import atomic_write_text
 
     atomic_write_text(path, readme_text(summary, csv_name=csv_name, png_name=png_name))
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene import Scene, paper_scene
+from ..scene.schema import Scene, paper_scene
 
 #: CSV columns, in order.
 COLUMNS = (
@@ -114,7 +114,7 @@ class EchoRun:
 
     @property
     def features(self) -> dict | None:
-        from ..echo import first_echo
+        from ..echo.features import first_echo
 
         return first_echo(self.result.t, self.result.v, self.pristine.v, bottom_onset=_bottom_onset(self.result))
 
@@ -178,14 +178,14 @@ def echo_window_end(result) -> float:
     again, open and re-close hard, and the signal there depends erratically on the step (it differs between
     converged references by orders of magnitude more than before it); nothing downstream uses it.
     """
-    from ..echo import search_end
+    from ..echo.features import search_end
 
     return search_end(math.inf, _bottom_onset(result))
 
 
 def _bottom_onset(result) -> float | None:
     """Predicted onset of the wall's echo in ``result`` (None for a free bottom)."""
-    from ..echo import predicted_bottom_onset
+    from ..echo.features import predicted_bottom_onset
 
     if result.scene.chain.bottom != "wall":
         return None

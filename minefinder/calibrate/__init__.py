@@ -5,7 +5,7 @@ power laws), :mod:`.build` (the whole sweep, checkpointed, and the table), :mod:
 checkpoints).
 """
 
-from ..table_laws import PowerLawFit
+from ..tables.laws import PowerLawFit
 from .build import assemble_table, calibrate, parts_directory
 from .fits import fit_common_exponent, fit_laws, fit_power_law, fit_table, local_slope
 from .runs import FEATURES, Plan, bottom_echo_time, extract_features, make_plan, run_point, run_pristine

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .._atomic import check_outputs
-from .._validate import shown
-from ..echo import BOTTOM_GUARD
+from ..base.atomic import check_outputs
+from ..base.validate import shown
+from ..echo.features import BOTTOM_GUARD
 from ..forward import budget
-from ..errors import CalibrationError
-from ..tables import FEATURES as TABLE_FEATURES
-from ..tables import FORMAT, SCHEMA_VERSION, make_table, save_table
+from ..base.errors import CalibrationError
+from ..tables.format import FEATURES as TABLE_FEATURES
+from ..tables.format import FORMAT, SCHEMA_VERSION, make_table, save_table
 from . import sweep
 from .fits import fit_table
 from .runs import Plan, _solver, make_plan, run_point, run_pristine
@@ -64,7 +64,7 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
         ``progress(done, total, fresh)`` after every finished run: runs done of ``total`` (checkpointed ones
         included) and ``fresh`` of them computed in this call (None: no reports).
     max_memory : float, optional
-        Memory limit of one run (bytes; default :data:`minefinder._limits.DEFAULT_MAX_MEMORY`), checked for the
+        Memory limit of one run (bytes; default :data:`minefinder.base.limits.DEFAULT_MAX_MEMORY`), checked for the
         longest run before any checkpoint exists.
 
     Raises

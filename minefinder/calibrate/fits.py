@@ -8,8 +8,8 @@ the depth range *and on how the grid samples it* — a geometric depth grid weig
 confidence intervals describe the scatter of the points about the fitted line (mostly this systematic
 curvature), not a random error.
 
-The fitted laws are :class:`~minefinder.table_laws.TableLaws`; a table stores them as JSON
-(:meth:`~minefinder.table_laws.TableLaws.to_dict`, read back as ``Table.laws``).
+The fitted laws are :class:`~minefinder.tables.laws.TableLaws`; a table stores them as JSON
+(:meth:`~minefinder.tables.laws.TableLaws.to_dict`, read back as ``Table.laws``).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
-from ..errors import CalibrationError
-from ..table_laws import (AlphaEveryGrain, CommonExponentFit, FitSettings, LocalSlopes, PerViLaws, PowerLawFit,
-                          RPoint, TableLaws)
+from ..base.errors import CalibrationError
+from ..tables.laws import (AlphaEveryGrain, CommonExponentFit, FitSettings, LocalSlopes, PerViLaws, PowerLawFit,
+                           RPoint, TableLaws)
 
 #: The fitting method in words, stored with the fits.
 METHOD = "ordinary least squares of ln|y| on ln d, t-distribution intervals"

@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..echo import echo_features, search_end
-from ..errors import CalibrationError, SceneError
+from ..echo.features import echo_features, search_end
+from ..base.errors import CalibrationError, SceneError
 from .spec import CalibrationSpec
 
 #: Impurity runs record this long (time units) after the end of the template, as a margin.

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._toml import read_toml_file, read_toml_text, toml_inline, toml_tables, toml_value
-from .._limits import MAX_GRID_POINTS, MAX_RUNS, MAX_TABLE_ARRAY_BYTES, MAX_TEMPLATE_SAMPLES, size_text
-from .._validate import number, positive, positive_int, shown, shown_key
-from ..errors import CalibrationError, SceneError
-from ..scene import Impurity, Scene
+from ..base.toml import read_toml_file, read_toml_text, toml_inline, toml_tables, toml_value
+from ..base.limits import MAX_GRID_POINTS, MAX_RUNS, MAX_TABLE_ARRAY_BYTES, MAX_TEMPLATE_SAMPLES, size_text
+from ..base.validate import number, positive, positive_int, shown, shown_key
+from ..base.errors import CalibrationError, SceneError
+from ..scene.schema import Impurity, Scene
 
 
 def parse_grid(value, name: str, *, integer: bool = False) -> tuple:

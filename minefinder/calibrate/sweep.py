@@ -38,9 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_write_bytes, atomic_write_text
-from .._validate import shown
-from ..errors import CalibrationError
+from ..base.atomic import atomic_write_bytes, atomic_write_text
+from ..base.validate import shown
+from ..base.errors import CalibrationError
 
 BACKENDS = ("serial", "loky", "threads", "dask")
 _JOBLIB_NAMES = {"loky": "loky", "threads": "threading", "dask": "dask"}
@@ -97,7 +97,7 @@ def warm_kernels(exponent: float = 2.5, method: str = "srkn4") -> None:
     Run once in the parent before fanning out, so loky workers find a filled cache and threads find
     compiled code, instead of every worker compiling for ~4 s.
     """
-    from ..scene import Chain, Scene, Sensor, Solver
+    from ..scene.schema import Chain, Scene, Sensor, Solver
     from ..forward import simulate
 
     scene = Scene(chain=Chain(grains=16, exponent=exponent), sensor=Sensor(duration=0.05),

@@ -15,7 +15,7 @@ def err(message: str) -> None:
 
 def gib(value: float | None) -> float | None:
     """A ``--max-memory`` value in GiB as bytes (None stays None: the default limit)."""
-    from .._validate import positive
+    from ..base.validate import positive
 
     return None if value is None else positive(value, "max memory (GiB)", parameter="max_memory") * 2.0**30
 

@@ -14,7 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from .. import __version__
-from ..errors import MinefinderError
+from ..base.errors import MinefinderError
 from . import bench, calibrate, demo, estimate, plot, simulate, units
 from ._output import err
 

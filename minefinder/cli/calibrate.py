@@ -66,7 +66,7 @@ def calibrate_command(
     from ..calibrate import calibrate
     from ..calibrate.sweep import validate_backend
 
-    from .._atomic import check_outputs
+    from ..base.atomic import check_outputs
     from ..calibrate.build import check_table_output
 
     backend = backend.value
@@ -95,8 +95,8 @@ def _spec_scene(spec: Path | None):
     """The scene file a spec names (``[calibration] scene = "..."``), if any (for the same-file check)."""
     if spec is None:
         return None
-    from .._toml import read_toml_file
-    from ..errors import CalibrationError
+    from ..base.toml import read_toml_file
+    from ..base.errors import CalibrationError
 
     cal = read_toml_file(spec, "spec", CalibrationError).get("calibration")
     name = cal.get("scene") if isinstance(cal, dict) else None
@@ -111,7 +111,7 @@ def show_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON on stdout.")] = False,
 ):
     """Show a calibration table's fitted laws, grids and metadata."""
-    from ..tables import default_table_path, load_table
+    from ..tables.format import default_table_path, load_table
 
     path = table if table is not None else default_table_path(exponent)
     tab = load_table(path)

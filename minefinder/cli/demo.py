@@ -33,9 +33,9 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
 
     from ..forward import kernels_ready, simulate
     from ..inversion import estimate
-    from ..scene import paper_scene
-    from ..signal_io import write_signal
-    from ..tables import load_default_table
+    from ..scene.schema import paper_scene
+    from ..io.signal import write_signal
+    from ..tables.format import load_default_table
 
     rng = np.random.default_rng(seed)
     table = load_default_table(2.5)

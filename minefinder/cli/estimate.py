@@ -21,7 +21,7 @@ import typer
 
 from ._output import emit_json
 from .options import Units
-from ..errors import EstimateError
+from ..base.errors import EstimateError
 
 
 class MediumModel(str, Enum):
@@ -91,7 +91,7 @@ def estimate(
         raise EstimateError("--plot needs a SIGNAL file")
     if refine and signal is None:
         raise EstimateError("--refine needs a SIGNAL file (it fits the waveform)")
-    from .._validate import number
+    from ..base.validate import number
 
     # magnitudes before any arithmetic: below 1e-12 no noise model holds; above 1e100 squares overflow
     number(false_alarm, "false-alarm probability", error=EstimateError, minimum=1e-12, maximum=1.0,
@@ -100,16 +100,16 @@ def estimate(
         if value is not None:
             number(value, name, error=EstimateError, minimum=-1e100, maximum=1e100, parameter=name)
     if plot is not None:    # before any work: never the input, never a link, its directory exists
-        from .._atomic import check_outputs
+        from ..base.atomic import check_outputs
 
         check_outputs({"plot": plot}, {"signal": signal, "table": table, "scene": scene})
     medium = None
     if scene is not None:
-        from ..scene import Scene
+        from ..scene.schema import Scene
 
         medium = Scene.from_toml(scene)
     if table is not None and exponent is not None:   # an explicit exponent must be the table's
-        from ..tables import resolve_table
+        from ..tables.format import resolve_table
 
         resolve_table(table, exponent)
     uv = units.value if units is not None else None
@@ -148,10 +148,10 @@ def estimate(
 def _read(path, units, time_column, value_column, scale, trigger):
     """The signal file, or an instrument record when it is a WAV or any record option is given."""
     if path.suffix.lower() != ".wav" and all(x is None for x in (time_column, value_column, scale, trigger)):
-        from ..signal_io import read_signal
+        from ..io.signal import read_signal
 
         return read_signal(path, units=units)
-    from ..records import read_record
+    from ..io.records import read_record
     from ._output import err
 
     signal, info = read_record(path, time_column=time_column, value_column=value_column, scale=scale,

@@ -1,7 +1,7 @@
 """``minefinder plot``: pictures of signals, tables and snapshots.
 
 The drawing lives in :mod:`minefinder.plotting`; this module parses options, validates inputs (bad input
-raises the typed errors of :mod:`minefinder.errors`, which the CLI prints as one line with exit code 2) and
+raises the typed errors of :mod:`minefinder.base.errors`, which the CLI prints as one line with exit code 2) and
 saves through the Agg backend. matplotlib, numba and scipy are imported inside the commands only, so
 ``minefinder --help`` stays instant.
 """
@@ -15,8 +15,8 @@ from typing import Annotated, Optional
 import typer
 
 from ._output import emit_json, err
-from .._validate import positive
-from ..errors import MinefinderError, SignalError
+from ..base.validate import positive
+from ..base.errors import MinefinderError, SignalError
 
 plot_app = typer.Typer(help="Pictures: a signal with its estimate, a table's laws, snapshots of the chain.",
                        no_args_is_help=True, add_completion=False, rich_markup_mode=None)
@@ -38,7 +38,7 @@ def _agg():
 
 def _check_out(out: Path) -> None:
     """Refuse an output path that cannot be written before any work is done."""
-    from .._atomic import check_outputs
+    from ..base.atomic import check_outputs
 
     check_outputs({"out": out})      # a symbolic link, a missing directory
     out = Path(out)
@@ -97,7 +97,7 @@ def plot_signal_cmd(
     as_json: JsonOpt = False,
 ):
     """Plot a surface signal; with --estimate also its echo, the detection and the depth posterior."""
-    from ..signal_io import read_signal
+    from ..io.signal import read_signal
 
     _check_out(out)
     if vi is not None:
@@ -119,7 +119,7 @@ def plot_signal_cmd(
                               f"--plot fig.png)")
         plotting = _agg()
         if table is not None and exponent is not None:   # an explicit exponent must be the table's
-            from ..tables import resolve_table
+            from ..tables.format import resolve_table
 
             resolve_table(table, exponent)
         tab = plotting.as_table(table, 2.5 if exponent is None else exponent)
@@ -177,7 +177,7 @@ def plot_snapshots_cmd(
 ):
     """Plot the velocity waveform down the chain at chosen times."""
     _check_out(out)
-    from ..snapshots import read_snapshots
+    from ..io.snapshots import read_snapshots
 
     snaps = read_snapshots(snap_path)
     wanted = parse_times(times)

@@ -71,18 +71,18 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
     and ``first_echo`` is null. ``on_compile()`` is called before a run that will compile the kernels (a cold
     numba cache).
     """
-    from .._atomic import check_outputs
-    from .._validate import positive
+    from ..base.atomic import check_outputs
+    from ..base.validate import positive
     from ..forward import budget
 
     check_outputs({"out": out, "snapshots": snapshots}, {"scene_path": scene_path})
     if snapshots:
         positive(snapshot_interval, "snapshot interval", parameter="snapshot_interval")
-    from ..echo import first_echo, predicted_bottom_onset, search_end
+    from ..echo.features import first_echo, predicted_bottom_onset, search_end
     from ..forward import kernels_ready, pristine_twin, simulate as run
-    from ..scene import Scene
-    from ..signal_io import Signal, write_signal
-    from ..snapshots import write_snapshots
+    from ..scene.schema import Scene
+    from ..io.signal import Signal, write_signal
+    from ..io.snapshots import write_snapshots
 
     scene = Scene.from_toml(scene_path)
     if 1 not in scene.sensor.grains:   # grain 1 is always the `v` column

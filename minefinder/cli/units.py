@@ -15,7 +15,7 @@ def units(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON on stdout.")] = False,
 ):
     """Print a scene in program units and in SI, with its characteristic scales."""
-    from ..scene import Scene
+    from ..scene.schema import Scene
 
     scene = Scene.from_toml(scene_path)
     views = {u: scene.converted(u) for u in ("program", "si")}

@@ -2,8 +2,8 @@
 
 :func:`check` is called at the top of :func:`minefinder.forward.simulate`: a run that would need more memory
 than the limit, or more grain-steps than the work limit, is refused with its numbers (a
-:class:`~minefinder.errors.LimitError`) instead of dying in an allocation or running for days. The limits
-are :data:`~minefinder._limits.DEFAULT_MAX_MEMORY` and :data:`~minefinder._limits.MAX_GRAIN_STEPS` unless a
+:class:`~minefinder.base.errors.LimitError`) instead of dying in an allocation or running for days. The limits
+are :data:`~minefinder.base.limits.DEFAULT_MAX_MEMORY` and :data:`~minefinder.base.limits.MAX_GRAIN_STEPS` unless a
 caller sets others for a block of code with :func:`limits` (the command line's ``--max-memory``).
 """
 
@@ -15,10 +15,10 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from .._limits import DEFAULT_MAX_MEMORY, MAX_GRAIN_STEPS, SECONDS_PER_GRAIN_STEP, size_text
-from .._validate import number
-from ..errors import LimitError, SceneError
-from ..scene import Scene
+from ..base.limits import DEFAULT_MAX_MEMORY, MAX_GRAIN_STEPS, SECONDS_PER_GRAIN_STEP, size_text
+from ..base.validate import number
+from ..base.errors import LimitError, SceneError
+from ..scene.schema import Scene
 
 #: Bytes per grain of the model's and the run's per-grain arrays (about 30 float64 arrays of N).
 BYTES_PER_GRAIN = 240

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import equilibrium as eq
-from ..scene import Scene
-from ..scales import characteristic_scales
+from ..physics import equilibrium as eq
+from ..scene.schema import Scene
+from ..physics.scales import characteristic_scales
 from ._codes import EXPONENT_MODES, MODE_GENERAL
 
 #: Where the impulse's peak force over the static load on the top contact exceeds this ratio, the impulse
@@ -88,7 +88,7 @@ class ChainModel:
     grain_mass : float
         The chain's reference grain mass (impurities aside); bounds the impulse's dynamic force.
     time_scale : float
-        Characteristic time ``τ = √(L/g)`` of the chain (:func:`minefinder.units.characteristic_scales`;
+        Characteristic time ``τ = √(L/g)`` of the chain (:func:`minefinder.physics.units.characteristic_scales`;
         without gravity, ``g`` is the top load per grain mass).
     """
 

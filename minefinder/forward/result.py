@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SceneError
-from ..scene import Scene
+from ..base.errors import SceneError
+from ..scene.schema import Scene
 from .model import ChainModel
 
 

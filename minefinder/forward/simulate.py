@@ -21,9 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import equilibrium as eq
-from ..errors import SceneError
-from ..scene import Scene
+from ..physics import equilibrium as eq
+from ..base.errors import SceneError
+from ..scene.schema import Scene
 from . import _codes as C
 from . import budget
 from .result import SimulationResult

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from .. import equilibrium as eq
-from ..errors import SceneError
-from ..scene import Scene
+from ..physics import equilibrium as eq
+from ..base.errors import SceneError
+from ..scene.schema import Scene
 from .model import ChainModel
 
 #: Stability limit ``ω_max·dt`` of each integrator on a harmonic oscillator (see

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..table_model import _bracket, _hermite_eval, _hermite_slopes
+from ..tables.model import _bracket, _hermite_eval, _hermite_slopes
 from .detection import TemplateBank, bank_entry
 
 
@@ -99,7 +99,7 @@ def bottom_data(table):
     Data ship for the paper's medium only: a table of another medium (its base scene differs from the
     shipped table's of its exponent) gets None.
     """
-    from ..tables import available_default_tables, load_default_table, shipped_table_dir
+    from ..tables.format import available_default_tables, load_default_table, shipped_table_dir
 
     key = float(table.exponent)
     if key not in available_default_tables():

@@ -228,7 +228,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
         Residual record (record minus background) in the table's medium, uniformly sampled from 0.
     vi : float
         Impulse in the table's medium.
-    model : minefinder.table_model.TableModel
+    model : minefinder.tables.model.TableModel
         Supplies echo templates (``echo_waveform``), arrival times and the wall's echo time.
     false_alarm : float
         False-alarm probability over the scan (Rice's formula on the whitened templates).

@@ -1,6 +1,8 @@
 """The two entry points of the inversion: :func:`estimate` (from a record) and :func:`estimate_from_features`.
 
-:func:`estimate` validates its inputs once and runs :func:`.multiecho.invert` (the simulator in the loop);
+:func:`estimate` validates its inputs once and runs, in the medium it is given, :func:`.known_medium.estimate_known`
+(:func:`.multiecho.invert`, the simulator in the loop) or, with ``medium="fit"``,
+:func:`.medium_estimate.estimate_in_medium`;
 :func:`estimate_from_features` needs only the table's interpolants and the posterior (:mod:`.posterior`):
 nothing is compiled and nothing simulated.
 """
@@ -9,30 +11,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from .._validate import number, positive, probability
-from ..errors import EstimateError
-from ..signal_io import as_signal
-from ..table_model import table_model
+from ..base.validate import number, positive
+from ..base.errors import EstimateError
+from ..tables.model import table_model
 from .detection import FALSE_ALARM
 from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
-from .result import BottomEstimate, EchoEstimate, Estimate
-
-#: Fewest samples of a record that can be searched.
-MIN_SAMPLES = 8
-
-#: Fields of an :class:`Estimate` that stay None when the data support no reflector.
-_NOTHING = dict(depth=None, depth_interval=None, depth_m=None, depth_m_interval=None, arrival_time=None,
-                arrival_time_sigma=None, peak_velocity=None, peak_velocity_sigma=None, polarity=None,
-                reflector=None, mass_ratio=None, mass_ratio_interval=None, depth_powerlaw=None)
-
-
-def _load(table, exponent):
-    from ..tables import resolve_table
-
-    return resolve_table(table, exponent if table is None else None)    # a given table is used as it is
-
+from .known_medium import estimate_known, load_estimate_table
+from .result import Estimate
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
              noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
@@ -58,7 +43,7 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     ----------
     signal : Signal, SimulationResult or (t, v)
         Uniformly sampled top-grain velocity in the table's units (positive upward), from the impulse on
-        (``t[0] = 0``); at least 8 samples. Converted by :func:`minefinder.signal_io.as_signal`.
+        (``t[0] = 0``); at least 8 samples. Converted by :func:`minefinder.io.signal.as_signal`.
     vi : float, optional
         Impulse velocity (table units); must lie in the table's calibrated range.
     table : Table, path or None
@@ -92,73 +77,17 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     TableError
         If the table cannot be loaded.
     """
-    from .multiecho import invert
-
     if isinstance(medium, str):
         if medium == "fit":
-            from .medium_estimate import estimate_in_medium
+            from .medium_estimate import estimate_in_medium    # the fitted medium runs the table path itself
 
             return estimate_in_medium(signal, vi, table=table, exponent=exponent, noise=noise,
                                       false_alarm=false_alarm).result()
         if medium != "table":
             raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
         medium = None
-    sig = as_signal(signal)
-    t, v = sig.t, sig.v
-    if t.size < MIN_SAMPLES:
-        raise EstimateError(f"the signal needs at least {MIN_SAMPLES} samples, has {t.size}", parameter="signal")
-    if noise is not None:
-        noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
-    false_alarm = probability(false_alarm, "false_alarm", error=EstimateError, parameter="false_alarm")
-    tab = None
-    if table is not None:
-        tab = _load(table, None)
-    if vi is not None:
-        vi = positive(vi, "vi", error=EstimateError, parameter="vi")
-        if tab is not None:
-            table_model(tab).check_vi(vi)
-    if exponent is not None and tab is None:
-        exponent = number(exponent, "exponent", error=EstimateError, parameter="exponent")
-        from ..tables import available_default_tables
-
-        if exponent not in available_default_tables():           # (loading one to check would cost ~50 ms)
-            _load(None, exponent)                                # raises the TableError listing what ships
-    res = invert(t, v, vi, table=tab, exponent=exponent, noise=noise, false_alarm=false_alarm, medium=medium,
-                 echo_test=echo_test)
-    return _to_estimate(res)
-
-
-def _to_estimate(res) -> Estimate:
-    """The :class:`Estimate` of :func:`~.multiecho.invert`'s result."""
-    model, vi = res["model"], res["vi"]
-    echoes = tuple(EchoEstimate(**{k: e[k] for k in EchoEstimate.__dataclass_fields__}) for e in res["echoes"])
-    bottom = BottomEstimate(**res["bottom"]) if res["bottom"] is not None else None
-    common = dict(noise_sigma=res["noise_sigma"], detection_statistic=res["detection_statistic"],
-                  detection_threshold=res["detection_threshold"], false_alarm=res["false_alarm"], vi=vi,
-                  exponent=res["exponent"], echoes=echoes, bottom=bottom, warnings=tuple(res["warnings"]),
-                  searched_depths=tuple(res["searched_depths"]), vi_source=res["vi_source"],
-                  notes=tuple(res["notes"]), timing=res["timing"], curves=res.get("curves", {}))
-    if not echoes:
-        return Estimate(detected=False, snr=res["detection_statistic"], **_NOTHING, **common)
-    e, raw = echoes[0], res["echoes"][0]
-    d, (lo, hi) = e.depth, e.depth_interval
-    sd = raw["depth_sigma"]
-    T0, _ = model.features(vi, np.clip(d, model.depth[0], model.depth[-1]), 1.0)
-    T1, _ = model.features(vi, np.clip(d + 1, model.depth[0], model.depth[-1]), 1.0)
-    grid = np.linspace(d - 5 * sd, d + 5 * sd, 201)
-    pdf = np.exp(-0.5 * ((grid - d) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
-    A = e.peak_velocity
-    mismatch = [w for w in res["warnings"] if "differs from the table" in w]
-    message = mismatch[0] if mismatch else ("" if raw["converged"] else "the fit had not fully converged")
-    return Estimate(
-        detected=True, depth=d, depth_interval=(lo, hi), depth_m=e.depth_m,
-        depth_m_interval=(model.depth_in_metres(lo), model.depth_in_metres(hi)), arrival_time=e.arrival_time,
-        arrival_time_sigma=abs(float(T1 - T0)) * sd, peak_velocity=A,
-        peak_velocity_sigma=math.sqrt(res["noise_sigma"] ** 2 + res["model_floor"] ** 2),
-        polarity=-1 if e.reflector == "light" else 1, reflector=e.reflector, mass_ratio=e.mass_ratio,
-        mass_ratio_interval=e.mass_ratio_interval, snr=e.snr,
-        depth_powerlaw=model.powerlaw_depth(vi, A) if A else None, fit_rchi2=raw["rchi2"], fit_misfit=None,
-        converged=raw["converged"], message=message, posterior_depth=grid, posterior_pdf=pdf, **common)
+    return estimate_known(signal, vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
+                          medium=medium, echo_test=echo_test)
 
 
 def estimate_from_features(peak_velocity: float, arrival_time: float, vi: float, *, table=None,
@@ -198,7 +127,7 @@ def estimate_from_features(peak_velocity: float, arrival_time: float, vi: float,
         velocity_sigma = positive(velocity_sigma, "velocity_sigma", error=EstimateError, parameter="noise")
     if time_sigma is not None:
         time_sigma = positive(time_sigma, "time_sigma", error=EstimateError, parameter="time_sigma")
-    model = table_model(_load(table, exponent))
+    model = table_model(load_estimate_table(table, exponent))
     vi = model.check_vi(vi)
     var_A = (velocity_sigma if velocity_sigma is not None else 0.02 * abs(peak_velocity)) ** 2
     var_T = (time_sigma if time_sigma is not None else 1e-3) ** 2

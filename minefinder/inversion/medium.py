@@ -14,15 +14,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._validate import number, positive
-from ..errors import EstimateError
-from ..signal_io import as_signal
+from ..base.validate import number, positive
+from ..base.errors import EstimateError
+from ..io.signal import as_signal
 from .detection import FALSE_ALARM
-from .estimate import _load, estimate, estimate_from_features
+from .estimate import estimate, estimate_from_features
+from .known_medium import load_estimate_table
 from .result import Estimate
 
 if TYPE_CHECKING:
-    from ..scene import Scene
+    from ..scene.schema import Scene
 
 #: Unit systems a record may be in.
 UNITS = ("program", "si")
@@ -165,7 +166,7 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     Parameters
     ----------
     signal : Signal, SimulationResult or (t, v)
-        The record in ``units`` (a :class:`~minefinder.signal_io.Signal` declaring SI needs ``units="si"``).
+        The record in ``units`` (a :class:`~minefinder.io.signal.Signal` declaring SI needs ``units="si"``).
     vi : float, optional
         Impulse velocity in ``units``; default from the record's head wave.
     table : Table, path or None
@@ -208,8 +209,8 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
     if exponent is None and medium is not None:
         exponent = medium.chain.exponent
-    tab = _load(table, exponent) if (table is not None or exponent is not None) else None
-    mapping = RecordMapping.for_record(units, tab if tab is not None else _load(None, 2.5), medium)
+    tab = load_estimate_table(table, exponent) if (table is not None or exponent is not None) else None
+    mapping = RecordMapping.for_record(units, tab if tab is not None else load_estimate_table(None, 2.5), medium)
     sig = as_signal(signal)
     if sig.units != "program" and sig.units != units:
         raise EstimateError(f"the signal is in {sig.units!r} units, not {units!r}", parameter="units")
@@ -223,7 +224,7 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     else:
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
                        noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm)
-    tab = _load(table, est.exponent)
+    tab = load_estimate_table(table, est.exponent)
     result = RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
     if medium_model == "fit" and refine_unexplained:
         from .refined import refine_if_unexplained
@@ -258,7 +259,7 @@ def estimate_record_from_features(peak_velocity: float, arrival_time: float, vi:
     vi = positive(vi, "vi", error=EstimateError, parameter="vi")
     if noise is not None:
         noise = positive(noise, "noise", error=EstimateError, parameter="noise")
-    tab = _load(table, exponent)
+    tab = load_estimate_table(table, exponent)
     mapping = RecordMapping.for_record(units, tab, medium)
     arrival, velocity = mapping.to_table(arrival_time, peak_velocity)
     est = estimate_from_features(velocity, arrival, mapping.to_table(None, vi)[1], table=tab,

@@ -25,11 +25,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..signal_io import as_signal
-from ..table_model import table_model
+from ..io.signal import as_signal
+from ..tables.model import table_model
 from .clutter import FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
-from .estimate import _load, estimate
+from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
 from .result import Estimate
@@ -146,7 +146,7 @@ class DisorderEnsemble:
 def _travel(sc):
     """Linear travel time from grain 1 to each grain of a scene's chain (shape (N,)): across each contact
     ``sqrt(m̄/k)`` with ``m̄`` the pair's mean mass (the wave's own speed, not a bound)."""
-    from .. import equilibrium as eq
+    from ..physics import equilibrium as eq
 
     ch = sc.chain
     m, a = sc.masses(), sc.contact_coefficients()
@@ -345,11 +345,11 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     sig = as_signal(signal)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
     if fit is None:
-        tab0 = _load(table, 2.5 if exponent is None else exponent)
+        tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
         fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
                          table_scene=tab0.base_scene, noise=noise)
     fit = choose_stiffness(fit)
-    tab = _load(table, fit.exponent)
+    tab = load_estimate_table(table, fit.exponent)
     est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
     if cl is None:
         cl = clutter_of(fit, t, v, tab, false_alarm=false_alarm, threshold_factor=threshold_factor,
@@ -380,8 +380,8 @@ def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor
         sigma_c = clutter_noise(cl, (t[1] - t[0]) * f)
         noise_t = sigma_c if noise_t is None else max(noise_t, sigma_c)
     judge = ClutterEchoTest(table_model(tab), fit.vi * f, false_alarm, threshold_factor) if fit.disordered else None
-    est = estimate((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
-                   medium=fit.mapped_scene(), echo_test=judge)
+    est = estimate_known((t * f, v * f), fit.vi * f, table=tab, noise=noise_t, false_alarm=false_alarm,
+                         medium=fit.mapped_scene(), echo_test=judge)
     return est, cl, background
 
 

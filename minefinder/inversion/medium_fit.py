@@ -33,10 +33,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import equilibrium as eq
-from ..errors import EstimateError
-from ..scene import Impulse, Impurity, Scene, Sensor, Solver
-from ..signal_io import as_signal
+from ..physics import equilibrium as eq
+from ..base.errors import EstimateError
+from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
+from ..io.signal import as_signal
 from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).

@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from ..errors import EstimateError
-from ..table_model import table_model
+from ..base.errors import EstimateError
+from ..tables.model import table_model
 from . import headwave
 from . import scan as SC
 from . import sequential as S
@@ -60,7 +60,7 @@ _TABLES: dict = {}
 
 def shipped_tables():
     """Exponent → shipped table (loaded once)."""
-    from ..tables import available_default_tables, load_default_table
+    from ..tables.format import available_default_tables, load_default_table
 
     for n in available_default_tables():
         if n not in _TABLES:
@@ -118,7 +118,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         media = {n: tb.base_scene for n, tb in tabs.items()}
         given = None if exponent is None else float(exponent)
         if given is not None and given not in media:
-            from ..tables import load_default_table
+            from ..tables.format import load_default_table
 
             load_default_table(given)            # raises the TableError listing what ships
     n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
@@ -252,7 +252,7 @@ def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
 
 
 def _travel(scene):
-    from .. import equilibrium as eq
+    from ..physics import equilibrium as eq
 
     ch = scene.chain
     masses = np.full(4000, ch.mass)

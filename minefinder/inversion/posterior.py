@@ -77,7 +77,7 @@ def posterior(model, vi: float, arrival_time: float, peak_velocity: float, var_t
 
     Parameters
     ----------
-    model : minefinder.table_model.TableModel
+    model : minefinder.tables.model.TableModel
         The table's interpolants.
     vi : float
         Impulse velocity.

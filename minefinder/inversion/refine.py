@@ -29,11 +29,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._validate import number, positive_int
-from ..errors import EstimateError, SceneError
-from ..signal_io import as_signal
+from ..base.validate import number, positive_int
+from ..base.errors import EstimateError, SceneError
+from ..io.signal import as_signal
 from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative
-from .estimate import _load
+from .known_medium import load_estimate_table
 from .result import Estimate
 from .sequential import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, WINDOW_AFTER, WINDOW_BEFORE
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, MASS_BOUNDS
@@ -288,7 +288,7 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
     if abs(t[0]) > 1e-9 * ds:
         raise EstimateError("the refinement needs a record starting at the impulse (t = 0)", parameter="signal")
     n_exp, s0, g0, vi0, head_end, tscene, f = _start(estimate, medium_fit, table_scene)
-    tab = _load(table, n_exp)
+    tab = load_estimate_table(table, n_exp)
     sigma = (float(estimate.noise_sigma) / f if noise is None else
              number(noise, "noise", error=EstimateError, minimum=0.0, maximum=1e100, parameter="noise"))
     dt = None if dt is None else number(dt, "dt", error=EstimateError, minimum=1e-6, maximum=1.0, parameter="dt")

@@ -12,11 +12,14 @@ Otherwise the first reading stays, with its warning.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
-from ..table_model import table_model
-from .medium import RecordEstimate
+from ..tables.model import table_model
 from .refine import Refinement, refine_record
 from .sequential import NEARBY_RESIDUAL
+
+if TYPE_CHECKING:                       # annotations only: medium.py imports this module when it runs
+    from .medium import RecordEstimate
 
 #: Largest reduced χ² in the echoes' window for a refinement to count as explaining the record.
 EXPLAINED_RCHI2 = 3.0

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from ..errors import SceneError
+from ..base.errors import SceneError
 from .scan import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, echo_floor, fitted_statistic, weights
 
 #: What other modules take from here (the floors and weights are :mod:`.scan`'s, re-exported).

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SceneError
+from ..base.errors import SceneError
 
 #: Step of the numerical mass derivative (ln m).
 H_LNM = 0.02

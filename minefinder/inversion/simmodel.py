@@ -28,8 +28,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..errors import SceneError
-from ..table_model import catmull_rom
+from ..base.errors import SceneError
+from ..tables.model import catmull_rom
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
 FINE_DS = 0.002
@@ -165,7 +165,7 @@ class RecordModel:
                            contact_ratios=self.contact_ratios)
 
     def _impurity(self, depth, mass):
-        from ..scene import Impurity
+        from ..scene.schema import Impurity
 
         a = self.base_scene.chain.contact_coefficient
         own, host = self.contact_ratios

@@ -15,7 +15,7 @@ axes, so panels compose freely::
 ``minefinder plot table``; :func:`save_figure` writes a figure atomically (complete file or none).
 
 Plotting draws what it is handed and computes no physics: the pristine response, the table's echo and the
-fitted laws come from :mod:`minefinder.table_model`, :mod:`minefinder.inversion` and the table. Quantities are
+fitted laws come from :mod:`minefinder.tables.model`, :mod:`minefinder.inversion` and the table. Quantities are
 in the paper's program units; velocity is positive upward. matplotlib is imported inside the functions, and
 neither numba nor the simulator is needed: plotting a recorded signal against a table needs no compiled code.
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MinefinderError
+from ..base.errors import MinefinderError
 
 #: Exponents the founding paper states (Hong & Kim), by contact exponent n; used to annotate plots.
 PAPER_VALUES = {
@@ -110,7 +110,7 @@ def save_figure(fig, out, *, dpi: int = 110) -> Path:
     """
     import matplotlib.pyplot as plt
 
-    from .._atomic import atomic_path
+    from ..base.atomic import atomic_path
 
     out = Path(out)
     fmt = out.suffix.lower().lstrip(".")

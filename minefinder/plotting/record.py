@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..errors import SignalError
+from ..base.errors import SignalError
 from ._style import DEPTH_LABEL, TIME_LABEL, VELOCITY_LABEL, _axes
 from .table import as_table
 
@@ -123,7 +123,7 @@ def plot_echo(t, echo, estimate=None, model=None, ax=None, *, window=None, truth
     estimate : Estimate, optional
         The detection to mark. With ``model`` its fitted echo is overlaid and its depth interval is drawn as
         the band of arrival times it corresponds to.
-    model : minefinder.table_model.TableModel, optional
+    model : minefinder.tables.model.TableModel, optional
         ``table_model(table)`` of the table the estimate used.
     window : (float, float), optional
         Time range shown; default: 1.5 time units before to 2.5 after the arrival (the whole record without
@@ -254,7 +254,7 @@ def signal_report(t, v, vi, *, table=None, exponent=2.5, estimate=None, noise=No
     matplotlib.figure.Figure
     """
     from ..inversion import estimate as run_estimate
-    from ..table_model import table_model
+    from ..tables.model import table_model
 
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)

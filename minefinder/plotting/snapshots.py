@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SignalError
+from ..base.errors import SignalError
 from ._style import _axes, _vi_colors, legend_outside
 
 

@@ -6,14 +6,14 @@ import math
 
 import numpy as np
 
-from ..errors import TableError
+from ..base.errors import TableError
 from ._style import (DEPTH_LABEL, LAW_LABELS, _LAW_MARKERS, _LAW_YLABELS, _axes, _fmt_ci, _paper_values,
                      _t_quantile, _vi_colors, legend_outside)
 
 
 def as_table(table=None, exponent=2.5):
     """A :class:`~minefinder.tables.Table` from a table, a path, or ``None`` (the shipped one for ``exponent``)."""
-    from ..tables import resolve_table
+    from ..tables.format import resolve_table
 
     return resolve_table(table, exponent if table is None else None)
 
@@ -179,12 +179,12 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
 
 
 def _local_slopes(table):
-    """The laws' :class:`~minefinder.table_laws.LocalSlopes`, or the same from the arrays (a table without fits)."""
+    """The laws' :class:`~minefinder.tables.laws.LocalSlopes`, or the same from the arrays (a table without fits)."""
     stored = table.laws.local_slope
     if stored is not None:
         return stored
     from ..calibrate import local_slope
-    from ..table_laws import LocalSlopes
+    from ..tables.laws import LocalSlopes
 
     _, im, _, _ = _fit_settings(table)
     d = np.asarray(table.depth, dtype=float)

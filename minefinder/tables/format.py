@@ -2,7 +2,7 @@
 
 A table is one ``.npz`` archive (no pickles) holding the arrays below plus two JSON strings, ``meta`` and
 ``fits``. It is written atomically and read with ``allow_pickle=False``; a file that is not a table, a
-corrupt one, or one of an unknown schema raises :class:`~minefinder.errors.TableError` with a one-line message.
+corrupt one, or one of an unknown schema raises :class:`~minefinder.base.errors.TableError` with a one-line message.
 This module imports neither numba nor the simulator, so loading is fast (a few ms for a shipped table).
 
 Arrays (program units, velocity positive upward; V vᵢ values, D depths, M mass ratios, N grains)
@@ -42,13 +42,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ._atomic import atomic_path
-from ._limits import MAX_TABLE_ARRAY_BYTES, MAX_TABLE_FILE_BYTES, members_bytes, npz_members, open_regular, size_text
-from ._table_checks import FEATURES, MAX_JSON_CHARS, check_contents, check_headers, check_meta
-from ._validate import shown
-from .errors import SceneError, TableError
-from .scene import Scene
-from .table_laws import TableLaws
+from ..base.atomic import atomic_path
+from ..base.limits import (MAX_TABLE_ARRAY_BYTES, MAX_TABLE_FILE_BYTES, members_bytes, npz_members, open_regular,
+                           size_text)
+from .checks import FEATURES, MAX_JSON_CHARS, check_contents, check_headers, check_meta
+from ..base.validate import shown
+from ..base.errors import SceneError, TableError
+from ..scene.schema import Scene
+from .laws import TableLaws
 
 SCHEMA_VERSION = 1
 FORMAT = "minefinder-table"
@@ -170,7 +171,7 @@ class Table:
 
     @cached_property
     def laws(self) -> TableLaws:
-        """The fitted laws, typed (:class:`~minefinder.table_laws.TableLaws` of ``fits``).
+        """The fitted laws, typed (:class:`~minefinder.tables.laws.TableLaws` of ``fits``).
 
         Raises
         ------
@@ -300,9 +301,9 @@ def save_table(table: Table, path) -> Path:
 def load_table(path) -> Table:
     """Read a table written by :func:`save_table`.
 
-    The file must be a regular file of at most :data:`~minefinder._limits.MAX_TABLE_FILE_BYTES`; its array
+    The file must be a regular file of at most :data:`~minefinder.base.limits.MAX_TABLE_FILE_BYTES`; its array
     headers are checked against the metadata, and their total size against
-    :data:`~minefinder._limits.MAX_TABLE_ARRAY_BYTES`, before any array is read.
+    :data:`~minefinder.base.limits.MAX_TABLE_ARRAY_BYTES`, before any array is read.
 
     Raises
     ------
@@ -370,7 +371,7 @@ def shipped_table_dir() -> Path:
     repository's ``minefinder/`` is imported) they are the repository's top-level ``calibration/``, the
     folder the package data is built from.
     """
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the package folder (this file is in minefinder/tables/)
     for folder in (here / "calibration", here.parent / "calibration"):
         if any(folder.glob("paper-n*.npz")):
             return folder

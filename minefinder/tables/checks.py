@@ -1,7 +1,7 @@
 """Checks of a calibration table before it is used: the metadata schema, the array shapes the metadata
 implies (checked on the ``.npy`` headers, before numpy allocates anything) and the arrays' contents.
 
-Every failure is a :class:`~minefinder.errors.TableError` with one line naming the table and the field.
+Every failure is a :class:`~minefinder.base.errors.TableError` with one line naming the table and the field.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from ._validate import number, shown
-from .errors import TableError
+from ..base.validate import number, shown
+from ..base.errors import TableError
 
 FEATURES = ("onset_time", "peak_time", "peak_velocity", "max_abs", "backscatter_ratio", "backscatter_velocity",
             "backscatter_time")

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import math
 
-from . import materials as mat
-from ._validate import positive
-from .errors import SceneError
-from .units import PROGRAM, SI
+from ..physics import materials as mat
+from ..base.validate import positive
+from ..base.errors import SceneError
+from ..physics.units import PROGRAM, SI
 
 
 def apply_materials(chain: dict, impurities: list, units: str, default_diameter: float) -> tuple[dict, list]:

@@ -50,8 +50,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ._validate import positive
-from .errors import SceneError
+from ..base.validate import positive
+from ..base.errors import SceneError
 
 __all__ = [
     "Material",

@@ -3,7 +3,7 @@
 :func:`characteristic_scales` gives the natural scales of a uniform chain of grains of mass ``m`` under
 gravity ``g`` whose neighbours interact through the potential ``V(delta) = a delta**n``, i.e. the repulsive
 force ``F(delta) = n a delta**(n-1)`` for an overlap ``delta > 0`` (Hertz: ``n = 5/2``).  The public
-import path :mod:`minefinder.units` re-exports every name defined here.
+import path :mod:`minefinder.physics.units` re-exports every name defined here.
 
 Scaling of the chain dynamics
 -----------------------------
@@ -33,14 +33,14 @@ a chain depend only on
 
 The grain diameter does not appear: only *overlaps* (relative displacements of neighbouring
 centres) enter the forces, and the diameter drops out of the dynamics once ``a`` is given (it does
-enter ``a`` itself, through the effective radius, see :mod:`minefinder.materials`).  The diameter is
+enter ``a`` itself, through the effective radius, see :mod:`minefinder.physics.materials`).  The diameter is
 needed only to turn a position in the chain (grain index, or a time of flight) into a depth in
 metres: the centre of grain ``k`` (0 = top) sits at depth ``k d - sum(overlaps above it)``, i.e.
 ``k d`` to within a relative ``delta/d`` that is ~1e-5 or smaller for realistic loads.
 
 Examples
 --------
->>> from minefinder.scales import characteristic_scales
+>>> from minefinder.physics.scales import characteristic_scales
 >>> sc = characteristic_scales(mass=1.0, contact_coefficient=5657.0, exponent=2.5, gravity=1.0)
 >>> round(sc.to_dimensionless(0.1, "velocity"), 3)        # the paper's impulse v_i = 0.1
 2.418
@@ -54,8 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import positive
-from .errors import SceneError
+from ..base.validate import positive
+from ..base.errors import SceneError
 
 __all__ = ["DIMENSIONLESS_KINDS", "Scales", "characteristic_scales", "from_dimensionless", "to_dimensionless"]
 

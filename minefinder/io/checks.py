@@ -1,6 +1,6 @@
-"""Validation and one-line messages shared by :class:`~minefinder.signal_io.Signal` and its file formats.
+"""Validation and one-line messages shared by :class:`~minefinder.io.signal.Signal` and its file formats.
 
-Private to :mod:`minefinder.signal_io`, :mod:`minefinder._signal_csv` and :mod:`minefinder._signal_npz`.
+Private to :mod:`minefinder.io.signal`, :mod:`minefinder.io.csv` and :mod:`minefinder.io.npz`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SignalError
+from ..base.errors import SignalError
 
 #: Accepted unit-system labels.
 UNITS: tuple[str, ...] = ("program", "si")

@@ -3,7 +3,7 @@
 A table stores its fits as one JSON mapping (``Table.fits``, written by
 :func:`minefinder.calibrate.fit_table`). :class:`TableLaws` is that mapping as frozen dataclasses:
 :meth:`TableLaws.from_dict` checks every field's type (a malformed mapping is a one-line
-:class:`~minefinder.errors.TableError` naming the field) and :meth:`TableLaws.to_dict` gives back the exact
+:class:`~minefinder.base.errors.TableError` naming the field) and :meth:`TableLaws.to_dict` gives back the exact
 mapping, so ``TableLaws.from_dict(d).to_dict() == d`` for every stored table.
 
 Conventions: exponents are of ``y = C · d**(-exponent)`` with d the depth in grains; vᵢ and prefactors are in
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import number, shown
-from .errors import TableError
+from ..base.validate import number, shown
+from ..base.errors import TableError
 
 __all__ = ["PowerLawFit", "RPoint", "PerViLaws", "CommonExponentFit", "AlphaEveryGrain", "LocalSlopes",
            "FitSettings", "TableLaws"]

@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from . import equilibrium as eq
-from ._validate import positive
-from .errors import EstimateError, TableError
+from ..physics import equilibrium as eq
+from ..base.validate import positive
+from ..base.errors import EstimateError, TableError
 
 
 # -- interpolation helpers (numpy only) -------------------------------------------------------------------

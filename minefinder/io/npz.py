@@ -1,4 +1,4 @@
-"""The NPZ layout of a surface signal (see :mod:`minefinder.signal_io` for the format).
+"""The NPZ layout of a surface signal (see :mod:`minefinder.io.signal` for the format).
 
 Pickled arrays are refused on reading; writing stores the members one by one, never pickling.
 """
@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.lib import format as _npy_format
 
-from ._atomic import atomic_path
-from ._signal_checks import as_column, BadSamples, check_name, check_samples, exc_text, fail, quote, resolve_units
+from ..base.atomic import atomic_path
+from .checks import as_column, BadSamples, check_name, check_samples, exc_text, fail, quote, resolve_units
 
 if TYPE_CHECKING:
-    from .signal_io import Signal
+    from .signal import Signal
 
 ZIP_MAGIC = b"PK\x03\x04"
 EMPTY_ZIP_MAGIC = b"PK\x05\x06"

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .errors import SignalError
+from ..base.errors import SignalError
 
 #: Default onset threshold as a fraction of the echo's largest excursion.
 THRESHOLD_FRACTION = 0.1

@@ -12,7 +12,7 @@ Notes
   pick a format from the file name (``matplotlib.savefig``, ``numpy.savez``) behave as for the target.
 * The new file gets the permission bits of the file it replaces, or ``0o666 & ~umask`` for a new file
   (not the ``0o600`` of :func:`tempfile.mkstemp`).
-* A target that is a symbolic link or a directory is refused (:class:`~minefinder.errors.OutputError`):
+* A target that is a symbolic link or a directory is refused (:class:`~minefinder.base.errors.OutputError`):
   renaming over a link would silently replace the user's link, following it would bypass it. A target that
   is an existing device or FIFO (``/dev/null``, a pipe) is written *through*: opened and written in place,
   never renamed over (that would delete the device node); a FIFO without a reader is refused, not waited on.
@@ -32,7 +32,7 @@ import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-from ._validate import shown
+from .validate import shown
 from .errors import OutputError
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_outputs"]

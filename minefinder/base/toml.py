@@ -7,13 +7,13 @@ import math
 import tomllib
 from dataclasses import fields
 
-from ._limits import MAX_TOML_BYTES, read_regular
-from ._validate import shown
+from .limits import MAX_TOML_BYTES, read_regular
+from .validate import shown
 
 
 def read_toml_file(path, what: str, error: type[Exception]) -> dict:
     """Parse the TOML file ``path``; a missing, non-regular (device, FIFO), oversized (above
-    :data:`~minefinder._limits.MAX_TOML_BYTES`), unreadable, non-UTF-8 or malformed file raises ``error``
+    :data:`~minefinder.base.limits.MAX_TOML_BYTES`), unreadable, non-UTF-8 or malformed file raises ``error``
     naming ``what`` and the file."""
     raw = read_regular(path, MAX_TOML_BYTES, f"{what} file", error)
     try:

@@ -10,10 +10,10 @@ import zipfile
 
 import numpy as np
 
-from ._atomic import atomic_write_bytes
-from ._limits import (MAX_SNAPSHOT_ARRAY_BYTES, MAX_SNAPSHOT_FILE_BYTES, members_bytes, npz_members, open_regular,
-                      size_text)
-from .errors import MinefinderError, SignalError
+from ..base.atomic import atomic_write_bytes
+from ..base.limits import (MAX_SNAPSHOT_ARRAY_BYTES, MAX_SNAPSHOT_FILE_BYTES, members_bytes, npz_members,
+                           open_regular, size_text)
+from ..base.errors import MinefinderError, SignalError
 
 
 def write_snapshots(path, t, u, v, scene_toml: str) -> None:
@@ -88,7 +88,7 @@ def _checked(data, name):
     if "u" in data:
         out["u"] = np.asarray(data["u"], dtype=float)
     if "scene" in data and data["scene"].dtype.kind == "U" and data["scene"].ndim == 0:
-        from .scene import Scene
+        from ..scene.schema import Scene
 
         try:
             sc = Scene.from_toml_string(str(data["scene"][()]))

@@ -1,7 +1,7 @@
 """The one set of validators: every number a user gives passes here before any arithmetic.
 
 Each validator returns the clean value or raises the caller's typed error (a
-:class:`~minefinder.errors.MinefinderError` subclass) with one line naming the field, the allowed range and
+:class:`~minefinder.base.errors.MinefinderError` subclass) with one line naming the field, the allowed range and
 the value given (quoted and truncated, so a 20 MB value or a newline never reaches a terminal whole).
 """
 

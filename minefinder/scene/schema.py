@@ -41,11 +41,11 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from ._scene_materials import apply_materials, check_physics, refuse_orphan_materials
-from ._toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
-from ._scene_disorder import DISTRIBUTIONS, disorder_factors
-from ._validate import number, shown, shown_key
-from .errors import SceneError
+from .materials import apply_materials, check_physics, refuse_orphan_materials
+from ..base.toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
+from .disorder import DISTRIBUTIONS, disorder_factors
+from ..base.validate import number, shown, shown_key
+from ..base.errors import SceneError
 
 METHODS = ("auto", "verlet", "gear3", "srkn4")
 METHOD_ALIASES = {"gear": "gear3", "blanes-moan": "srkn4", "srkn6b": "srkn4", "velocity-verlet": "verlet"}
@@ -84,7 +84,7 @@ class Chain:
     mass_spread, diameter_spread, distribution, seed : float, float, str, int
         Relative spreads (>= 0, < 0.5) of grain masses and diameters, drawn per grain from ``seed``
         ("uniform": ±spread; "normal": σ, truncated at ±2σ); masses follow D³, contact coefficients
-        √R_eff (:mod:`minefinder._scene_disorder`).
+        √R_eff (:mod:`minefinder.scene.disorder`).
     """
 
     grains: int = 1000
@@ -294,7 +294,7 @@ class Scene:
 
     def depth_in_metres(self, depth: float) -> float:
         """Centre of grain 1 to the centre of (1-based, fractional) grain ``depth`` at equilibrium (m)."""
-        from . import equilibrium as eq
+        from ..physics import equilibrium as eq
 
         ch = self.chain
         a = self.contact_coefficients()
@@ -304,14 +304,14 @@ class Scene:
         return eq.depth_in_metres(depth, ch.diameter * metre, overlaps * metre)
 
     def unit_system(self):
-        """The :class:`~minefinder.units.UnitSystem` the scene's numbers are in."""
-        from .units import PROGRAM, SI
+        """The :class:`~minefinder.physics.units.UnitSystem` the scene's numbers are in."""
+        from ..physics.units import PROGRAM, SI
 
         return SI if self.units == "si" else PROGRAM
 
     def scales(self):
         """Characteristic scales (overlap L, time τ, velocity √(gL), force m·g) in the scene's units."""
-        from .scales import characteristic_scales
+        from ..physics.scales import characteristic_scales
 
         ch = self.chain
         if ch.gravity <= 0:
@@ -361,7 +361,7 @@ class Scene:
         """
         ch = self.chain
         src = self.scales()
-        from .scales import characteristic_scales
+        from ..physics.scales import characteristic_scales
 
         dst = characteristic_scales(mass, contact_coefficient, ch.exponent, gravity)
         rm, ra = mass / ch.mass, contact_coefficient / ch.contact_coefficient

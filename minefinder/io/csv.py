@@ -1,4 +1,4 @@
-"""The CSV layout of a surface signal (see :mod:`minefinder.signal_io` for the format).
+"""The CSV layout of a surface signal (see :mod:`minefinder.io.signal` for the format).
 
 The header is the first line and carries the units in its names (``t,v`` program units, ``t_s,v_m_per_s``
 SI), so standard CSV readers need no options; files with a ``# units: ...`` comment before the header are
@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._atomic import atomic_path
-from ._signal_checks import UNITS_COMMENT, BadSamples, check_name, check_samples, fail, printable, quote, resolve_units
-from .errors import SignalError
+from ..base.atomic import atomic_path
+from .checks import UNITS_COMMENT, BadSamples, check_name, check_samples, fail, printable, quote, resolve_units
+from ..base.errors import SignalError
 
 if TYPE_CHECKING:
-    from .signal_io import Signal
+    from .signal import Signal
 
 _CSV_CHUNK_ROWS = 4096
 #: Suffixes of the SI column names: ``t_s`` (seconds) and ``v_m_per_s``, ``v60_m_per_s`` (metres per second).

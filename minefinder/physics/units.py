@@ -9,12 +9,12 @@ to g = 1; minefinder keeps g as an explicit scene parameter in whatever unit sys
 never forces it.
 
 The characteristic scales of a loaded chain (:func:`characteristic_scales`, :class:`Scales`,
-:func:`to_dimensionless`, :func:`from_dimensionless`) are defined in :mod:`minefinder.scales` and
+:func:`to_dimensionless`, :func:`from_dimensionless`) are defined in :mod:`minefinder.physics.scales` and
 re-exported here.
 
 Examples
 --------
->>> from minefinder.units import PROGRAM, SI, characteristic_scales
+>>> from minefinder.physics.units import PROGRAM, SI, characteristic_scales
 >>> round(PROGRAM.to_si(1.0, "acceleration"), 4)        # one program unit of acceleration, m/s^2
 9.7991
 >>> sc = characteristic_scales(mass=1.0, contact_coefficient=5657.0, exponent=2.5, gravity=1.0)
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SceneError
+from ..base.errors import SceneError
 from .scales import (DIMENSIONLESS_KINDS, Scales, _as_float_or_array, _check_exponent, characteristic_scales,
                      from_dimensionless, to_dimensionless)
 

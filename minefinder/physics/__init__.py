@@ -1,0 +1,1 @@
+"""Physics layer: unit systems, characteristic scales, materials and the static equilibrium of the chain."""

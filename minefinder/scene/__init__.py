@@ -1,0 +1,11 @@
+"""Scene layer: the scene schema (chain, impurities, impulse, sensor, solver), its materials and disorder.
+
+``from minefinder.scene import Scene, paper_scene`` is the public path; the definitions live in
+:mod:`minefinder.scene.schema`.
+"""
+
+from .schema import (METHODS, METHOD_ALIASES, UNIT_SYSTEMS, Chain, Impulse, Impurity, Scene, Sensor, Solver,
+                     paper_scene)
+
+__all__ = ["METHODS", "METHOD_ALIASES", "UNIT_SYSTEMS", "Chain", "Impulse", "Impurity", "Scene", "Sensor",
+           "Solver", "paper_scene"]
