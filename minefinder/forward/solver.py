@@ -12,7 +12,7 @@ from ..scene.schema import Scene
 from .model import ChainModel
 
 #: Stability limit ``ω_max·dt`` of each integrator on a harmonic oscillator (see
-#: tests/test_simulate_numerics.py).
+#: tests/forward/test_simulate_numerics.py).
 STABILITY_LIMIT = {"verlet": 2.0, "gear3": 1.41, "srkn4": 5.03}
 #: ``dt = "auto"`` uses this fraction of the stability limit, chosen from the accuracy-cost frontier
 #: (benchmarks/results): srkn4 at 0.3 keeps the echo error below 5e-6·vᵢ while no contact opens; verlet at

@@ -40,7 +40,7 @@ of two spheres of radii ``R1``, ``R2`` and overlap ``delta`` as ``V = a delta**(
 The force is ``F = dV/d delta = (5/2) a delta**(3/2) = sqrt(R*) / D * delta**(3/2)``, and since
 ``1/D = (4/3) E*`` with ``1/E* = (1 - nu1**2)/E1 + (1 - nu2**2)/E2`` this is exactly the textbook
 Hertz law ``F = (4/3) E* sqrt(R*) delta**(3/2)``, ``R* = R1 R2 / (R1 + R2)``.  There is no convention
-difference: ``(5/2) a = (4/3) E* sqrt(R*)`` holds identically (tested in ``tests/test_units.py``).
+difference: ``(5/2) a = (4/3) E* sqrt(R*)`` holds identically (tested in ``tests/physics/test_units.py``).
 For a sphere on a flat wall ``R2 -> infinity`` and ``R* = R1``.
 """
 

@@ -18,8 +18,11 @@ from minefinder.scene import Chain, Impulse, Impurity, Scene, Sensor, paper_scen
 
 from tests.conftest import CLI_SCENE
 
-#: ``dt = "auto"`` of these scenes before ``echo_tolerance`` existed (repr of the float): the default step,
-#: bit for bit, including where the impulse-resolution, dashpot and sample-interval bounds bind.
+#: ``dt = "auto"`` of these scenes before ``echo_tolerance`` existed (repr of the float, made on one CPU): the
+#: default step, including where the impulse-resolution, dashpot and sample-interval bounds bind.
+#: Another CPU's arithmetic (FMA, AVX-512 reductions) may differ in the last bits of the chain's highest
+#: frequency, so the step is compared to within :data:`STEP_ULPS` units in the last place: the same rule and
+#: code path, not one machine's rounding.
 DEFAULT_STEPS = {
     "paper_005": 0.0063881304781010255,
     "paper_07": 0.003160748231570078,
@@ -27,6 +30,9 @@ DEFAULT_STEPS = {
     "damped": 0.0025,
     "coarse_sampling": 0.006666666666666667,
 }
+
+
+STEP_ULPS = 16
 
 
 def _default_cases():
@@ -46,10 +52,19 @@ def off_set_scene(velocity):
 
 
 @pytest.mark.parametrize("name", sorted(DEFAULT_STEPS))
-def test_default_step_is_unchanged_to_the_bit(name):
+def test_default_step_is_unchanged(name):
     sc = _default_cases()[name]
     assert sc.solver.echo_tolerance is None
-    assert resolve_solver(sc)[1] == DEFAULT_STEPS[name]
+    method, dt, _ = resolve_solver(sc)
+    assert method == "srkn4"
+    want = DEFAULT_STEPS[name]
+    assert abs(dt - want) <= STEP_ULPS * math.ulp(want), f"{dt!r} differs from {want!r} by more than {STEP_ULPS} ulp"
+
+
+def test_the_step_check_sees_a_changed_rule():
+    """A step 1e-12 relative off (a changed rule, far above rounding) is outside the ulp window."""
+    want = DEFAULT_STEPS["paper_005"]
+    assert abs(want * (1 + 1e-12) - want) > STEP_ULPS * math.ulp(want)
 
 
 def test_envelope_is_a_running_maximum_containing_the_defaults():

@@ -193,7 +193,7 @@ EXPONENT3 = [(250, 0.5), (400, 0.5), (600, 2.0)]
 
 
 #: Objects a few tens of grains above the wall (N = 1000), whose echoes run into the bottom's; the records of
-#: ``tests/test_inversion.py``'s near-wall draws (exponent, depth, vᵢ, mass; duration "auto").
+#: ``tests/inversion/test_inversion.py``'s near-wall draws (exponent, depth, vᵢ, mass; duration "auto").
 NEAR_WALL = [(2.5, 913, 0.0162, 0.6), (2.5, 937, 0.0142, 0.5), (2.5, 945, 0.1209, 0.4), (3.0, 931, 0.0732, 0.5),
              (3.0, 937, 0.0303, 0.5)]
 

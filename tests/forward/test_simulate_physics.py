@@ -14,7 +14,7 @@ from minefinder.forward import ChainModel, simulate
 
 from tests.conftest import echo_of
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "echo_sweep.csv"
+REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "echo_sweep.csv"
 
 
 def test_static_balance_is_discrete_and_exact():

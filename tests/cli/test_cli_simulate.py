@@ -14,7 +14,7 @@ from minefinder.io import read_signal
 
 from tests.conftest import CLI_SCENE
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 

@@ -7,7 +7,7 @@ srkn4, dt = 5e-4: the automatic step's dashpot is first order in dt); the fit's 
 ``(fitted − true)/σ`` and its intervals' coverage of s, γ and vᵢ are collected, and (slowly) of the depth of
 ``estimate_in_medium`` for an object buried at 150–900.
 
-Run ``python tests/test_medium_sbc.py [n_fit] [n_depth]`` for the table of z-scores and coverage.
+Run ``python tests/inversion/test_medium_sbc.py [n_fit] [n_depth]`` for the table of z-scores and coverage.
 """
 
 import math
