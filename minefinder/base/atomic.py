@@ -26,9 +26,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import os
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -37,9 +39,24 @@ from .errors import OutputError
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_outputs"]
 
-# The process umask can only be read by setting it; do it once, at import time (single-threaded).
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
+_UMASK_LOCK = threading.Lock()
+
+
+@functools.lru_cache(maxsize=1)
+def process_umask() -> int:
+    """The process's file-creation mask, read once when a new file first needs it (nothing runs at import).
+
+    Linux reports it in ``/proc/self/status``; elsewhere it can only be read by setting it, which is done
+    once, under a lock, and restored at once.
+    """
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
 
 _MAX_PREFIX_STEM = 100  # keep temporary names well below the usual 255-byte file-name limit
 
@@ -74,7 +91,7 @@ def _target_mode(target: Path) -> int:
     try:
         return stat.S_IMODE(os.stat(target).st_mode)
     except OSError:
-        return 0o666 & ~_UMASK
+        return 0o666 & ~process_umask()
 
 
 def _renamed(exc: OSError, target: Path) -> OSError:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 import stat
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from minefinder.base import atomic as _atomic
 from minefinder.base.atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
 from minefinder.base.errors import OutputError
 
@@ -65,7 +66,9 @@ def test_atomic_write_bytes_and_text(tmp_path: Path) -> None:
 @pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
 def test_atomic_permissions(tmp_path: Path) -> None:
     fresh = atomic_write_bytes(tmp_path / "fresh", b"x")
-    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~_atomic._UMASK
+    probe = tmp_path / "probe"                 # the kernel applies the umask to a plain 0o666 creation
+    os.close(os.open(probe, os.O_CREAT | os.O_WRONLY, 0o666))
+    assert stat.S_IMODE(fresh.stat().st_mode) == stat.S_IMODE(probe.stat().st_mode)
     kept = tmp_path / "kept"
     kept.write_bytes(b"old")
     kept.chmod(0o640)
@@ -158,3 +161,15 @@ def test_check_outputs_accepts_fresh_names_and_shared_devices(tmp_path: Path, mo
     monkeypatch.chdir(tmp_path)
     check_outputs({"out": "a.csv", "snapshots": "b.npz"}, {"scene": "s.toml", "table": None})
     check_outputs({"out": os.devnull, "snapshots": os.devnull})      # only looked at, never written
+
+
+def test_import_changes_no_process_state():
+    """Importing the module sets no umask (another thread could create files under a wrong mask meanwhile)."""
+    code = ("import os\n"
+            "calls = []\n"
+            "real = os.umask\n"
+            "os.umask = lambda m: calls.append(m) or real(m)\n"
+            "import minefinder.base.atomic\n"
+            "print(len(calls))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "0"
