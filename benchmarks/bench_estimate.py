@@ -11,7 +11,7 @@ inside ``simulate`` (summed per thread) and the depth errors against the truth.
 Baseline, measured in the same run (``--no-baseline`` skips it): the same records with the rules the
 inversion had before its speed work (every object alternative of a wall-like echo fitted to the end and
 restarted, every grain count of the count search fitted to the end, one simulation at a time:
-``sequential.RIVAL = inf``, ``simmodel.THREADS = 1``). The report gives both and their ratio.
+``sequential.RIVAL = inf``, ``runcache.THREADS = 1``). The report gives both and their ratio.
 
 ``--accuracy N`` also runs the older sweep of fresh synthetic single impurities (both shipped exponents,
 noiseless and at SNR 20, N cases per exponent) through the current `estimate`; it takes minutes.
@@ -32,7 +32,7 @@ import minefinder.forward as forward
 from minefinder.echo import echo_features
 from minefinder.forward import pristine_twin, simulate
 from minefinder.inversion import estimate
-from minefinder.inversion import sequential, simmodel
+from minefinder.inversion import runcache, sequential, simmodel
 from minefinder.scene import Impurity, paper_scene
 from minefinder.tables import load_default_table
 
@@ -124,16 +124,16 @@ def features_path():
 
 def baseline_rules():
     """Switch to the rules before the speed work; returns a function restoring the current ones."""
-    old = sequential.RIVAL, simmodel.THREADS, sequential._object_fit
+    old = sequential.RIVAL, runcache.THREADS, sequential._object_fit
     fit = sequential._object_fit
 
     def every_restart(ctx, objects, T, a, N, sel, ladder=False, rival=math.inf):
         return fit(ctx, objects, T, a, N, sel, ladder, rival if objects else math.inf)   # grain-count search
 
-    sequential.RIVAL, simmodel.THREADS, sequential._object_fit = math.inf, 1, every_restart
+    sequential.RIVAL, runcache.THREADS, sequential._object_fit = math.inf, 1, every_restart
 
     def restore():
-        sequential.RIVAL, simmodel.THREADS, sequential._object_fit = old
+        sequential.RIVAL, runcache.THREADS, sequential._object_fit = old
     return restore
 
 

@@ -250,3 +250,50 @@ def test_the_circle_finder_finds_a_circle():
     assert _circles({"a": {"b"}, "b": set()}) == []
     graph = _import_graph()
     assert "minefinder.base.errors" in graph["minefinder.scene.schema"]
+
+
+_MUTATORS = {"append", "extend", "insert", "pop", "popitem", "clear", "update", "setdefault", "move_to_end", "add",
+             "discard", "remove"}
+_CONTAINERS = {"dict", "list", "set", "OrderedDict", "defaultdict", "deque"}
+
+
+def _module_state(tree: ast.Module) -> list[str]:
+    """Module-level containers the module mutates, and ``global`` rebindings: process state outside any object."""
+    names = set()
+    for node in tree.body:
+        value, targets = None, []
+        if isinstance(node, ast.Assign):
+            value, targets = node.value, node.targets
+        elif isinstance(node, ast.AnnAssign) and node.value is not None:
+            value, targets = node.value, [node.target]
+        mutable = isinstance(value, (ast.Dict, ast.List, ast.Set)) or (
+            isinstance(value, ast.Call) and getattr(value.func, "id", getattr(value.func, "attr", None)) in _CONTAINERS)
+        if mutable:
+            names.update(t.id for t in targets if isinstance(t, ast.Name))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Global):
+            found.append(f"line {node.lineno}: global {', '.join(node.names)}")
+        elif isinstance(node, (ast.Assign, ast.AugAssign, ast.Delete)):
+            for t in (node.targets if isinstance(node, (ast.Assign, ast.Delete)) else [node.target]):
+                if isinstance(t, ast.Subscript) and isinstance(t.value, ast.Name) and t.value.id in names:
+                    found.append(f"line {node.lineno}: {t.value.id}[...] changed")
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in _MUTATORS \
+                and isinstance(node.func.value, ast.Name) and node.func.value.id in names:
+            found.append(f"line {node.lineno}: {node.func.value.id}.{node.func.attr}()")
+    return found
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_process_state_outside_objects(path):
+    """Caches are objects with their own lock (inversion/runcache.py) or ``functools.lru_cache``; no module keeps
+    a dict or list it fills at run time, and none rebinds a global."""
+    found = _module_state(ast.parse(path.read_text(encoding="utf-8")))
+    assert not found, "; ".join(found)
+
+
+def test_the_state_checker_sees_module_caches():
+    tree = ast.parse("_C = {}\n_P = [None]\ndef f(k):\n    _C[k] = 1\n    _P[0] = 2\n"
+                     "_Q = []\ndef g():\n    global X\n    _Q.append(1)\n")
+    assert len(_module_state(tree)) == 4
+    assert not _module_state(ast.parse("_NAMES = {'a': 1}\ndef f():\n    return _NAMES['a']\n"))

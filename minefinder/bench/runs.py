@@ -246,32 +246,10 @@ def reference(scene: Scene, dt_ref: float) -> tuple[EchoRun, float]:
 
 # -- the sqrt floor of the kernel speed ------------------------------------------------------------------
 
-_SQRT_LOOP = None
-
-
-def _sqrt_loop():
-    global _SQRT_LOOP
-    if _SQRT_LOOP is None:
-        import numba
-
-        @numba.njit(cache=True, nogil=True)
-        def sqrt_sweeps(x, out, sweeps):
-            # One exact sqrt per element per sweep: the least work a Hertz force pass does per contact.
-            # Touching x[0] between sweeps keeps the compiler from hoisting the loop.
-            n = x.shape[0]
-            for _ in range(sweeps):
-                for k in range(n):
-                    out[k] = np.sqrt(x[k])
-                x[0] += 1e-300
-            return out
-
-        _SQRT_LOOP = sqrt_sweeps
-    return _SQRT_LOOP
-
-
 def sqrt_floor_ns(n: int = 1000, repeats: int = 5, sweeps: int = 20000) -> float:
     """Nanoseconds per element of a vectorised exact-sqrt loop over ``n`` doubles (best of ``repeats``)."""
-    f = _sqrt_loop()
+    from ._kernels import sqrt_sweeps as f
+
     x = np.random.default_rng(0).random(n) + 1.0
     out = np.zeros(n)
     f(x, out, 1)

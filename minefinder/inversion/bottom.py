@@ -10,6 +10,7 @@ length itself is then fitted with the simulator (:func:`~.simfit.profile_bottom`
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -89,30 +90,37 @@ class BottomData:
         return float(np.min(self.peak_time))
 
 
-_LOADED: dict = {}
-_CHAINS: dict = {}
-
-
 def bottom_data(table):
     """The shipped bottom-echo data of ``table``'s medium, or None when none ships for it.
 
     Data ship for the paper's medium only: a table of another medium (its base scene differs from the
     shipped table's of its exponent) gets None.
     """
-    from ..tables.format import available_default_tables, load_default_table, shipped_table_dir
+    from ..tables.format import available_default_tables
 
     key = float(table.exponent)
     if key not in available_default_tables():
         return None
-    if key not in _CHAINS:          # loading a table costs ~50 ms: its chain is compared once per process
-        _CHAINS[key] = repr(load_default_table(key).base_scene.chain)
-    if _CHAINS[key] != repr(table.base_scene.chain):
+    if _shipped_chain(key) != repr(table.base_scene.chain):
         return None
-    if key not in _LOADED:
-        path = shipped_table_dir() / f"bottom-n{key:g}.npz"
-        if not path.is_file():
-            _LOADED[key] = None
-        else:
-            with np.load(path, allow_pickle=False) as z:
-                _LOADED[key] = BottomData({k: z[k] for k in z.files})
-    return _LOADED[key]
+    return _shipped_bottom(key)
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped_chain(exponent: float) -> str:
+    """The shipped table's chain (loading a table costs ~50 ms: it is compared once per process)."""
+    from ..tables.format import load_default_table
+
+    return repr(load_default_table(exponent).base_scene.chain)
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped_bottom(exponent: float):
+    """The shipped bottom-echo data of one exponent, or None when none ships."""
+    from ..tables.format import shipped_table_dir
+
+    path = shipped_table_dir() / f"bottom-n{exponent:g}.npz"
+    if not path.is_file():
+        return None
+    with np.load(path, allow_pickle=False) as z:
+        return BottomData({k: z[k] for k in z.files})

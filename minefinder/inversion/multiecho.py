@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -55,17 +56,18 @@ class RecordError(EstimateError):
     reproduces it)."""
 
 
-_TABLES: dict = {}
-
-
 def shipped_tables():
-    """Exponent → shipped table (loaded once)."""
-    from ..tables.format import available_default_tables, load_default_table
+    """Exponent → shipped table (each loaded once per process)."""
+    from ..tables.format import available_default_tables
 
-    for n in available_default_tables():
-        if n not in _TABLES:
-            _TABLES[n] = load_default_table(n)
-    return dict(_TABLES)
+    return {n: _shipped_table(n) for n in available_default_tables()}
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped_table(exponent: float):
+    from ..tables.format import load_default_table
+
+    return load_default_table(exponent)
 
 
 def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=1e-3, medium=None, echo_test=None):

@@ -13,23 +13,24 @@ time-aligned blend of its echoes at the integer depths ``lo`` and ``lo + 1``::
 with ``e = sim(with j) − sim(without j)`` and ``T`` the leading-peak time of ``e``. It is exact at integer
 depths and smooth in between.
 
-Simulations are kept in a process-wide cache (:data:`CACHE_BYTES` at most, least recently used dropped): the
-same (medium, vᵢ, step, objects, N) is integrated once, and a longer run serves a shorter one. Callers that
-know which runs they will read next (a fit's iteration, a profile's neighbours) hand them to
-:meth:`RecordModel.prefetch`, which integrates them :data:`THREADS` at a time (the kernel releases the GIL).
+Simulations are kept in a locked :class:`~.runcache.RunCache` (the process-wide one unless a model is handed
+another): the same (medium, vᵢ, step, objects, N) is integrated once, and a longer run serves a shorter one.
+Callers that know which runs they will read next (a fit's iteration, a profile's neighbours) hand them to
+:meth:`RecordModel.prefetch`, which integrates them two at a time (:func:`~.runcache.map_pairwise`; the kernel
+releases the GIL).
 """
 
 from __future__ import annotations
 
 import math
-import os
 import time
-from collections import OrderedDict
 
 import numpy as np
 
 from ..base.errors import SceneError
 from ..tables.model import catmull_rom
+from . import runcache
+from .runcache import RUN_CACHE, RunCache, map_pairwise
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
 FINE_DS = 0.002
@@ -37,65 +38,9 @@ FINE_DS = 0.002
 N_UNBOUNDED = 8000
 #: Simulated durations are rounded up to multiples of this (time units), so nearby requests share a run.
 DURATION_QUANTUM = 0.5
-#: Most memory the simulation cache holds (bytes).
-CACHE_BYTES = 256 * 2**20
-
-#: Simulations run at once by :meth:`RecordModel.prefetch` (the kernel releases the GIL).
-THREADS = max(1, min(2, os.cpu_count() or 1))
-
-_CACHE: OrderedDict = OrderedDict()
-_POOL = [None]
-_WARM = [False]                   # a simulation has run in this process (the kernel is compiled or loaded)
-_CACHE_SIZE = [0]
-
-
-def _pool():
-    """The process's worker threads for :meth:`RecordModel.prefetch` (THREADS − 1 of them, made once)."""
-    if _POOL[0] is None:
-        from concurrent.futures import ThreadPoolExecutor
-
-        _POOL[0] = ThreadPoolExecutor(max_workers=max(THREADS - 1, 1), thread_name_prefix="minefinder-sim")
-    return _POOL[0]
-
-
-def map_pairwise(fn, items, parallel=True) -> list:
-    """``[fn(x) for x in items]``, two at a time on :data:`THREADS` = 2 cores (the simulation kernel releases
-    the GIL): the calling thread takes every other item, the shared worker thread the rest.
-
-    ``fn`` must not itself wait on the shared worker (it is the only one): pass ``parallel=False`` inside.
-    """
-    items = list(items)
-    if not parallel or THREADS < 2 or len(items) < 2:
-        return [fn(x) for x in items]
-    futures = {i: _pool().submit(fn, items[i]) for i in range(1, len(items), 2)}
-    out = {i: fn(items[i]) for i in range(0, len(items), 2)}
-    out.update({i: f.result() for i, f in futures.items()})
-    return [out[i] for i in range(len(items))]
-
-
 def clear_cache() -> None:
-    """Forget every cached simulation."""
-    _CACHE.clear()
-    _CACHE_SIZE[0] = 0
-
-
-def _cache_get(key, n):
-    hit = _CACHE.get(key)
-    if hit is None or hit.size < n:
-        return None
-    _CACHE.move_to_end(key)
-    return hit[:n]
-
-
-def _cache_put(key, y):
-    old = _CACHE.pop(key, None)
-    if old is not None:
-        _CACHE_SIZE[0] -= old.nbytes
-    _CACHE[key] = y
-    _CACHE_SIZE[0] += y.nbytes
-    while _CACHE_SIZE[0] > CACHE_BYTES and len(_CACHE) > 1:
-        _, dropped = _CACHE.popitem(last=False)
-        _CACHE_SIZE[0] -= dropped.nbytes
+    """Forget every simulation in the process-wide cache."""
+    RUN_CACHE.clear()
 
 
 def _lead_time(e, dt, span=1.0):
@@ -137,9 +82,13 @@ class RecordModel:
     contact_ratios : (float or None, float or None)
         The objects' contact law as the table that calibrated them has it: ``a`` between object grains and
         between an object grain and the host, as ratios to the medium's ``a`` (None: the medium's own).
+    cache : RunCache, optional
+        Where simulations are kept and looked up; default the process-wide :data:`~.runcache.RUN_CACHE`.
     """
 
-    def __init__(self, base_scene, vi, t, count=5, dt=None, contact_ratios=(None, None)):
+    def __init__(self, base_scene, vi, t, count=5, dt=None, contact_ratios=(None, None),
+                 cache: RunCache | None = None):
+        self.cache = RUN_CACHE if cache is None else cache
         self.base_scene = base_scene
         self.vi = float(vi)
         self.t = np.asarray(t, dtype=float)
@@ -162,7 +111,7 @@ class RecordModel:
     def with_count(self, count):
         """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
         return RecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
-                           contact_ratios=self.contact_ratios)
+                           contact_ratios=self.contact_ratios, cache=self.cache)
 
     def _impurity(self, depth, mass):
         from ..scene.schema import Impurity
@@ -194,7 +143,7 @@ class RecordModel:
         from ..forward import simulate
 
         y = simulate(self._scene(objs, grains, run)).v.copy()
-        _WARM[0] = True
+        self.cache.warm = True
         return y
 
     def fine_signal(self, objects, grains, duration):
@@ -210,18 +159,18 @@ class RecordModel:
             Time units.
         """
         key, n, objs, run = self._request(objects, grains, duration)
-        hit = _cache_get(key, n)
+        hit = self.cache.get(key, n)
         if hit is not None:
             return hit
         t0 = time.perf_counter()
         y = self._run(objs, grains, run)
         self.sim_time += time.perf_counter() - t0
         self.n_sims += 1
-        _cache_put(key, y)
+        self.cache.put(key, y)
         return y[:n]
 
     def prefetch(self, requests):
-        """Simulate, :data:`THREADS` at a time, the ``requests`` (``(objects, grains, duration)`` triples as
+        """Simulate, :data:`~.runcache.THREADS` at a time, the ``requests`` (``(objects, grains, duration)`` triples as
         :meth:`fine_signal` takes them) the cache cannot serve, so that the calls that follow are cache hits.
 
         The kernel releases the GIL, so independent runs share the cores. A request that fails (an object
@@ -230,9 +179,9 @@ class RecordModel:
         todo = {}
         for objects, grains, duration in requests:
             key, n, objs, run = self._request(objects, grains, duration)
-            if _cache_get(key, n) is None and (key not in todo or todo[key][2] < run):
+            if self.cache.get(key, n) is None and (key not in todo or todo[key][2] < run):
                 todo[key] = (objs, int(grains), run)
-        if len(todo) < 2 or THREADS < 2 or not _WARM[0]:
+        if len(todo) < 2 or runcache.THREADS < 2 or not self.cache.warm:
             return                    # one run (or a cold kernel, compiled once): nothing to share
 
         def job(item):
@@ -248,7 +197,7 @@ class RecordModel:
         for key, y in done:
             if y is not None:
                 self.n_sims += 1
-                _cache_put(key, y)
+                self.cache.put(key, y)
 
     def at(self, y_fine, tq):
         """Fine-grid samples ``y_fine`` (from t = 0) interpolated at times ``tq`` (cubic; zero outside)."""
