@@ -22,3 +22,9 @@ def test_cli_reference_is_current():
     res = subprocess.run([sys.executable, str(ROOT / "docs" / "update_cli_reference.py"), "--check"],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_module_tree_is_current():
+    res = subprocess.run([sys.executable, str(ROOT / "docs" / "update_architecture.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
