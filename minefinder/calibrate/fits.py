@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..base.errors import CalibrationError
+from ..base.stats import t_quantile
 from ..tables.laws import (AlphaEveryGrain, CommonExponentFit, FitSettings, LocalSlopes, PerViLaws, PowerLawFit,
                            RPoint, TableLaws)
 
@@ -26,12 +27,6 @@ from ..tables.laws import (AlphaEveryGrain, CommonExponentFit, FitSettings, Loca
 METHOD = "ordinary least squares of ln|y| on ln d, t-distribution intervals"
 #: The laws fitted per vᵢ: exponents of v(d)/vᵢ, v_b/v(d) and v_r/vᵢ against depth.
 LAWS = ("alpha", "beta", "alpha_plus_beta")
-
-
-def _t_quantile(confidence, dof):
-    from scipy import stats
-
-    return float(stats.t.ppf(0.5 + 0.5 * confidence, dof)) if dof > 0 else float("nan")
 
 
 def fit_power_law(x, y, *, confidence: float = 0.95) -> PowerLawFit:
@@ -66,7 +61,7 @@ def fit_power_law(x, y, *, confidence: float = 0.95) -> PowerLawFit:
         cov = s2 * np.linalg.inv(X.T @ X)
     else:
         cov = np.full((2, 2), np.nan)
-    q = _t_quantile(confidence, dof)
+    q = t_quantile(confidence, dof)
     se = np.sqrt(np.diag(cov))
     lnc, e = float(coef[0]), float(coef[1])
     return PowerLawFit(prefactor=math.exp(lnc), exponent=e,
@@ -109,7 +104,7 @@ def fit_common_exponent(x, ys, *, confidence: float = 0.95) -> dict:
     res_flat = b - X @ coef
     dof = X.shape[0] - (J + 1)
     cov = (float(res_flat @ res_flat) / dof) * np.linalg.inv(X.T @ X) if dof > 0 else np.full((J + 1,) * 2, np.nan)
-    q = _t_quantile(confidence, dof)
+    q = t_quantile(confidence, dof)
     se = np.sqrt(np.diag(cov))
     residuals = np.full(ys.shape, np.nan)
     residuals[mask] = res_flat

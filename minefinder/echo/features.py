@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..base.errors import SignalError
+from ..base.peaks import parabolic_vertex
 
 #: Default onset threshold as a fraction of the echo's largest excursion.
 THRESHOLD_FRACTION = 0.1
@@ -41,18 +42,51 @@ class EchoFeatures:
         return asdict(self)
 
 
-def _parabolic_peak(t, y, i):
-    """Sub-sample location and value of the extremum at sample ``i`` (parabola through i-1, i, i+1)."""
+def parabolic_peak(t, y, i):
+    """Sub-sample time and value of the extremum at sample ``i`` of ``y`` on the uniform times ``t``.
+
+    The vertex of the parabola through samples ``i-1, i, i+1`` (:func:`~minefinder.base.peaks.parabolic_vertex`,
+    offset clipped to one step); at either end of the record, sample ``i`` itself. Returns ``(time, value)``.
+    """
     if i <= 0 or i >= len(y) - 1:
         return float(t[i]), float(y[i])
-    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
-    den = y0 - 2.0 * y1 + y2
-    if den == 0.0:
-        return float(t[i]), float(y1)
-    off = 0.5 * (y0 - y2) / den
-    off = min(max(off, -1.0), 1.0)
+    off, value = parabolic_vertex(y[i - 1], y[i], y[i + 1])
     dt = t[1] - t[0]
-    return float(t[i] + off * dt), float(y1 - 0.25 * (y0 - y2) * off)
+    return float(t[i] + off * dt), float(value)
+
+
+def lead_time(echo, dt, span=1.0):
+    """Leading-extremum time of an echo sampled on a uniform grid from 0 (time units).
+
+    Parameters
+    ----------
+    echo : ndarray, shape (M,)
+        The echo (signal minus pristine signal), ``echo[k]`` at time ``k·dt``.
+    dt : float
+        Sample step (time units).
+    span : float
+        After the onset (the first sample above 1e-6 of the largest ``|echo|``), the extremum sought is the
+        first one above 30 % of the largest ``|echo|`` within ``span`` time units.
+
+    Returns
+    -------
+    float
+        Time of that extremum of ``|echo|``, located by the parabola through its neighbours (sub-sample,
+        unclipped); 0 for an echo that is zero everywhere.
+    """
+    a = np.abs(echo)
+    top = float(a.max()) if a.size else 0.0
+    if top == 0:
+        return 0.0
+    k0 = int(np.flatnonzero(a > 1e-6 * top)[0])
+    w = a[k0:k0 + int(span / dt) + 1]
+    k = k0 + int(np.flatnonzero(w > 0.3 * float(w.max()))[0])
+    while k + 1 < a.size and a[k + 1] >= a[k]:
+        k += 1
+    off = 0.0
+    if 0 < k < a.size - 1:
+        off = parabolic_vertex(a[k - 1], a[k], a[k + 1], clip=None)[0]
+    return (k + off) * dt
 
 
 def leading_extremum(t, echo, start, threshold):
@@ -110,7 +144,7 @@ def echo_features(t, echo, *, t_min=0.0, t_max=None, threshold_fraction=THRESHOL
     if found is None:
         return None
     i0, ip = found
-    tp, vp = _parabolic_peak(t[lo:hi], window, ip)
+    tp, vp = parabolic_peak(t[lo:hi], window, ip)
     return EchoFeatures(onset_time=float(t[lo + i0]), peak_time=tp, peak_velocity=vp,
                         polarity=1 if vp > 0 else -1, max_abs=max_abs)
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..physics import equilibrium as eq
 from ..base.errors import SceneError
+from ..base.peaks import parabolic_vertex
 from ..scene.schema import Scene
 from . import _codes as C
 from . import budget
@@ -181,13 +182,8 @@ def kernels_ready() -> bool | None:
 
 def _refine_peaks(peak_v, peak_t, aux, dt):
     """Sub-step leading peaks: a parabola through the step-end samples before, at and after each maximum."""
-    pre, post = aux[1], aux[2]
-    den = pre - 2.0 * peak_v + post
-    ok = np.isfinite(pre) & np.isfinite(post) & (den < 0)
-    off = np.zeros_like(peak_v)
-    off[ok] = np.clip(0.5 * (pre[ok] - post[ok]) / den[ok], -1.0, 1.0)
-    value = np.where(ok, peak_v - 0.25 * (pre - post) * off, peak_v)
-    return value, np.where(ok, peak_t + off * dt, peak_t)
+    off, value = parabolic_vertex(aux[1], peak_v, aux[2], maxima_only=True)
+    return value, peak_t + off * dt
 
 
 def pristine_twin(result: SimulationResult, *, until: float | None = None, surface_only: bool = False,

@@ -43,7 +43,7 @@ AR_ORDER = 20
 CORRELATED = 3.0
 
 #: Clutter floor per vᵢ: below this the record is as clean as the simulator itself.
-FLOOR = 1e-5
+CLUTTER_FLOOR = 1e-5
 #: Multiplies the Gaussian (Rice) threshold; see the README's disorder table for the ensemble it comes from.
 THRESHOLD_FACTOR = 3.0
 #: Stop this long before the wall's echo.
@@ -115,7 +115,7 @@ class ClutterResult:
     def level(self, t):
         """Clutter RMS ``σ_c(t)`` (velocity units)."""
         t = np.maximum(np.asarray(t, float), 0.5)
-        return np.maximum(self.level_coef * t**self.level_exponent, FLOOR * self.vi)
+        return np.maximum(self.level_coef * t**self.level_exponent, CLUTTER_FLOOR * self.vi)
 
     @property
     def clutter_level(self) -> float:
@@ -142,8 +142,8 @@ def _level_fit(td, rd, keep, vi, win=1.0, t_min=1.2):
     rms = np.sqrt(c[ok] / nk[ok])
     tt = td[ok]
     if tt.size < 4 or not np.any(rms > 0):
-        return FLOOR * vi, 0.0
-    rms = np.maximum(rms, 1e-3 * FLOOR * vi)
+        return CLUTTER_FLOOR * vi, 0.0
+    rms = np.maximum(rms, 1e-3 * CLUTTER_FLOOR * vi)
     A = np.stack([np.ones(tt.size), np.log(tt)], 1)
     coef, *_ = np.linalg.lstsq(A, np.log(rms), rcond=None)
     # Root-mean-square level of the power law matches the data's (log fit is biased low for spiky envelopes).
@@ -219,7 +219,7 @@ def _templates(model, vi, depths, mass, td):
 
 
 def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_ORDER, dt_c=CLUTTER_DT,
-                 threshold_factor=THRESHOLD_FACTOR, mask_after=3.0, floor=FLOOR, exclude=None) -> ClutterResult:
+                 threshold_factor=THRESHOLD_FACTOR, mask_after=3.0, floor=CLUTTER_FLOOR, exclude=None) -> ClutterResult:
     """Prewhitened matched-filter detection of an echo in clutter.
 
     Parameters

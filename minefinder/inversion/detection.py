@@ -1,5 +1,5 @@
-"""Detection: the noise level of a residual, the matched-filter scan over arrival times, and the threshold
-that scan must exceed for a given false-alarm probability."""
+"""Detection: the matched-filter scan over arrival times and the threshold that scan must exceed for a given
+false-alarm probability (the residual's noise level is :func:`minefinder.echo.noise.robust_sigma`)."""
 
 from __future__ import annotations
 
@@ -10,18 +10,6 @@ import numpy as np
 
 #: Default false-alarm probability of a detection over one whole record.
 FALSE_ALARM = 1e-3
-
-
-def robust_sigma(residual) -> float:
-    """White-noise σ of ``residual`` (shape (M,)) from the median absolute deviation of its first differences.
-
-    The smooth echo barely changes the differences, so σ is not inflated by the signal being sought.
-    Returns 0 for fewer than 4 samples.
-    """
-    d = np.diff(residual)
-    if d.size < 3:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0))
 
 
 def threshold(false_alarm: float, crossings: float) -> float:

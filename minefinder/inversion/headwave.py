@@ -14,13 +14,13 @@ import math
 
 import numpy as np
 
+from .scan import FLOOR_HEAD
 from .simmodel import RecordModel
 
 #: Head-wave window (time units from the impulse) and the chain simulated for it.
 HEAD_END = 1.0
+#: Grains of the short chain simulated for the head wave (its wall echo returns after ~5 time units).
 HEAD_GRAINS = 160
-#: Head-wave model floor per unit impulse.
-FLOOR_HEAD = 3e-5
 #: Another medium must fit this many times better (and the given one be this bad) to contradict a given one.
 CONTRADICT_RATIO, CONTRADICT_RCHI2 = 10.0, 4.0
 

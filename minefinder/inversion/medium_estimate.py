@@ -25,12 +25,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..base.stats import Z90
 from ..io.signal import as_signal
+from ..physics.equilibrium import chain_travel_time
 from ..tables.model import table_model
-from .clutter import FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
+from .clutter import CLUTTER_FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
 from .known_medium import estimate_known, load_estimate_table
-from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
+from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
 from .result import Estimate
 from .simmodel import map_pairwise
@@ -146,12 +148,9 @@ class DisorderEnsemble:
 def _travel(sc):
     """Linear travel time from grain 1 to each grain of a scene's chain (shape (N,)): across each contact
     ``sqrt(m̄/k)`` with ``m̄`` the pair's mean mass (the wave's own speed, not a bound)."""
-    from ..physics import equilibrium as eq
-
     ch = sc.chain
-    m, a = sc.masses(), sc.contact_coefficients()
-    k = eq.contact_stiffness(eq.contact_loads(m, ch.gravity, ch.top_load), ch.exponent * a, ch.exponent - 1.0)
-    return np.concatenate(([0.0], np.cumsum(np.sqrt(0.5 * (m[:-1] + m[1:]) / k[:-1]))))
+    return chain_travel_time(sc.masses(), sc.contact_coefficients(), ch.exponent, ch.gravity, ch.top_load,
+                             pair_mass="mean")
 
 
 def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 0) -> DisorderEnsemble:
@@ -395,7 +394,7 @@ def _clutter_without_objects(cl: ClutterResult, est: Estimate, fit: MediumFit, t
     on the first echo (``detected``, ``z``) stays the first scan's. ``t``, ``v``: the record in its own units.
     """
     model_fn = est.curves.get("model") if est.curves else None
-    if len(est.echoes) < 2 or model_fn is None or not (cl.warning or cl.clutter_level > 10 * FLOOR):
+    if len(est.echoes) < 2 or model_fn is None or not (cl.warning or cl.clutter_level > 10 * CLUTTER_FLOOR):
         return cl
     # the estimate's model is in the table's medium (t·f, v·f): back to the record's units as the background
     clean = clutter_of(fit, t, v, table, false_alarm=false_alarm, threshold_factor=threshold_factor,

@@ -35,16 +35,16 @@ import numpy as np
 
 from ..physics import equilibrium as eq
 from ..base.errors import EstimateError
+from ..base.stats import Z90
 from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
 from ..io.signal import as_signal
+from .headwave import HEAD_GRAINS
 from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).
 EXPONENTS = (2.5, 3.0, 3.5, 4.0)
 #: Head-wave window end, in the table medium's time (rescaled to the record's once ``s`` is known).
 WINDOW_END = 0.95
-#: Grains of the short chain simulated for the head wave (its wall echo returns after ~5 time units).
-HEAD_GRAINS = 160
 #: Fixed step of every fitted-medium simulation: the dashpot is first order in dt (effective
 #: ``γ·(1 + 7.4·dt)``), so damped media are simulated at this one fine step; srkn4's own error is ~1e-7·vᵢ.
 FINE_DT = 5e-4
@@ -58,7 +58,6 @@ MODEL_ERROR = 2e-6
 DISORDER_RESIDUAL = 1e-3
 #: Dashpots below this are treated as none.
 DAMPING_NEGLIGIBLE = 1e-6
-Z90 = 1.6448536269514722
 #: xtol, ftol and gtol of the head-wave least squares: converged fits then move by ~1e-6 of their σ at most
 #: (1e-12 cost 5–20 % more simulations for no visible change).
 LSQ_TOL = 1e-10

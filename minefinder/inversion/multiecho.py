@@ -21,17 +21,18 @@ import time
 import numpy as np
 
 from ..base.errors import EstimateError
+from ..base.stats import Z90_4DP as Z90  # the two-sided 90 % normal quantile to four decimals
+from ..echo.noise import block_noise, robust_sigma
+from ..physics.equilibrium import chain_travel_time
 from ..tables.model import table_model
 from . import headwave
 from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data
-from .detection import TemplateBank, robust_sigma, threshold
+from .detection import TemplateBank, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
 
-#: Two-sided 90 % normal quantile.
-Z90 = 1.6449
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
 #: Reduced chi2 of a final fit above which an object's interval spans the unexplained echo (ln m: GROSS_LNM).
@@ -150,15 +151,15 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     # background, noise and the detection threshold
     pristine = rm.signal([], N_UNBOUNDED)
     bd = bottom_data(tab)
-    sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
-    floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.FLOOR)
+    sigma = float(noise) if noise is not None else block_noise(v - pristine)
+    floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.MODEL_FLOOR)
     obank = TemplateBank.objects(model, vi_used, dt)
     bbank = bd.bank(vi_used, dt) if bd is not None else None
     t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
     t_hi = min(t[-1] - 0.3, float(np.max(model.peak_time)) + 0.05)
     t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
     trials = obank.trials(t_lo, t_hi, t[-1])
-    if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, SC.FLOOR * vi_used),
+    if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, SC.MODEL_FLOOR * vi_used),
                                                t_lo_b, t[-1] - 0.15, threshold(false_alarm, trials)):
         trials += bbank.trials(t_lo_b, t[-1] - 0.15, t[-1])
     z_th = threshold(false_alarm, trials)
@@ -218,22 +219,11 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
                 exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
-                model_floor=SC.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
+                model_floor=SC.MODEL_FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
                 fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
                 timing=dict(total=time.perf_counter() - clock, head=t_head, sequential=t_seq, sims=rm.n_sims,
                             sim_time=rm.sim_time))
-
-
-def _noise(r, t, bd, block=1000):
-    """White-noise σ of the residual ``r`` (shape (M,)) from the pristine model of an unbounded chain: the
-    median over blocks of ``block`` samples of :func:`~.detection.robust_sigma`, so the stretches an echo or
-    the bottom (which the unbounded model does not hold) dominate do not inflate it, as they do the
-    whole-record median absolute deviation once they fill a tenth of the record."""
-    nb = max(1, min(25, r.size // block))
-    if nb < 3:
-        return robust_sigma(r)
-    return float(np.median([robust_sigma(x) for x in np.array_split(r, nb)]))
 
 
 def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
@@ -252,13 +242,10 @@ def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
 
 
 def _travel(scene):
-    from ..physics import equilibrium as eq
-
+    """Lower-bound linear travel time from grain 1 to each grain of a uniform 4000-grain chain of ``scene``'s
+    medium (shape (4000,))."""
     ch = scene.chain
-    masses = np.full(4000, ch.mass)
-    loads = eq.contact_loads(masses, ch.gravity, ch.top_load)
-    k = eq.contact_stiffness(loads, ch.exponent * ch.contact_coefficient, ch.exponent - 1.0)
-    return eq.travel_time(k, masses)
+    return chain_travel_time(np.full(4000, ch.mass), ch.contact_coefficient, ch.exponent, ch.gravity, ch.top_load)
 
 
 def _final_fits(ctx, objects, N):
@@ -378,7 +365,7 @@ def _echoes(ctx, fits, zs, warnings, N):
             if m < model.mass[0] or m > model.mass[-1]:
                 warnings.append(f"object at {d:.1f}: mass ratio {m:.3g} lies outside the table's grid "
                                 f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated there)")
-            noise = math.sqrt(ctx["sigma"] ** 2 + (SC.FLOOR * ctx["vi"]) ** 2)
+            noise = math.sqrt(ctx["sigma"] ** 2 + (SC.MODEL_FLOOR * ctx["vi"]) ** 2)
             out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
                             depth_m=float(model.depth_in_metres(d)), arrival_time=T,
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),

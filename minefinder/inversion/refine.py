@@ -13,8 +13,8 @@ depths are the time-aligned blend of each object's echoes at ``floor(d_j)`` and 
 (:meth:`~.simmodel.RecordModel.blend`, as the estimate's own fits use). The light cone keeps each run to the
 grains that can reach the surface in time; depth derivatives reuse the cached runs (no new simulation).
 
-Weights are the noise σ and the estimate's model floor (``FLOOR``·vᵢ; ``FLOOR_HEAD``·vᵢ in the head wave). The
-Jacobian's columns in ln m, ln s, γ, vᵢ hold the runs without each object at the current point (1 + K runs a
+Weights are the noise σ and the estimate's model floor (``MODEL_FLOOR``·vᵢ; ``FLOOR_HEAD``·vᵢ in the head wave).
+The Jacobian's columns in ln m, ln s, γ, vᵢ hold the runs without each object at the current point (1 + K runs a
 column instead of 1 + 2K). 90 % intervals come from its covariance, scaled by the worst window's reduced χ²
 when above 1 (said in ``message``), with model floors in quadrature (depth and ln m as the estimate's; ln s,
 vᵢ and γ). A fit that stops short of its tolerances, or that a Gauss–Newton step would still move, is
@@ -31,13 +31,14 @@ import numpy as np
 
 from ..base.validate import number, positive_int
 from ..base.errors import EstimateError, SceneError
+from ..echo.features import lead_time
 from ..io.signal import as_signal
 from .medium_fit import DAMPING_NEGLIGIBLE, WINDOW_END, Z90, MediumFit, depth_log_s_derivative
 from .known_medium import load_estimate_table
 from .result import Estimate
-from .sequential import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, WINDOW_AFTER, WINDOW_BEFORE
+from .sequential import MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, WINDOW_AFTER, WINDOW_BEFORE
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, MASS_BOUNDS
-from .simmodel import FINE_DS, N_UNBOUNDED, RecordModel, _lead_time, map_pairwise
+from .simmodel import FINE_DS, N_UNBOUNDED, RecordModel, map_pairwise
 
 #: Finite-difference steps of the Jacobian: depth (grains), ln m, ln s, γ, vᵢ (relative).
 STEPS = dict(depth=0.02, lnm=0.01, log_s=1e-4, damping=2e-3, vi=1e-4)
@@ -230,7 +231,7 @@ class _Model:
                 hi[j] = (cfg[j][0] + 1, m[j])
                 e_lo, e_hi = s0f - ref, rm.fine_signal(hi, N, dur) - ref
                 if not hold_times:
-                    T_lo, T_hi = _lead_time(e_lo, rm.fine), _lead_time(e_hi, rm.fine)
+                    T_lo, T_hi = lead_time(e_lo, rm.fine), lead_time(e_hi, rm.fine)
                 parts.append((ref, T_lo, T_hi))
             if f > 0:
                 y = y + rm.blend(e_lo, e_hi, T_lo, T_hi, f, tq) - rm.at(e_lo, tq)
@@ -312,7 +313,7 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
     head, win = (t >= ds) & (t <= head_end), (t >= lo_t) & (t <= hi_t)
     sel = head | win
     tq, vq = t[sel], v[sel]
-    floor = vi0 * np.where(tq < HEAD_FLOOR_END, FLOOR_HEAD, FLOOR)
+    floor = vi0 * np.where(tq < HEAD_FLOOR_END, FLOOR_HEAD, MODEL_FLOOR)
     sw = 1.0 / np.sqrt(sigma**2 + floor**2)
     model = _Model(tscene, n_exp, t, tq, count, tab.impurity_contact_ratios, grains, dt, k)
 

@@ -1,7 +1,7 @@
 """The matched-filter side of sequential detection: per-sample weights and amplitude floors of a residual, the
 earliest significant echo of a residual, and the statistics that confirm a fitted candidate.
 
-The noise model of a residual is white noise σ, the solver's model floor (``FLOOR``·vᵢ per sample,
+The noise model of a residual is white noise σ, the solver's model floor (``MODEL_FLOOR``·vᵢ per sample,
 ``FLOOR_HEAD``·vᵢ in the head wave) and the fitted echoes' own model error, ``KAPPA``·their envelope. The
 floors are correlated over an echo, so they also floor a candidate's amplitude (:func:`echo_floor`): a matched
 filter does not average them down.
@@ -18,8 +18,8 @@ from .detection import local_peaks
 #: Model error of fitted echoes per sample, relative to their envelope, and the span (time units, either side)
 #: over which it also floors a candidate's amplitude (:func:`echo_floor`).
 KAPPA, FLOOR_HALF = 2e-3, 0.3
-#: Model floor per unit impulse: late, and in the head wave (before HEAD_FLOOR_END).
-FLOOR, FLOOR_HEAD, HEAD_FLOOR_END = 2e-6, 3e-5, 1.5
+#: The solver's model floor per unit impulse: late, and in the head wave (before HEAD_FLOOR_END).
+MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END = 2e-6, 3e-5, 1.5
 #: Cluster span and relative lobe level of the earliest-echo rule (time units, fraction of the largest |z|).
 CLUSTER, LOBE = 1.2, 0.25
 #: Bottom-bank amplitude / the wall's that makes a candidate bottom-like.

@@ -29,11 +29,12 @@ import math
 import numpy as np
 
 from ..base.errors import SceneError
-from .scan import FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, echo_floor, fitted_statistic, weights
+from ..base.stats import Z90_4DP
+from .scan import MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, echo_floor, fitted_statistic, weights
 
 #: What other modules take from here (the floors and weights are :mod:`.scan`'s, re-exported).
 __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
-           "fitted_statistic", "FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
+           "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
 from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
 
@@ -55,7 +56,7 @@ COUNTS, COUNT_RCHI2 = tuple(range(1, 9)), 3.0
 #: keeps the table's count and its misfit warning.
 COUNT_GAIN = 0.25
 #: Normal quantile within which a fitted mass ratio is taken for the host's (two-sided 90 %).
-HOST_Z = 1.6449
+HOST_Z = Z90_4DP
 #: Smallest |ln m| a fit starts from.
 MIN_LNM = 0.05
 #: Starting masses tried when an echo may be the bottom (a heavy object far outside the table's grid).

@@ -29,6 +29,7 @@ from collections import OrderedDict
 import numpy as np
 
 from ..base.errors import SceneError
+from ..echo.features import lead_time
 from ..tables.model import catmull_rom
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
@@ -96,26 +97,6 @@ def _cache_put(key, y):
     while _CACHE_SIZE[0] > CACHE_BYTES and len(_CACHE) > 1:
         _, dropped = _CACHE.popitem(last=False)
         _CACHE_SIZE[0] -= dropped.nbytes
-
-
-def _lead_time(e, dt, span=1.0):
-    """Leading-extremum time of an echo on a uniform grid (step ``dt``, from 0): the first extremum above 30 %
-    of the largest within ``span`` time units of its onset, located by a parabola (sub-sample)."""
-    a = np.abs(e)
-    top = float(a.max()) if a.size else 0.0
-    if top == 0:
-        return 0.0
-    k0 = int(np.flatnonzero(a > 1e-6 * top)[0])
-    w = a[k0:k0 + int(span / dt) + 1]
-    k = k0 + int(np.flatnonzero(w > 0.3 * float(w.max()))[0])
-    while k + 1 < a.size and a[k + 1] >= a[k]:
-        k += 1
-    off = 0.0
-    if 0 < k < a.size - 1:
-        y0, y1, y2 = a[k - 1], a[k], a[k + 1]
-        den = y0 - 2 * y1 + y2
-        off = 0.5 * (y0 - y2) / den if den != 0 else 0.0
-    return (k + off) * dt
 
 
 class RecordModel:
@@ -276,7 +257,7 @@ class RecordModel:
         ref = self.fine_signal(others, grains, duration)
         e_lo = self.fine_signal(others + [(lo, m)], grains, duration) - ref
         e_hi = self.fine_signal(others + [(lo + 1, m)], grains, duration) - ref
-        return e_lo, e_hi, _lead_time(e_lo, self.fine), _lead_time(e_hi, self.fine)
+        return e_lo, e_hi, lead_time(e_lo, self.fine), lead_time(e_hi, self.fine)
 
     def blend(self, e_lo, e_hi, T_lo, T_hi, f, tq):
         """Time-aligned blend of two fine-grid echoes at fraction ``f`` in [0, 1], sampled at ``tq``."""

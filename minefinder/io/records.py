@@ -32,6 +32,7 @@ import numpy as np
 from .checks import UNITS, quote
 from ..base.validate import number
 from ..base.errors import SignalError
+from ..echo.noise import mad_sigma, robust_sigma
 from .signal import Signal
 
 __all__ = ["RecordInfo", "read_record", "IMPULSE_FRACTION", "MIN_PRE_TRIGGER", "TRIGGER_SNR"]
@@ -369,7 +370,7 @@ def _locate_impulse(t: np.ndarray, v: np.ndarray, trigger, remove_offset: bool, 
     offset, noise = 0.0, None
     if pre.size >= MIN_PRE_TRIGGER:
         level = float(np.median(pre))
-        noise = float(1.4826 * np.median(np.abs(pre - level)))
+        noise = mad_sigma(pre, centre=level)
         if remove_offset:
             offset = level
     v = v - offset
@@ -397,10 +398,10 @@ def _auto_trigger(v: np.ndarray, name: str) -> int:
     pre = v[:max(k0 - 1, 0)]           # one guard sample: the impulse may rise between two samples
     if pre.size >= MIN_PRE_TRIGGER:
         level = float(np.median(pre))
-        sigma = float(1.4826 * np.median(np.abs(pre - level)))
+        sigma = mad_sigma(pre, centre=level)
     else:   # no quiet stretch to measure: the noise of the first differences (white noise: σ·√2)
         level = 0.0
-        sigma = float(1.4826 * np.median(np.abs(np.diff(v))) / math.sqrt(2.0))
+        sigma = robust_sigma(v, centred=False, min_differences=1)
     deviation = np.abs(v - level)
     peak = k0 + int(np.argmax(deviation[k0:]))
     height = float(deviation[peak])

@@ -70,7 +70,7 @@ def max_frequency(stiffness, masses, bottom_wall=True):
     return float(np.sqrt(np.max(2.0 * (above + k) / np.asarray(masses, dtype=float))))
 
 
-def travel_time(stiffness, masses, speed_factor=1.0):
+def travel_time(stiffness, masses, speed_factor=1.0, *, pair_mass="lighter"):
     """Cumulative time for a linear signal to travel from grain 0 to each grain.
 
     Parameters
@@ -80,20 +80,51 @@ def travel_time(stiffness, masses, speed_factor=1.0):
     masses : ndarray, shape (N,)
     speed_factor : float
         Multiplies every local speed; values > 1 give lower bounds on the travel time.
+    pair_mass : {"lighter", "mean"}
+        The mass ``m`` of the local speed across a contact: the lighter of its two grains (the faster, so the
+        time stays a lower bound with impurities) or their mean (the wave's own speed, an estimate).
 
     Returns
     -------
     ndarray, shape (N,)
         ``t[k]``: time from grain 0 to grain k (``t[0] = 0``); ``inf`` beyond a contact with zero stiffness.
-        The local speed across contact k is ``sqrt(k_k/m)`` grains per time unit with ``m`` the lighter of
-        the two grains (the faster, so the bound stays a bound with impurities).
+        The local speed across contact k is ``sqrt(k_k/m)`` grains per time unit.
     """
     k = np.asarray(stiffness, dtype=float)[:-1]
     m = np.asarray(masses, dtype=float)
-    m_pair = np.minimum(m[:-1], m[1:])
     with np.errstate(divide="ignore"):
-        dt = 1.0 / (speed_factor * np.sqrt(k / m_pair))
+        if pair_mass == "lighter":
+            dt = 1.0 / (speed_factor * np.sqrt(k / np.minimum(m[:-1], m[1:])))
+        elif pair_mass == "mean":
+            # sqrt(m/k) rather than 1/sqrt(k/m): the form the medium estimate's numbers were made with.
+            dt = np.sqrt(0.5 * (m[:-1] + m[1:]) / k) / speed_factor
+        else:
+            raise ValueError(f"pair_mass must be 'lighter' or 'mean', not {pair_mass!r}")
     return np.concatenate(([0.0], np.cumsum(dt)))
+
+
+def chain_travel_time(masses, contact_coefficients, exponent, gravity, top_load=0.0, *, pair_mass="lighter"):
+    """:func:`travel_time` of a chain at its static load, from its grains and contact law.
+
+    Parameters
+    ----------
+    masses : ndarray, shape (N,)
+    contact_coefficients : float or ndarray, shape (N,)
+        ``a`` of each contact (force law ``F = n·a·δ**(n-1)``).
+    exponent : float
+        The contact exponent ``n``.
+    gravity, top_load : float
+    pair_mass : {"lighter", "mean"}
+        As for :func:`travel_time`.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Time from grain 0 to each grain (time units).
+    """
+    m = np.asarray(masses, dtype=float)
+    k = contact_stiffness(contact_loads(m, gravity, top_load), exponent * contact_coefficients, exponent - 1.0)
+    return travel_time(k, m, pair_mass=pair_mass)
 
 
 def depth_in_metres(depth, diameter_m, overlaps_m):
