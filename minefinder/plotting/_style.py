@@ -20,8 +20,8 @@ PAPER_VALUES = {
 }
 #: How each law is named on plots.
 LAW_LABELS = {"alpha": "α", "beta": "β", "alpha_plus_beta": "α+β"}
-_LAW_YLABELS = {"alpha": r"$v(d)/v_i$", "beta": r"$|v_b/v(d_i)|$", "alpha_plus_beta": r"$|v_r|/v_i$"}
-_LAW_MARKERS = {"alpha": "o", "beta": "^", "alpha_plus_beta": "s"}
+LAW_YLABELS = {"alpha": r"$v(d)/v_i$", "beta": r"$|v_b/v(d_i)|$", "alpha_plus_beta": r"$|v_r|/v_i$"}
+LAW_MARKERS = {"alpha": "o", "beta": "^", "alpha_plus_beta": "s"}
 TIME_LABEL = "time t (program units, 1.0102 ms)"
 VELOCITY_LABEL = "velocity of grain 1, up > 0 (program units)"
 DEPTH_LABEL = "depth d (grain index from the top)"
@@ -47,7 +47,8 @@ def legend_outside(ax, *, where="right", **kwargs):
     return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0, **kwargs)
 
 
-def _axes(ax, figsize=(7.0, 4.2)):
+def axes_or_new(ax, figsize=(7.0, 4.2)):
+    """``ax``, or the axes of a new constrained-layout figure of ``figsize`` (inches) when it is None."""
     if ax is not None:
         return ax
     import matplotlib.pyplot as plt
@@ -56,29 +57,24 @@ def _axes(ax, figsize=(7.0, 4.2)):
     return ax
 
 
-def _paper_values(exponent) -> dict:
+def paper_values(exponent) -> dict:
+    """The paper's exponents (:data:`PAPER_VALUES`) for the contact exponent ``exponent``; empty if it has none."""
     for n, vals in PAPER_VALUES.items():
         if exponent is not None and math.isclose(float(exponent), n, abs_tol=1e-9):
             return vals
     return {}
 
 
-def _vi_colors(n):
+def vi_colors(n):
+    """``n`` colours (at least one) along viridis, one per impulse velocity."""
     import matplotlib as mpl
 
     cmap = mpl.colormaps["viridis"]
     return [cmap(x) for x in np.linspace(0.1, 0.8, max(n, 1))]
 
 
-def _t_quantile(confidence, dof):
-    if not dof or dof <= 0:
-        return float("nan")
-    from scipy import stats
-
-    return float(stats.t.ppf(0.5 + 0.5 * confidence, dof))
-
-
-def _fmt_ci(value, ci):
+def format_interval(value, ci):
+    """``value`` with its interval ``ci = (lo, hi)`` to three decimals (``n/a`` without a value)."""
     if value is None:
         return "n/a"
     if ci is None or any(c is None or not math.isfinite(c) for c in ci):

@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from ..base.errors import SignalError
-from ._style import DEPTH_LABEL, TIME_LABEL, VELOCITY_LABEL, _axes
+from ..echo.noise import robust_sigma
+from ._style import DEPTH_LABEL, TIME_LABEL, VELOCITY_LABEL, axes_or_new
 from .table import as_table
 
 def _echo_scale(signal_max, echo_max):
@@ -44,7 +45,7 @@ def plot_signal(t, v, pristine=None, echo=None, estimate=None, ax=None, *, echo_
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
     ax.plot(t, v, color="k", lw=0.9, label="surface signal")
@@ -80,8 +81,7 @@ def _noise_floor(y):
     top = float(np.max(np.abs(a))) if a.size else 0.0
     if top == 0:
         return 1e-6
-    d = np.diff(a)
-    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0) if d.size > 2 else 0.0
+    sigma = robust_sigma(a)
     return float(max(5.0 * sigma, top * 1e-4))
 
 
@@ -135,7 +135,7 @@ def plot_echo(t, echo, estimate=None, model=None, ax=None, *, window=None, truth
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t = np.asarray(t, dtype=float)
     echo = np.asarray(echo, dtype=float)
     if window is not None and not window[0] < window[1]:
@@ -193,7 +193,7 @@ def plot_posterior(estimate, ax=None, *, truth=None, title=None):
     matplotlib.axes.Axes
         With a note instead of a curve when the estimate has no posterior (nothing detected, no fit).
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     ax.set_xlabel(DEPTH_LABEL)
     ax.set_ylabel("posterior density (1/grain)")
     if title:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..base.errors import SignalError
-from ._style import _axes, _vi_colors, legend_outside
+from ._style import axes_or_new, legend_outside, vi_colors
 
 
 def snapshot_times(t, times=None, count=6):
@@ -63,7 +63,7 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     SignalError
         Shapes that do not match, or times outside the record.
     """
-    ax = _axes(ax, figsize=(9.0, 4.2))
+    ax = axes_or_new(ax, figsize=(9.0, 4.2))
     t = np.asarray(t, dtype=float)
     v = np.asarray(v_grains, dtype=float)
     if v.ndim != 2 or v.shape[0] != t.size:
@@ -74,7 +74,7 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     lo, hi = grains if grains else (1, n)
     sel = (g >= lo) & (g <= hi)
     sign = -1.0 if downward else 1.0
-    colors = _vi_colors(len(idx))
+    colors = vi_colors(len(idx))
     for k, i in enumerate(idx):
         shift = (offset or 0.0) * k
         ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0, label=f"t = {t[i]:.2f} (program units)" if k == 0 else f"t = {t[i]:.2f}")

@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from ..base.errors import TableError
-from ._style import (DEPTH_LABEL, LAW_LABELS, _LAW_MARKERS, _LAW_YLABELS, _axes, _fmt_ci, _paper_values,
-                     _t_quantile, _vi_colors, legend_outside)
+from ..base.stats import t_quantile
+from ._style import (DEPTH_LABEL, LAW_LABELS, LAW_MARKERS, LAW_YLABELS, axes_or_new, format_interval, paper_values,
+                     vi_colors, legend_outside)
 
 
 def as_table(table=None, exponent=2.5):
@@ -89,7 +90,7 @@ def plot_loglog_fit(x, y, prefactor, exponent, cov=None, dof=None, *, confidence
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
@@ -105,7 +106,7 @@ def plot_loglog_fit(x, y, prefactor, exponent, cov=None, dof=None, *, confidence
             cov = np.asarray(cov, dtype=float)
             lx = np.log(xs)
             var = cov[0, 0] + lx * lx * cov[1, 1] - 2 * lx * cov[0, 1]
-            q = _t_quantile(confidence, dof)
+            q = t_quantile(confidence, dof)
             if np.all(np.isfinite(var)) and math.isfinite(q):
                 half = q * np.sqrt(np.maximum(var, 0.0))
                 ax.fill_between(xs[inside], ys[inside] * np.exp(-half[inside]), ys[inside] * np.exp(half[inside]),
@@ -134,7 +135,7 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax, figsize=(8.5, 5.0))
+    ax = axes_or_new(ax, figsize=(8.5, 5.0))
     j_ref, im, dmin, dmax = _fit_settings(table)
     vis = np.asarray(table.vi, dtype=float)
     if vi == "all":
@@ -143,9 +144,9 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
         rows = [j_ref]
     else:
         rows = [int(np.argmin(np.abs(np.log(vis) - math.log(float(vi)))))]
-    colors = _vi_colors(vis.size)
+    colors = vi_colors(vis.size)
     laws_fit = table.laws
-    paper = _paper_values(table.exponent)
+    paper = paper_values(table.exponent)
     notes = []
     for law in laws:
         if law not in LAW_LABELS:
@@ -154,17 +155,17 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
             x, y = _law_points(table, law, j, im)
             rec = _fit_record(table, law, j)
             color = colors[j] if law == "alpha_plus_beta" else {"alpha": "k", "beta": "tab:purple"}[law]
-            lab = f"{_LAW_YLABELS[law]}, vᵢ = {vis[j]:g}"
+            lab = f"{LAW_YLABELS[law]}, vᵢ = {vis[j]:g}"
             if rec is None:
-                plot_loglog_fit(x, y, None, None, ax=ax, color=color, marker=_LAW_MARKERS[law], label=lab)
+                plot_loglog_fit(x, y, None, None, ax=ax, color=color, marker=LAW_MARKERS[law], label=lab)
             else:
                 C, e, cov, dof, conf = rec
                 plot_loglog_fit(x, y, C, e, cov, dof, confidence=conf, fit_range=(dmin, dmax), ax=ax, color=color,
-                                marker=_LAW_MARKERS[law], label=lab)
+                                marker=LAW_MARKERS[law], label=lab)
         value = getattr(laws_fit, law)
         ci = getattr(laws_fit, law + "_ci")
         ref = paper.get(law)
-        notes.append(f"{LAW_LABELS[law]} = {_fmt_ci(value, ci)}" + (f"  (paper {ref:.3f})" if ref else ""))
+        notes.append(f"{LAW_LABELS[law]} = {format_interval(value, ci)}" + (f"  (paper {ref:.3f})" if ref else ""))
     conf = laws_fit.settings.confidence if laws_fit.settings is not None else 0.95
     # The fitted values go under the legend, outside the data area, where they cannot hide a point.
     ax.text(1.02, 0.0, "\n".join(notes) + f"\nfits over depths {dmin:g}–{dmax:g},\n{conf:.0%} confidence bands",
@@ -205,13 +206,13 @@ def plot_local_slope(table, ax=None, *, laws=("alpha", "beta", "alpha_plus_beta"
     -------
     matplotlib.axes.Axes
     """
-    ax = _axes(ax, figsize=(8.5, 4.5))
+    ax = axes_or_new(ax, figsize=(8.5, 4.5))
     rec = _local_slopes(table)
     j_ref, _, dmin, dmax = _fit_settings(table)
     mids = np.asarray(rec.depth, dtype=float)
     vis = np.asarray(rec.vi, dtype=float)
     laws_fit = table.laws
-    paper = _paper_values(table.exponent)
+    paper = paper_values(table.exponent)
     colors = {"alpha": "k", "beta": "tab:purple", "alpha_plus_beta": "tab:red"}
     for law in laws:
         rows = np.asarray(getattr(rec, law), dtype=float)
