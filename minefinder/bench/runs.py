@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..scene.schema import INTEGRATORS as METHODS  # the integrators compared: all the solver has
 from ..scene.schema import Scene, paper_scene
 
 #: CSV columns, in order.
@@ -46,9 +47,6 @@ COLUMNS = (
     "table_setting", "table_grid", "runs", "calibration_seconds", "depth_error_median", "depth_error_max",
     "depth_error_vs_best", "good", "note",
 )
-
-#: The integrators compared.
-METHODS = ("verlet", "gear3", "srkn4")
 
 
 # -- machine and warm-up ------------------------------------------------------------------------------

@@ -26,7 +26,7 @@ from ..tables.format import FEATURES as TABLE_FEATURES
 from ..tables.format import FORMAT, SCHEMA_VERSION, make_table, save_table
 from . import sweep
 from .fits import fit_table
-from .runs import Plan, _solver, make_plan, run_point, run_pristine
+from .runs import Plan, make_plan, run_point, run_pristine, solver_settings
 from .spec import CalibrationSpec
 
 
@@ -85,7 +85,7 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
     plan = make_plan(spec)
     with budget.limits(max_memory=max_memory):   # the longest run must fit before any checkpoint exists
         budget.check(spec.base_scene.with_(impurities=(spec.impurity(spec.depths[-1], spec.mass_ratios[0]),),
-                                           impulse={"velocity": spec.vi[-1]}, solver=_solver(spec, plan),
+                                           impulse={"velocity": spec.vi[-1]}, solver=solver_settings(spec, plan),
                                            sensor={"sample_interval": spec.sample_interval,
                                                    "duration": plan.pristine_duration}))
     fresh = 0

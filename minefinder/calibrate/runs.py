@@ -47,6 +47,7 @@ import numpy as np
 
 from ..echo.features import echo_features, search_end
 from ..base.errors import CalibrationError, SceneError
+from ..tables.checks import ECHO_FEATURES, FEATURES
 from .spec import CalibrationSpec
 
 #: Impurity runs record this long (time units) after the end of the template, as a margin.
@@ -54,7 +55,9 @@ RUN_MARGIN = 0.3
 #: Linear round-trip time is multiplied by this to bound the echo's arrival (nonlinear pulses are faster).
 ARRIVAL_FACTOR = 1.02
 
-FEATURES = ("onset_time", "peak_time", "peak_velocity", "max_abs", "backscatter_ratio")
+#: The top-grain echo's features (``ECHO_FEATURES``) and the backscatter ratio: the table's ``FEATURES`` without
+#: the backscatter's raw velocity and time.
+POINT_FEATURES = tuple(k for k in FEATURES if k not in ("backscatter_velocity", "backscatter_time"))
 
 
 # -- the plan: step, durations, probes (cheap, no simulation) ---------------------------------------------------
@@ -121,7 +124,8 @@ def make_plan(spec: CalibrationSpec) -> Plan:
 
 
 # -- runs (top-level functions: they are shipped to worker processes) -----------------------------------------
-def _solver(spec: CalibrationSpec, plan: Plan) -> dict:
+def solver_settings(spec: CalibrationSpec, plan: Plan) -> dict:
+    """The ``solver`` section of every run of a calibration: the spec's method at the plan's fixed step."""
     return {"method": spec.method, "dt": plan.dt}
 
 
@@ -138,7 +142,7 @@ def run_pristine(spec: CalibrationSpec, plan: Plan, ivi: int) -> dict:
 
     vi = spec.vi[ivi]
     grains = (1,) + tuple(g for g in plan.probes if g != 1)
-    scene = spec.base_scene.with_(impulse={"velocity": vi}, solver=_solver(spec, plan),
+    scene = spec.base_scene.with_(impulse={"velocity": vi}, solver=solver_settings(spec, plan),
                                   sensor={"grains": grains, "sample_interval": spec.sample_interval,
                                           "duration": plan.pristine_duration})
     res = simulate(scene, leading_peaks=True)
@@ -179,7 +183,7 @@ def run_point(spec: CalibrationSpec, plan: Plan, ivi: int, idepth: int, imass: i
     Returns
     -------
     dict
-        The :data:`FEATURES` (float, NaN if no echo), ``backscatter_velocity``, ``backscatter_time``,
+        The :data:`~minefinder.tables.checks.FEATURES` (float, NaN if no echo),
         ``template`` (L,) float32, ``template_valid`` (int) and ``grain_steps`` (int).
     """
     from ..forward import simulate
@@ -189,7 +193,7 @@ def run_point(spec: CalibrationSpec, plan: Plan, ivi: int, idepth: int, imass: i
     grains = (1,) if probe is None else (1, probe)
     duration = plan.run_duration(spec, depth)
     scene = spec.base_scene.with_(
-        impulse={"velocity": vi}, solver=_solver(spec, plan),
+        impulse={"velocity": vi}, solver=solver_settings(spec, plan),
         impurities=[spec.impurity(depth, ratio)],
         sensor={"grains": grains, "sample_interval": spec.sample_interval, "duration": duration})
     res = simulate(scene)
@@ -221,7 +225,7 @@ def extract_features(spec: CalibrationSpec, t: np.ndarray, echo: np.ndarray, t_m
     """
     L = spec.template_samples
     template = np.zeros(L, dtype=np.float32)
-    out = {k: float("nan") for k in FEATURES if k != "backscatter_ratio"}
+    out = {k: float("nan") for k in ECHO_FEATURES}
     out["template"] = template
     out["template_valid"] = np.int64(0)
     feats = echo_features(t, echo, t_max=t_max)

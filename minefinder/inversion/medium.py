@@ -17,6 +17,7 @@ import numpy as np
 from ..base.validate import number, positive
 from ..base.errors import EstimateError
 from ..io.signal import as_signal
+from ..scene.schema import UNIT_SYSTEMS as UNITS  # the unit systems a record may be in
 from .detection import FALSE_ALARM
 from .estimate import estimate, estimate_from_features
 from .known_medium import load_estimate_table
@@ -25,8 +26,6 @@ from .result import Estimate
 if TYPE_CHECKING:
     from ..scene.schema import Scene
 
-#: Unit systems a record may be in.
-UNITS = ("program", "si")
 #: Fields of an estimate's dict that are velocities and times.
 _VELOCITY_FIELDS = ("peak_velocity", "peak_velocity_sigma", "noise_sigma", "vi")
 _TIME_FIELDS = ("arrival_time", "arrival_time_sigma")

@@ -12,9 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..base.errors import SignalError
+from ..scene.schema import UNIT_SYSTEMS as UNITS  # the accepted unit-system labels
 
-#: Accepted unit-system labels.
-UNITS: tuple[str, ...] = ("program", "si")
 #: Largest accepted relative deviation of a sample interval from the median interval.
 UNIFORM_RTOL: float = 1e-6
 #: Fewest samples a signal may have (one interval is needed to define ``dt``).

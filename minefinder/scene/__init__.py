@@ -4,8 +4,8 @@
 :mod:`minefinder.scene.schema`.
 """
 
-from .schema import (METHODS, METHOD_ALIASES, UNIT_SYSTEMS, Chain, Impulse, Impurity, Scene, Sensor, Solver,
-                     paper_scene)
+from .schema import (INTEGRATORS, METHODS, METHOD_ALIASES, UNIT_SYSTEMS, Chain, Impulse, Impurity, Scene, Sensor,
+                     Solver, paper_scene)
 
-__all__ = ["METHODS", "METHOD_ALIASES", "UNIT_SYSTEMS", "Chain", "Impulse", "Impurity", "Scene", "Sensor",
-           "Solver", "paper_scene"]
+__all__ = ["INTEGRATORS", "METHODS", "METHOD_ALIASES", "UNIT_SYSTEMS", "Chain", "Impulse", "Impurity", "Scene",
+           "Sensor", "Solver", "paper_scene"]

@@ -47,7 +47,9 @@ from .disorder import DISTRIBUTIONS, disorder_factors
 from ..base.validate import number, shown, shown_key
 from ..base.errors import SceneError
 
-METHODS = ("auto", "verlet", "gear3", "srkn4")
+#: The integrators the solver has (the one list of their names) and the accepted ``solver.method`` values.
+INTEGRATORS = ("verlet", "gear3", "srkn4")
+METHODS = ("auto", *INTEGRATORS)
 METHOD_ALIASES = {"gear": "gear3", "blanes-moan": "srkn4", "srkn6b": "srkn4", "velocity-verlet": "verlet"}
 
 
@@ -228,7 +230,7 @@ class Solver:
 
 
 _SECTIONS = {"chain": Chain, "impulse": Impulse, "sensor": Sensor, "solver": Solver}
-UNIT_SYSTEMS = ("program", "si")
+UNIT_SYSTEMS = ("program", "si")   # of scenes, records and estimates: the one list of their names
 
 
 @dataclass(frozen=True)

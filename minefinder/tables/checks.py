@@ -12,12 +12,14 @@ import numpy as np
 
 from ..base.validate import number, shown
 from ..base.errors import TableError
+from ..scene.schema import INTEGRATORS
 
+#: The features a table holds per grid point (vᵢ, depth, mass ratio): the top-grain echo's, the backscatter
+#: ratio and the backscatter's leading-peak velocity and time at the probe grain.
 FEATURES = ("onset_time", "peak_time", "peak_velocity", "max_abs", "backscatter_ratio", "backscatter_velocity",
             "backscatter_time")
 #: Features that are NaN together where a grid point has no echo (``meta["missing_echoes"]``).
 ECHO_FEATURES = ("onset_time", "peak_time", "peak_velocity", "max_abs")
-METHODS = ("srkn4", "verlet", "gear3")
 #: Largest JSON string (metadata or fits) a table may hold, in characters.
 MAX_JSON_CHARS = 4_000_000
 
@@ -70,8 +72,8 @@ def check_meta(meta: dict, name: str) -> dict:
     mass = _grid(grids.get("mass_ratio"), "grids.mass_ratio", name, minimum=0.0, strict_min=True)
     count = _num(grids.get("count"), "grids.count", name, minimum=1, integer=True)
     solver = _section(meta, "solver", name)
-    if solver.get("method") not in METHODS:
-        raise TableError(f"table {name} metadata solver.method must be one of {', '.join(METHODS)}, got "
+    if solver.get("method") not in INTEGRATORS:
+        raise TableError(f"table {name} metadata solver.method must be one of {', '.join(INTEGRATORS)}, got "
                          f"{shown(solver.get('method'))}")
     _num(solver.get("dt"), "solver.dt", name, minimum=0.0, strict_min=True)
     ratio = pd / si
