@@ -250,3 +250,211 @@ def test_the_circle_finder_finds_a_circle():
     assert _circles({"a": {"b"}, "b": set()}) == []
     graph = _import_graph()
     assert "minefinder.base.errors" in graph["minefinder.scene.schema"]
+
+
+# -- private names stay in their module; private modules in their package -------------------------------------
+#
+# The rule: a name starting with one underscore (``_lead_time``, ``_CACHE``) is private to the module that
+# defines it: no other module imports it, reads it as ``module._name`` or patches it by name. A private
+# *module* (``forward/_kernels.py``, ``plotting/_style.py``) is usable only inside its own package
+# (``forward/``, ``plotting/`` and below), whose modules use its public names. A package's ``__init__`` may
+# import anything from its own submodules. Tests stand outside the package, except that the tests of a package
+# (``tests/forward/`` for ``minefinder/forward/``) may use its private modules' public names: they test its
+# internals (the kernels' coefficients and signature). tests/test_hostile.py is exempt until it is split.
+
+TESTS = Path(__file__).resolve().parent
+#: Test files not yet held to the private-name rule.
+PRIVATE_NAME_EXEMPT = {"test_hostile.py"}
+#: Known uses still to be given a public name, with why they remain (file under tests/ -> names used).
+PRIVATE_NAME_PENDING = {
+    # The kernels' force routine, compared bit for bit with ChainModel's static force; a public name needs an
+    # edit of the numba module (and a recompile), which is not part of this restructure.
+    "forward/test_simulate_numerics.py": {"minefinder.forward._kernels._force_change"},
+    "forward/test_simulate_physics.py": {"minefinder.forward._kernels._force_change"},
+    # Counts the kernel's calls during a command-line run by patching the kernel's entry point.
+    "cli/test_cli_simulate.py": {"minefinder.forward._kernels"},
+}
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _dotted_name(node: ast.AST) -> list[str] | None:
+    """``["a", "b", "c"]`` for the expression ``a.b.c`` (None for anything but names and attributes)."""
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    return [node.id, *reversed(parts)]
+
+
+def private_uses(source: str, here: str | None, modules: set[str], *, inside: str | None = None,
+                 is_package: bool = False) -> dict[int, set[str]]:
+    """Where ``source`` uses a private name of another minefinder module or a private module from outside it.
+
+    Parameters
+    ----------
+    source : str
+        Python source of the importing file.
+    here : str or None
+        The importer's dotted module name (``"minefinder.io.records"``; a package is its ``__init__``'s name,
+        ``"minefinder.io"``); None for a file outside the package (a test).
+    modules : set of str
+        Dotted names of every minefinder module and package.
+    inside : str or None
+        The package the file counts as inside for private modules (default: ``here``'s package).
+    is_package : bool
+        The importer is a package's ``__init__``.
+
+    Returns
+    -------
+    dict
+        Line number -> the private names (``module._name``) or private modules used there.
+    """
+    tree = ast.parse(source)
+    package = (here.split(".") if is_package else here.split(".")[:-1]) if here else []
+    own = inside if inside is not None else ".".join(package)
+    bad: dict[int, set[str]] = {}
+
+    def flag(line: int, what: str):
+        bad.setdefault(line, set()).add(what)
+
+    def check_module(target: str, line: int):
+        parts = target.split(".")
+        for i, part in enumerate(parts):
+            holder = ".".join(parts[:i])
+            if _private(part) and not (own == holder or own.startswith(holder + ".")):
+                flag(line, ".".join(parts[: i + 1]))
+                return
+
+    def check_name(target: str, name: str, line: int):
+        if not _private(name) or target == here:
+            return
+        if is_package and (target == here or target.startswith(here + ".")):
+            return          # a package's __init__ gathering its own submodules' names
+        flag(line, f"{target}.{name}")
+
+    aliases: dict[str, str] = {}          # local name -> the minefinder module it is bound to
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "minefinder":
+                    check_module(a.name, node.lineno)
+                    aliases[a.asname or "minefinder"] = a.name if a.asname else "minefinder"
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                if not here:
+                    continue
+                base = package[: len(package) - (node.level - 1)]
+                mod = ".".join(base + (node.module.split(".") if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.split(".")[0] != "minefinder":
+                continue
+            check_module(mod, node.lineno)
+            for a in node.names:
+                full = f"{mod}.{a.name}"
+                if full in modules:
+                    check_module(full, node.lineno)
+                    aliases[a.asname or a.name] = full
+                else:
+                    check_name(mod, a.name, node.lineno)
+
+    def resolve(parts: list[str], line: int):
+        """Walk ``alias.sub.name``: modules while they are modules, then the first attribute is checked."""
+        target = aliases[parts[0]]
+        for part in parts[1:]:
+            if f"{target}.{part}" in modules:
+                target = f"{target}.{part}"
+                check_module(target, line)
+                continue
+            check_name(target, part, line)
+            return
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute):
+            parts = _dotted_name(node)
+            if parts and aliases.get(parts[0]):
+                resolve(parts, node.lineno)
+        # setattr / getattr / delattr / monkeypatch.setattr(module, "_name", ...): a private name by string
+        if isinstance(node, ast.Call) and len(node.args) >= 2 and isinstance(node.args[1], ast.Constant) \
+                and isinstance(node.args[1].value, str) \
+                and getattr(node.func, "attr", getattr(node.func, "id", None)) in ("setattr", "getattr", "delattr"):
+            parts = _dotted_name(node.args[0])
+            if parts and aliases.get(parts[0]):
+                resolve([*parts, node.args[1].value], node.lineno)
+    return bad
+
+
+def _module_set() -> set[str]:
+    return set(_module_names())
+
+
+def _shown(bad: dict[int, set[str]]) -> str:
+    return "\n".join(f"line {line}: {', '.join(sorted(names))}" for line, names in sorted(bad.items()))
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_uses_another_modules_private_names(path):
+    bad = private_uses(path.read_text(encoding="utf-8"), ".".join(_dotted(path)), _module_set(),
+                       is_package=path.name == "__init__.py")
+    assert not bad, f"{path.relative_to(PACKAGE)} uses private names of other modules (give them a public " \
+                    f"name or move the use):\n{_shown(bad)}"
+
+
+def _test_files():
+    return sorted(p for p in TESTS.rglob("*.py") if "__pycache__" not in p.parts and p.name not in PRIVATE_NAME_EXEMPT)
+
+
+def _package_of_test(path: Path) -> str | None:
+    """``minefinder.forward`` for a file under tests/forward/ (the package whose tests it holds)."""
+    rel = path.relative_to(TESTS)
+    return f"minefinder.{rel.parts[0]}" if len(rel.parts) > 1 and rel.parts[0] in LAYERS else None
+
+
+@pytest.mark.parametrize("path", _test_files(), ids=lambda p: str(p.relative_to(TESTS)))
+def test_tests_use_public_names_only(path):
+    rel = str(path.relative_to(TESTS))
+    bad = private_uses(path.read_text(encoding="utf-8"), None, _module_set(), inside=_package_of_test(path))
+    pending = PRIVATE_NAME_PENDING.get(rel, set())
+    bad = {line: names - pending for line, names in bad.items() if names - pending}
+    assert not bad, f"tests/{rel} reaches private names of minefinder:\n{_shown(bad)}"
+    used = set().union(*private_uses(path.read_text(encoding="utf-8"), None, _module_set(),
+                                     inside=_package_of_test(path)).values())
+    assert pending <= used, f"tests/{rel} no longer uses {sorted(pending - used)}: drop it from PRIVATE_NAME_PENDING"
+
+
+def test_the_private_name_checker_sees_a_violation():
+    modules = {"minefinder", "minefinder.forward", "minefinder.forward._kernels", "minefinder.forward.simulate",
+               "minefinder.inversion", "minefinder.inversion.simmodel", "minefinder.inversion.refine"}
+    refine = "minefinder.inversion.refine"
+    assert private_uses("from .simmodel import _lead_time\n", refine, modules) == {
+        1: {"minefinder.inversion.simmodel._lead_time"}}
+    assert private_uses("from . import simmodel as S\nS._CACHE.clear()\n", refine, modules) == {
+        2: {"minefinder.inversion.simmodel._CACHE"}}
+    assert private_uses("import minefinder.inversion.simmodel\nx = minefinder.inversion.simmodel._POOL\n", None,
+                        modules) == {2: {"minefinder.inversion.simmodel._POOL"}}
+    assert private_uses("from minefinder.inversion import simmodel\nmonkeypatch.setattr(simmodel, '_WARM', 1)\n",
+                        None, modules) == {2: {"minefinder.inversion.simmodel._WARM"}}
+    assert private_uses("from ..forward import _kernels\n", refine, modules) == {
+        1: {"minefinder.forward._kernels"}}
+    assert private_uses("from minefinder.forward._kernels import advance\n", None, modules) == {
+        1: {"minefinder.forward._kernels"}}
+    # allowed: a private module inside its package (and by that package's tests), a module's own private
+    # names, public names, a package's __init__ gathering its submodules' names
+    simulate = "minefinder.forward.simulate"
+    assert private_uses("from . import _kernels as K\nK.cache_is_warm()\n", simulate, modules) == {}
+    assert private_uses("from minefinder.forward import _kernels as K\nK.advance\n", None, modules,
+                        inside="minefinder.forward") == {}
+    assert private_uses("from minefinder.forward import _kernels as K\nK._force_change\n", None, modules,
+                        inside="minefinder.forward") == {2: {"minefinder.forward._kernels._force_change"}}
+    assert private_uses("def _f():\n    pass\n_f()\n", simulate, modules) == {}
+    assert private_uses("from .simmodel import RecordModel\n", refine, modules) == {}
+    assert private_uses("from .simmodel import _CACHE\n", "minefinder.inversion", modules, is_package=True) == {}
+    # the parametrised tests above really read the package and the tests
+    assert len(_modules()) > 50 and len(_test_files()) > 10
+    assert _package_of_test(TESTS / "forward" / "test_x.py") == "minefinder.forward"
+    assert _package_of_test(TESTS / "test_architecture.py") is None

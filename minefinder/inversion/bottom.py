@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..tables.model import _bracket, _hermite_eval, _hermite_slopes
+from ..tables.interp import bracket, hermite_eval, hermite_slopes
 from .detection import TemplateBank, bank_entry
 
 
@@ -40,19 +40,19 @@ class BottomData:
         self._x = np.log(self.n_grid)
         self._y = np.stack([self.peak_time - self.round_trip[None, :], self.peak_velocity / self.vi[:, None]],
                            axis=1)                                   # (V, 2, K)
-        self._s = _hermite_slopes(self._x, self._y)
+        self._s = hermite_slopes(self._x, self._y)
         self._curve = {}
 
     def features(self, vi, n):
         """Leading-peak time and signed velocity of the bottom echo of a chain of ``n`` grains (float allowed,
         clipped to the grid)."""
-        i, w = _bracket(np.log(self.vi), math.log(vi))
+        i, w = bracket(np.log(self.vi), math.log(vi))
         i, w = int(i), float(np.clip(w, 0.0, 1.0))
         xq = float(np.clip(math.log(n), self._x[0], self._x[-1]))
         rt = math.exp(float(np.interp(xq, self._x, np.log(self.round_trip))))
         val = np.zeros(2)
         for a, wa in ((i, 1 - w), (min(i + 1, self.vi.size - 1), w)):
-            val += wa * _hermite_eval(self._x, self._y[a], self._s[a], xq)
+            val += wa * hermite_eval(self._x, self._y[a], self._s[a], xq)
         return rt + float(val[0]), float(val[1]) * vi
 
     def wall_at(self, vi, T):

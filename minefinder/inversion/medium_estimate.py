@@ -145,7 +145,7 @@ class DisorderEnsemble:
         return float(np.sqrt(np.mean(e**2)))
 
 
-def _travel(sc):
+def mean_travel_time(sc):
     """Linear travel time from grain 1 to each grain of a scene's chain (shape (N,)): across each contact
     ``sqrt(m̄/k)`` with ``m̄`` the pair's mean mass (the wave's own speed, not a bound)."""
     ch = sc.chain
@@ -180,11 +180,11 @@ def disorder_ensemble(fit: MediumFit, *, size: int = ENSEMBLE_SIZE, seed: int = 
         sc = replace(base, chain=replace(base.chain, mass_spread=min(spread, 0.5), seed=seed + k))
         r = simulate(sc)
         fk = fit_medium((r.t, r.v), fit.vi, fit.exponent, table_scene=fit.table_scene, start=fit, parallel=False)
-        return math.log(fk.stiffness_scale / fit.stiffness_scale), _travel(sc)
+        return math.log(fk.stiffness_scale / fit.stiffness_scale), mean_travel_time(sc)
 
     out = map_pairwise(member, range(size))
     return DisorderEnsemble(spread, np.asarray([o[0] for o in out]), np.asarray([o[1] for o in out]),
-                            _travel(base), fit.exponent)
+                            mean_travel_time(base), fit.exponent)
 
 
 #: A fit within ``SHOULDER_SPAN·depth + SHOULDER_GRAINS`` grains of an echo whose ``|ln m|`` is at least

@@ -228,7 +228,7 @@ def header_comment_lines(header_comment: str | None) -> list[str]:
     return lines
 
 
-def _csv_chunks(signal: Signal) -> Iterator[str]:
+def csv_chunks(signal: Signal) -> Iterator[str]:
     """Yield the CSV data rows in blocks of text.
 
     Each value is written as ``repr(float)``, the shortest decimal string that parses back to the same
@@ -248,5 +248,5 @@ def write_csv(target: Path, signal: Signal, comment_lines: list[str]) -> None:
     head += [("#" + (" " + line if line else "")) + "\n" for line in comment_lines]
     with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("".join(head))
-        for chunk in _csv_chunks(signal):
+        for chunk in csv_chunks(signal):
             fh.write(chunk)

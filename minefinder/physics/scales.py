@@ -60,12 +60,20 @@ from ..base.errors import SceneError
 __all__ = ["DIMENSIONLESS_KINDS", "Scales", "characteristic_scales", "from_dimensionless", "to_dimensionless"]
 
 
-def _as_float_or_array(value: Any) -> float | np.ndarray:
+def float_or_array(value: Any) -> float | np.ndarray:
+    """``value`` as a float when it is a scalar (0-d), else as a float ndarray."""
     arr = np.asarray(value, dtype=float)
     return float(arr) if arr.ndim == 0 else arr
 
 
-def _check_exponent(exponent: Any, where: str) -> float:
+def check_exponent(exponent: Any, where: str) -> float:
+    """``exponent`` as a float after checking that it is a finite number > 1 (a contact exponent).
+
+    Raises
+    ------
+    SceneError
+        Naming ``where`` when it is not.
+    """
     try:
         n = float(exponent)
     except (TypeError, ValueError):
@@ -154,11 +162,11 @@ class Scales:
 
     def to_dimensionless(self, value: Any, kind: str) -> float | np.ndarray:
         """Divide ``value`` (in input units) by the scale of ``kind``; see :func:`to_dimensionless`."""
-        return _as_float_or_array(np.asarray(value, dtype=float) / self.scale(kind))
+        return float_or_array(np.asarray(value, dtype=float) / self.scale(kind))
 
     def from_dimensionless(self, value: Any, kind: str) -> float | np.ndarray:
         """Multiply dimensionless ``value`` by the scale of ``kind``; see :func:`from_dimensionless`."""
-        return _as_float_or_array(np.asarray(value, dtype=float) * self.scale(kind))
+        return float_or_array(np.asarray(value, dtype=float) * self.scale(kind))
 
 
 def _positive(value: Any, name: str) -> float:
@@ -213,7 +221,7 @@ def characteristic_scales(
     m = _positive(mass, "mass")
     a = _positive(contact_coefficient, "contact_coefficient")
     g = _positive(gravity, "gravity")
-    n = _check_exponent(exponent, "characteristic_scales")
+    n = check_exponent(exponent, "characteristic_scales")
     length = (m * g / (n * a)) ** (1.0 / (n - 1.0))
     return Scales(
         exponent=n,

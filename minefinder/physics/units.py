@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..base.errors import SceneError
-from .scales import (DIMENSIONLESS_KINDS, Scales, _as_float_or_array, _check_exponent, characteristic_scales,
+from .scales import (DIMENSIONLESS_KINDS, Scales, characteristic_scales, check_exponent, float_or_array,
                      from_dimensionless, to_dimensionless)
 
 __all__ = [
@@ -79,7 +79,7 @@ def _dimension(kind: str, exponent: float | None) -> tuple[float, float, float]:
     name, sep, tail = kind.partition(":")
     if name == _CONTACT:
         if sep:
-            n = _check_exponent(tail, f"unit kind {kind!r}")
+            n = check_exponent(tail, f"unit kind {kind!r}")
             if exponent is not None and float(exponent) != n:
                 raise SceneError(
                     f"unit kind {kind!r} contradicts exponent={exponent!r}; give the exponent once"
@@ -90,7 +90,7 @@ def _dimension(kind: str, exponent: float | None) -> tuple[float, float, float]:
                 "pass exponent=n or write 'contact_coefficient:n'"
             )
         else:
-            n = _check_exponent(exponent, "contact_coefficient")
+            n = check_exponent(exponent, "contact_coefficient")
         # a has the dimension of energy / length**n = mass length**(2-n) time**-2
         return (1.0, 2.0 - n, -2.0)
     if sep or name not in _DIMENSIONS:
@@ -214,7 +214,7 @@ class UnitSystem:
         float or numpy.ndarray
             The value in SI units (a float for scalar input).
         """
-        return _as_float_or_array(np.asarray(value, dtype=float) * self.factor(kind, exponent=exponent))
+        return float_or_array(np.asarray(value, dtype=float) * self.factor(kind, exponent=exponent))
 
     def from_si(self, value: Any, kind: str, *, exponent: float | None = None) -> float | np.ndarray:
         """Convert ``value`` from SI to this system.
@@ -233,7 +233,7 @@ class UnitSystem:
         float or numpy.ndarray
             The value in units of this system (a float for scalar input).
         """
-        return _as_float_or_array(np.asarray(value, dtype=float) / self.factor(kind, exponent=exponent))
+        return float_or_array(np.asarray(value, dtype=float) / self.factor(kind, exponent=exponent))
 
 
 #: The "program units" of Hong & Kim and Sen et al.: 1e-5 m, 2.36e-5 kg, 1.0102e-3 s.
@@ -265,4 +265,4 @@ def convert(
         The value in units of ``target``.
     """
     ratio = source.factor(kind, exponent=exponent) / target.factor(kind, exponent=exponent)
-    return _as_float_or_array(np.asarray(value, dtype=float) * ratio)
+    return float_or_array(np.asarray(value, dtype=float) * ratio)

@@ -179,7 +179,7 @@ def plot_table_laws(table, ax=None, *, laws=("alpha", "alpha_plus_beta"), vi="al
     return ax
 
 
-def _local_slopes(table):
+def table_local_slopes(table):
     """The laws' :class:`~minefinder.tables.laws.LocalSlopes`, or the same from the arrays (a table without fits)."""
     stored = table.laws.local_slope
     if stored is not None:
@@ -207,7 +207,7 @@ def plot_local_slope(table, ax=None, *, laws=("alpha", "beta", "alpha_plus_beta"
     matplotlib.axes.Axes
     """
     ax = axes_or_new(ax, figsize=(8.5, 4.5))
-    rec = _local_slopes(table)
+    rec = table_local_slopes(table)
     j_ref, _, dmin, dmax = _fit_settings(table)
     mids = np.asarray(rec.depth, dtype=float)
     vis = np.asarray(rec.vi, dtype=float)

@@ -17,20 +17,10 @@ import numpy as np
 from ..physics import equilibrium as eq
 from ..base.validate import positive
 from ..base.errors import EstimateError, TableError
+from .interp import bracket, hermite_eval, hermite_slopes
 
 
 # -- interpolation helpers (numpy only) -------------------------------------------------------------------
-
-def _bracket(grid, x):
-    """Index ``i`` and weight ``w`` with ``x = (1-w)·grid[i] + w·grid[i+1]``; ``x`` must lie in the grid."""
-    grid = np.asarray(grid, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if grid.size == 1:
-        return np.zeros(x.shape, dtype=int), np.zeros(x.shape)
-    i = np.clip(np.searchsorted(grid, x, side="right") - 1, 0, grid.size - 2)
-    w = (x - grid[i]) / (grid[i + 1] - grid[i])
-    return i, w
-
 
 def _lagrange_weights(grid, x, points=4):
     """Indices and weights of ``points``-point Lagrange interpolation at scalar ``x`` (nearest stencil)."""
@@ -44,34 +34,6 @@ def _lagrange_weights(grid, x, points=4):
             if a != b:
                 w[a] *= (x - grid[idx[b]]) / (grid[idx[a]] - grid[idx[b]])
     return idx, w
-
-
-def _hermite_slopes(x, y):
-    """Three-point finite-difference slopes of ``y`` (last axis) on a non-uniform grid ``x``."""
-    n = x.size
-    s = np.empty_like(y)
-    if n == 1:
-        return np.zeros_like(y)
-    if n == 2:
-        s[...] = ((y[..., 1] - y[..., 0]) / (x[1] - x[0]))[..., None]
-        return s
-    h0 = x[1:-1] - x[:-2]
-    h1 = x[2:] - x[1:-1]
-    d0 = (y[..., 1:-1] - y[..., :-2]) / h0
-    d1 = (y[..., 2:] - y[..., 1:-1]) / h1
-    s[..., 1:-1] = (h1 * d0 + h0 * d1) / (h0 + h1)
-    s[..., 0] = d0[..., 0] + (d0[..., 0] - d1[..., 0]) * h0[0] / (h0[0] + h1[0])
-    s[..., -1] = d1[..., -1] + (d1[..., -1] - d0[..., -1]) * h1[-1] / (h0[-1] + h1[-1])
-    return s
-
-
-def _hermite_eval(x, y, s, xq):
-    """Cubic Hermite interpolant of ``y`` (last axis on grid ``x``, slopes ``s``) at ``xq`` (broadcast)."""
-    i, w = _bracket(x, xq)
-    h = x[i + 1] - x[i]
-    w2, w3 = w * w, w * w * w
-    h00, h10, h01, h11 = 2 * w3 - 3 * w2 + 1, w3 - 2 * w2 + w, -2 * w3 + 3 * w2, w3 - w2
-    return h00 * y[..., i] + h10 * h * s[..., i] + h01 * y[..., i + 1] + h11 * h * s[..., i + 1]
 
 
 def catmull_rom(y, t0, dt, tq):
@@ -145,11 +107,11 @@ class TableModel:
         # Arrival time minus the linear round trip: small and smooth in depth, so cubic interpolation of it
         # is far more accurate than of the arrival time itself.
         self._dT = self.peak_time - self.round_trip(self.depth)[None, :, None]
-        self._dT_s = _hermite_slopes(self.depth, np.moveaxis(self._dT, 1, -1))
+        self._dT_s = hermite_slopes(self.depth, np.moveaxis(self._dT, 1, -1))
         self._dT_y = np.moveaxis(self._dT, 1, -1)                     # (V, M, D)
         # Amplitudes per unit impulse, interpolated in log|A| where the sign is constant along depth.
         self._A_y = np.moveaxis(self.peak_velocity / self.vi[:, None, None], 1, -1)
-        self._A_s = _hermite_slopes(self.depth, self._A_y)
+        self._A_s = hermite_slopes(self.depth, self._A_y)
         # Taper the last quarter of each template to zero (raised cosine): a waveform cut off abruptly would
         # make the fitted echo jump whenever a sample crosses the cut, and Gauss-Newton would oscillate.
         tmpl = np.asarray(table.template, dtype=float)
@@ -191,7 +153,7 @@ class TableModel:
 
     def vi_weights(self, vi) -> tuple[int, float]:
         """Index ``i`` and weight ``w`` of ``vi`` between grid values ``i`` and ``i+1`` (linear in ln vᵢ)."""
-        i, w = _bracket(self.log_vi, math.log(vi))
+        i, w = bracket(self.log_vi, math.log(vi))
         return int(i), float(w)
 
     def bottom_onset(self, vi) -> float:
@@ -214,7 +176,7 @@ class TableModel:
             Arrival time ``T`` (time units) and ``A`` (velocity units), of the broadcast shape.
         """
         depth, mass = np.broadcast_arrays(np.asarray(depth, dtype=float), np.asarray(mass, dtype=float))
-        im, wm = _bracket(self.log_m, np.log(mass))
+        im, wm = bracket(self.log_m, np.log(mass))
         # 4-point Lagrange in ln vᵢ: the features bend in vᵢ enough that linear weights err by ~0.1 grain.
         iv, wv = _lagrange_weights(self.log_vi, math.log(vi))
         T = np.zeros(depth.shape)
@@ -223,8 +185,8 @@ class TableModel:
         for a, wa in zip(iv, wv):
             if wa == 0:
                 continue
-            dT = _hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, *shape)
-            Aa = _hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
+            dT = hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, *shape)
+            Aa = hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
             for off, wb in ((0, 1 - wm), (1, wm)):
                 b = np.minimum(im + off, last)[None, ...]
                 T = T + wa * wb * np.take_along_axis(dT, b, 0)[0]
@@ -305,8 +267,8 @@ class TableModel:
         T, A = self.features(vi, depth, mass)
         T, A = float(T), float(A)
         iv, wv = self.vi_weights(vi)
-        jd, wd = _bracket(self.depth, depth)
-        jm, wm = _bracket(self.log_m, math.log(mass))
+        jd, wd = bracket(self.depth, depth)
+        jm, wm = bracket(self.log_m, math.log(mass))
         jd, jm, wd, wm = int(jd), int(jm), float(wd), float(wm)
         step = self.template_dt / oversample
         before = float(np.max(self.peak_time - self.onset_time)) + self.template_pre

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from minefinder.base import atomic as _atomic
 from minefinder.base.atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
 from minefinder.base.errors import OutputError
 
@@ -65,7 +64,9 @@ def test_atomic_write_bytes_and_text(tmp_path: Path) -> None:
 @pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
 def test_atomic_permissions(tmp_path: Path) -> None:
     fresh = atomic_write_bytes(tmp_path / "fresh", b"x")
-    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~_atomic._UMASK
+    umask = os.umask(0o022)     # the process umask can only be read by setting it
+    os.umask(umask)
+    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~umask
     kept = tmp_path / "kept"
     kept.write_bytes(b"old")
     kept.chmod(0o640)

@@ -103,10 +103,10 @@ def test_disorder_ensemble_reads_a_stiffness_pull_as_the_rule_does(tab):
     ∂d/∂ln s·δ off (d ∝ s^0.4), the rule's derivative; no pull and no scatter reads no error."""
     import numpy as np
 
-    from minefinder.inversion.medium_estimate import DisorderEnsemble, _travel
+    from minefinder.inversion.medium_estimate import DisorderEnsemble, mean_travel_time
 
     sc = paper_scene(depth=None, velocity=VI)
-    T = _travel(sc)
+    T = mean_travel_time(sc)
     ens = DisorderEnsemble(0.0, np.array([0.0, 0.01, -0.01]), np.stack([T, T, T]), T, 2.5)
     e = ens.errors(500.0)
     assert abs(e[0]) < 1e-9

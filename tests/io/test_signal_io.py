@@ -11,11 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.lib import format as npy_format
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from minefinder.io import csv as _signal_csv, npz as _signal_npz, signal as signal_io
+from minefinder.io import csv as _signal_csv, signal as signal_io
 from minefinder.base.errors import MinefinderError, SignalError
 from minefinder.io import UNIFORM_RTOL, Signal, as_signal, read_signal, write_signal
 
@@ -484,14 +485,14 @@ def test_csv_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, 
     target = tmp_path / "s.csv"
     if existing:
         target.write_bytes(b"previous content")
-    real_chunks = _signal_csv._csv_chunks
+    real_chunks = _signal_csv.csv_chunks
 
     def failing_chunks(signal: Signal):
         gen = real_chunks(signal)
         yield next(gen)  # some rows reach the temporary file ...
         raise RuntimeError("generator exploded")  # ... then the data source fails
 
-    monkeypatch.setattr(_signal_csv, "_csv_chunks", failing_chunks)
+    monkeypatch.setattr(_signal_csv, "csv_chunks", failing_chunks)
     with pytest.raises(RuntimeError, match="generator exploded"):
         write_signal(target, make_signal(n=10_000))
     assert listing(tmp_path) == ([target.name] if existing else [])
@@ -504,7 +505,7 @@ def test_npz_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     write_signal(target, make_signal())
     before = target.read_bytes()
     calls = {"n": 0}
-    real = _signal_npz._npy_format.write_array
+    real = npy_format.write_array
 
     def failing_write_array(fp, array, **kwargs):
         calls["n"] += 1
@@ -512,7 +513,7 @@ def test_npz_failure_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
             raise OSError(5, "Input/output error")
         return real(fp, array, **kwargs)
 
-    monkeypatch.setattr(_signal_npz._npy_format, "write_array", failing_write_array)
+    monkeypatch.setattr(npy_format, "write_array", failing_write_array)
     with pytest.raises(SignalError, match="Input/output error"):
         write_signal(target, make_signal(n=99))
     assert listing(tmp_path) == [target.name]

@@ -119,7 +119,7 @@ def test_local_slope_without_fit_record(table):
     """Tables whose laws lack ``local_slope`` get it computed from the arrays."""
     from dataclasses import replace
 
-    from minefinder.plotting.table import _local_slopes
+    from minefinder.plotting.table import table_local_slopes
 
     class Stripped:
         def __getattr__(self, name):
@@ -128,7 +128,7 @@ def test_local_slope_without_fit_record(table):
     stripped = Stripped()
     stripped.fits = {k: v for k, v in table.fits.items() if k != "local_slope"}
     stripped.laws = replace(table.laws, local_slope=None)
-    rec = _local_slopes(stripped)
+    rec = table_local_slopes(stripped)
     ref = table.fits["local_slope"]
     j = 0
     assert np.allclose(np.array(rec.alpha[j], dtype=float), np.array(ref["alpha"][j], dtype=float),
