@@ -458,3 +458,83 @@ def test_the_private_name_checker_sees_a_violation():
     assert len(_modules()) > 50 and len(_test_files()) > 10
     assert _package_of_test(TESTS / "forward" / "test_x.py") == "minefinder.forward"
     assert _package_of_test(TESTS / "test_architecture.py") is None
+
+
+# -- one home per concept ---------------------------------------------------------------------------------------
+
+#: Names of concepts that have one definition (a module-level ``def``, ``class`` or assignment) in the package;
+#: every other module imports it (an import, ``from … import x as y`` included, is not a definition).
+CONCEPTS = (
+    "MAD_TO_SIGMA", "mad_sigma", "robust_sigma", "block_noise",          # echo/noise
+    "parabolic_vertex", "parabolic_peak", "lead_time",                    # base/peaks, echo/features
+    "travel_time", "chain_travel_time",                                   # physics/equilibrium
+    "t_quantile", "Z90", "Z90_4DP",                                       # base/stats
+    "FEATURES", "ECHO_FEATURES", "POINT_FEATURES",                        # tables/checks, calibrate/runs
+    "INTEGRATORS", "METHODS", "UNIT_SYSTEMS",                             # scene/schema
+    "HEAD_GRAINS", "FLOOR_HEAD", "MODEL_FLOOR", "CLUTTER_FLOOR",          # inversion/headwave, scan, clutter
+    "bracket", "hermite_slopes", "hermite_eval",                          # tables/interp
+)
+#: Names too vague to define at all (two different floors once shared the name).
+VAGUE_NAMES = ("FLOOR",)
+#: Numbers that are a concept's value: a literal in the one module defining it (None: derived there, a literal
+#: nowhere).
+CONCEPT_NUMBERS = {1.4826: "echo/noise.py", 1.6448536269514722: "base/stats.py", 1.6449: None}
+
+
+def definitions(source: str) -> set[str]:
+    """Names a module defines at its top level (``def``, ``class``, assignment; not imports)."""
+    names = set()
+    for node in ast.parse(source).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+            for target in node.targets if isinstance(node, ast.Assign) else [node.target]:
+                for piece in ast.walk(target):
+                    if isinstance(piece, ast.Name):
+                        names.add(piece.id)
+    return names
+
+
+def homes(sources: dict[str, str], names) -> dict[str, list[str]]:
+    """For each of ``names``, the modules (keys of ``sources``) that define it."""
+    found = {name: [] for name in names}
+    for module, source in sorted(sources.items()):
+        for name in definitions(source) & set(names):
+            found[name].append(module)
+    return found
+
+
+def number_homes(sources: dict[str, str], numbers) -> dict[float, list[str]]:
+    """For each of ``numbers``, the modules whose code holds it as a literal."""
+    found = {x: [] for x in numbers}
+    for module, source in sorted(sources.items()):
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.Constant) and type(node.value) is float and node.value in found \
+                    and module not in found[node.value]:
+                found[node.value].append(module)
+    return found
+
+
+def _sources() -> dict[str, str]:
+    return {str(p.relative_to(PACKAGE)): p.read_text(encoding="utf-8") for p in _modules()}
+
+
+def test_each_concept_has_one_home():
+    found = homes(_sources(), CONCEPTS + VAGUE_NAMES)
+    bad = {name: where for name, where in found.items() if len(where) != (0 if name in VAGUE_NAMES else 1)}
+    assert not bad, "define each once (and import it elsewhere); define no vague name: " + \
+        "; ".join(f"{n} in {w or 'no module'}" for n, w in bad.items())
+    at = number_homes(_sources(), CONCEPT_NUMBERS)
+    bad = {x: where for x, where in at.items() if where != ([CONCEPT_NUMBERS[x]] if CONCEPT_NUMBERS[x] else [])}
+    assert not bad, "import these numbers' names instead of repeating them: " + \
+        "; ".join(f"{x!r} in {w}" for x, w in bad.items())
+
+
+def test_the_concept_checker_sees_a_second_home():
+    sources = {"a.py": "import numpy as np\nfrom b import robust_sigma as rs\nZ90 = 1.6449\n",
+               "b.py": "def robust_sigma(x):\n    return 1.4826 * x\n\nclass C:\n    def robust_sigma(self):\n"
+                       "        pass\n",
+               "c.py": "Z90: float = 1.64\nFLOOR, CEILING = 1e-5, 2.0\n"}
+    assert homes(sources, ("robust_sigma", "Z90", "FLOOR", "np")) == {
+        "robust_sigma": ["b.py"], "Z90": ["a.py", "c.py"], "FLOOR": ["c.py"], "np": []}
+    assert number_homes(sources, (1.4826, 1.6449, 2.0)) == {1.4826: ["b.py"], 1.6449: ["a.py"], 2.0: ["c.py"]}
