@@ -214,9 +214,7 @@ def depth_log_s_derivative(table_scene: Scene, exponent: float, depth: float) ->
     """``∂d/∂ln s`` (grains) at a fixed arrival time, on the table medium's linear round trip."""
     ch = table_scene.chain
     p = exponent - 1.0
-    m = np.full(ch.grains, ch.mass)
-    tt = eq.travel_time(eq.contact_stiffness(eq.contact_loads(m, ch.gravity, ch.top_load),
-                                             exponent * ch.contact_coefficient, p), m)
+    tt = eq.chain_travel_time(np.full(ch.grains, ch.mass), ch.contact_coefficient, exponent, ch.gravity, ch.top_load)
     j = np.arange(1, ch.grains + 1, dtype=float)
     T = float(np.interp(depth, j, tt))
     dT = float(np.interp(depth, j[1:-1], (tt[2:] - tt[:-2]) / 2.0))

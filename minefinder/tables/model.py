@@ -94,10 +94,8 @@ class TableModel:
         self.log_m = np.log(self.mass)
         base = table.base_scene
         ch = base.chain
-        n, p = ch.exponent, ch.exponent - 1.0
-        masses = np.full(ch.grains, ch.mass)
-        loads = eq.contact_loads(masses, ch.gravity, ch.top_load)
-        tof = eq.travel_time(eq.contact_stiffness(loads, n * ch.contact_coefficient, p), masses)
+        tof = eq.chain_travel_time(np.full(ch.grains, ch.mass), ch.contact_coefficient, ch.exponent, ch.gravity,
+                                   ch.top_load)
         self._tof_grid = np.arange(1, ch.grains + 1, dtype=float)
         self._tof = 2.0 * tof
         self.peak_time = np.asarray(table.peak_time, dtype=float)
