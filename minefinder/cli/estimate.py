@@ -177,4 +177,15 @@ def _plot(path, result):
                       velocity_label="velocity of grain 1, up > 0 (the record's program units)")
     else:
         scales = {}
-    plotting.save_figure(plotting.estimate_record_figure(result.t, result.v, result.estimate, **scales), path)
+    est = result.estimate
+    plotting.save_figure(plotting.estimate_record_figure(result.t, result.v, est, fitted=fitted_curve(est), **scales),
+                         path)
+
+
+def fitted_curve(est):
+    """The estimate's fitted model on its record's samples (simulated here, so the figure only draws), or None
+    when nothing was fitted."""
+    model = est.curves.get("model")
+    if model is None or not (est.echoes or est.bottom is not None):
+        return None
+    return model() if callable(model) else model

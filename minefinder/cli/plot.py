@@ -36,11 +36,12 @@ def _agg():
     return plotting
 
 
-def _check_out(out: Path) -> None:
-    """Refuse an output path that cannot be written before any work is done."""
+def _check_out(out: Path, inputs: dict) -> None:
+    """Refuse, before any work, an output path that cannot be written or that names one of the command's
+    ``inputs`` (parameter name → path or None): a figure never replaces what it was drawn from."""
     from ..base.atomic import check_outputs
 
-    check_outputs({"out": out})      # a symbolic link, a missing directory
+    check_outputs({"out": out}, inputs)      # an input, a symbolic link, a missing directory
     out = Path(out)
     if out.is_dir():
         raise MinefinderError(f"--out {str(out)!r} is a directory")
@@ -86,8 +87,9 @@ def plot_signal_cmd(
     vi: Annotated[Optional[float], typer.Option("--vi", help="Impulse velocity of the record (program units). "
                                                 "Optional: default -v(0), the record's first sample.",
                                                 show_default=False)] = None,
-    with_estimate: Annotated[bool, typer.Option("--estimate", help="Add the pristine response, the echo, the "
-                                                "detection and the depth posterior (needs a table).")] = False,
+    with_estimate: Annotated[bool, typer.Option("--estimate", help="Estimate and add the pristine response, the "
+                                                "residual with every object's and the bottom's echo, and the "
+                                                "warnings (needs a table).")] = False,
     exponent: Annotated[Optional[float], typer.Option(help="Contact exponent of the shipped table (with "
                                                             "--table: must be the table's).  [default: 2.5]",
                                                        show_default=False)] = None,
@@ -96,10 +98,10 @@ def plot_signal_cmd(
     truth: Annotated[Optional[float], typer.Option(help="True depth to mark (synthetic records).")] = None,
     as_json: JsonOpt = False,
 ):
-    """Plot a surface signal; with --estimate also its echo, the detection and the depth posterior."""
+    """Plot a surface signal; with --estimate also its residual, every object and the bottom found in it."""
     from ..io.signal import read_signal
 
-    _check_out(out)
+    _check_out(out, {"signal_path": signal_path, "table": table})
     if vi is not None:
         positive(vi, "--vi", parameter="vi")
     sig = read_signal(signal_path)
@@ -124,9 +126,14 @@ def plot_signal_cmd(
             resolve_table(table, exponent)
         tab = plotting.as_table(table, 2.5 if exponent is None else exponent)
         from ..inversion import estimate
+        from .estimate import fitted_curve
 
         est = estimate(sig, vi, table=tab, noise=noise)
-        fig = plotting.signal_report(sig.t, sig.v, vi, table=tab, estimate=est, truth=truth)
+        # the figure draws the estimate's own chain: its pristine response, fitted model, objects and bottom
+        fig = plotting.estimate_record_figure(sig.t, sig.v, est, fitted=fitted_curve(est),
+                                              truth=None if truth is None else [truth],
+                                              title=f"{signal_path.name}: vᵢ = {est.vi:.4g}, contact exponent "
+                                                    f"n = {est.exponent:g} — {plotting.status_line(est)}")
         summary["estimate"] = est.to_dict()
     else:
         plotting = _agg()
@@ -151,7 +158,7 @@ def plot_table_cmd(
     as_json: JsonOpt = False,
 ):
     """Plot a table's power laws (fits with 95 % confidence bands) and their local slopes against depth."""
-    _check_out(out)
+    _check_out(out, {"table_path": table_path})
     plotting = _agg()
     tab = plotting.as_table(table_path, exponent)
     plotting.save_figure(plotting.table_report(tab), out)
@@ -169,14 +176,15 @@ def plot_snapshots_cmd(
     snap_path: Annotated[Path, typer.Argument(help="Snapshots archive of `simulate --snapshots`.",
                                               show_default=False)],
     out: OutOpt,
-    times: Annotated[Optional[str], typer.Option(help="Comma-separated times to draw (nearest snapshot); "
-                                                 "default six over the record.")] = None,
+    times: Annotated[Optional[str], typer.Option(help="Comma-separated times to draw (the nearest "
+                                                 "snapshot each, named on the figure when it differs); default "
+                                                 "six over the record.")] = None,
     grains: Annotated[Optional[str], typer.Option(help="Grain range first:last (default all).")] = None,
     downward: Annotated[bool, typer.Option(help="Draw the downward velocity −v (the paper's Fig. 1a).")] = False,
     as_json: JsonOpt = False,
 ):
     """Plot the velocity waveform down the chain at chosen times."""
-    _check_out(out)
+    _check_out(out, {"snap_path": snap_path})
     from ..io.snapshots import read_snapshots
 
     snaps = read_snapshots(snap_path)
@@ -184,11 +192,13 @@ def plot_snapshots_cmd(
     rng = parse_grains(grains, snaps["v"].shape[1])
     plotting = _agg()
     idx = plotting.snapshot_times(snaps["t"], wanted)
-    ax = plotting.plot_snapshots(snaps["t"], snaps["v"], times=[float(snaps["t"][i]) for i in idx], grains=rng,
-                                 downward=downward, impurities=snaps["impurities"],
-                                 title=f"velocity down the chain ({snap_path.name})")
+    ax = plotting.plot_snapshots(snaps["t"], snaps["v"], times=wanted, grains=rng, downward=downward,
+                                 impurities=snaps["impurities"], title=f"velocity down the chain ({snap_path.name})")
     plotting.save_figure(ax.figure, out)
+    note = plotting.drawn_times_note(snaps["t"], wanted, idx)
     if as_json:
-        emit_json({"out": str(out), "times": [float(snaps["t"][i]) for i in idx]})
+        emit_json({"out": str(out), "times": [float(snaps["t"][i]) for i in idx], "times_asked": wanted})
     else:
+        if note:
+            err(f"note: {note}")
         err(f"wrote {out}")

@@ -8,7 +8,6 @@ import numpy as np
 
 from ..base.errors import SignalError
 from ._style import DEPTH_LABEL, TIME_LABEL, VELOCITY_LABEL, _axes
-from .table import as_table
 
 def _echo_scale(signal_max, echo_max):
     """Power of ten that makes an echo about as tall as a fifth of the signal (1 if it already is)."""
@@ -229,100 +228,6 @@ def plot_posterior(estimate, ax=None, *, truth=None, title=None):
     return ax
 
 
-def signal_report(t, v, vi, *, table=None, exponent=2.5, estimate=None, noise=None, truth=None, title=None,
-                  fig=None):
-    """Three panels: the record with the pristine response, the echo with its fit, the depth posterior.
-
-    Parameters
-    ----------
-    t, v : array_like, shape (M,)
-        The recorded surface signal (program units).
-    vi : float
-        Impulse velocity.
-    table : Table, path or None
-        Calibration table (default: the shipped one for ``exponent``).
-    estimate : Estimate, optional
-        Computed with :func:`minefinder.inversion.estimate` when not given.
-    noise : float, optional
-        Passed to ``estimate`` when it is computed here.
-    truth : float, optional
-        True depth, for synthetic records.
-    fig : matplotlib.figure.Figure, optional
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    from ..inversion import estimate as run_estimate
-    from ..tables.model import table_model
-
-    t = np.asarray(t, dtype=float)
-    v = np.asarray(v, dtype=float)
-    tab = as_table(table, exponent)
-    model = table_model(tab)
-    if estimate is None:
-        estimate = run_estimate((t, v), vi, table=tab, noise=noise)
-    return estimate_figure(t, v, model.pristine_curve(vi, t), estimate, model=model, truth=truth, title=title,
-                           fig=fig)
-
-
-def estimate_figure(t, v, pristine, estimate, *, model=None, truth=None, title=None, fig=None):
-    """The three panels of :func:`signal_report` from a record, its pristine response and an estimate.
-
-    Parameters
-    ----------
-    t, v, pristine : array_like, shape (M,)
-        Record and the pristine response subtracted from it (NaN where unknown).
-    estimate : Estimate
-    model : TableModel, optional
-        ``table_model(table)``: adds the fitted table echo, the depth interval as arrival times and the wall
-        echo's time.
-    truth : float, optional
-        True depth.
-    fig : matplotlib.figure.Figure, optional
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    t = np.asarray(t, dtype=float)
-    v = np.asarray(v, dtype=float)
-    pristine = np.asarray(pristine, dtype=float)
-    if pristine.shape != t.shape or v.shape != t.shape:
-        raise SignalError(f"signal, time and pristine arrays differ in shape: {t.shape}, {v.shape}, "
-                          f"{pristine.shape}")
-    echo = v - pristine
-    vi = estimate.vi
-    if fig is None:
-        import matplotlib.pyplot as plt
-
-        fig = plt.figure(figsize=(11, 7.5), layout="constrained")
-    gs = fig.add_gridspec(2, 2)
-    a = fig.add_subplot(gs[0, :])
-    b = fig.add_subplot(gs[1, 0])
-    c = fig.add_subplot(gs[1, 1])
-    plot_signal(t, v, pristine=pristine, echo=echo, estimate=estimate, truth=truth, ax=a, title="surface signal")
-    if model is not None:
-        wall = float(np.interp(math.log(vi), model.log_vi, model.wall_echo_time))
-        if wall <= t[-1]:
-            a.axvline(wall, color="0.4", lw=0.8, ls="-.", label=f"bottom-wall echo (t = {wall:.2f})")
-            a.legend(loc="upper right", fontsize=8, framealpha=0.9)
-    plot_echo(t, echo, estimate=estimate, model=model, ax=b, truth=truth,
-              title="echo and the table's fit" if model is not None else "echo")
-    plot_posterior(estimate, ax=c, truth=truth, title="depth posterior")
-    head = title or f"vᵢ = {vi:g}, contact exponent n = {estimate.exponent:g}"
-    if estimate.detected and estimate.depth is not None:
-        lo, hi = estimate.depth_interval
-        head += (f" — {estimate.reflector} reflector at depth {estimate.depth:.1f} [{lo:.1f}, {hi:.1f}], "
-                 f"SNR {estimate.snr:.3g}")
-    elif estimate.detected:
-        head += f" — echo detected (SNR {estimate.snr:.3g}), no depth: {estimate.message}"
-    else:
-        head += " — " + status_line(estimate)
-    fig.suptitle(head, fontsize=10)
-    return fig
-
-
 def status_line(estimate) -> str:
     """What the figure says about detection: the objects found, or why none is reported (the statistic
     compared with its threshold the right way round)."""
@@ -344,6 +249,26 @@ def status_line(estimate) -> str:
     return f"no echo detected (statistic {z:.2f} < {th:.2f})"
 
 
+def grains_text(n) -> str:
+    """``"1 grain"``, ``"5 grains"``."""
+    return f"{n} grain" if n == 1 else f"{n} grains"
+
+
+def _unit_of(label: str) -> str:
+    """The unit a label ends with, ``"time t (ms)"`` → ``"ms"``; empty for the program units."""
+    if not label.rstrip().endswith(")") or "(" not in label:
+        return ""
+    unit = label.rstrip()[label.rfind("(") + 1:-1].split(",")[0].strip()
+    return "" if "program units" in unit else unit
+
+
+def _fit_label(label: str, width: int = 34) -> str:
+    """An axis label broken before its units when it is longer than ``width`` characters, so that it fits
+    beside an axes of the figure's height."""
+    cut = label.rfind(" (")
+    return label if len(label) <= width or cut <= 0 else label[:cut] + "\n" + label[cut + 1:]
+
+
 def _mark_multiples(a, b, times, time_scale, color, whose):
     """Vertical lines at the surface multiples' arrivals ``times`` on both axes, one legend entry."""
     for i, tm in enumerate(times):
@@ -352,34 +277,56 @@ def _mark_multiples(a, b, times, time_scale, color, whose):
                        label=f"surface multiple(s) of {whose}" if (ax is a and i == 0) else None)
 
 
-def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LABEL, velocity_scale=1.0,
-                           velocity_label=VELOCITY_LABEL, truth=None, title=None, fig=None):
-    """The record and its residual with every object's echo, the bottom's and their surface multiples marked.
+#: Legend entries per column beside one axes of the estimate figure (more go into further columns).
+_LEGEND_ROWS = 9
 
-    Top: the record (symlog) with the model's pristine response. Middle: the record minus the pristine
-    response with the fitted model's echoes (objects, bottom, and their surface multiples and codas, which
-    the simulator holds). Each object's arrival and the bottom's are drawn as vertical lines, and so is
-    every surface multiple within the record (``multiples`` of each echo and of the bottom, sparse dots). Legends stand
-    beside the axes (they never cover data); the status line, the warnings and the notes fill a text panel at
-    the bottom.
+
+def estimate_record_figure(t, v, estimate, *, pristine=None, fitted=None, time_scale=1.0, time_label=TIME_LABEL,
+                           velocity_scale=1.0, velocity_label=VELOCITY_LABEL, truth=None, title=None, fig=None):
+    """The figure of an estimate: the record and its residual with every object's echo, the bottom's and their
+    surface multiples marked, and the status, warnings and notes.
+
+    Top: the record (symlog) with the pristine response the estimate subtracted. Middle: the record minus
+    that pristine response, with the fitted model's echoes when ``fitted`` is given (objects, bottom, and their
+    surface multiples and codas, which the simulator holds). Each object's arrival and the bottom's are drawn
+    as vertical lines, and so is every surface multiple within the record (sparse dots). Everything marked
+    comes from ``estimate`` (its own chain: medium, grain count and bottom), nothing from a table's chain.
+    Legends stand beside the axes (they never cover data); the status line, the warnings and the notes fill a
+    text panel at the bottom. The figure computes nothing: it draws what it is handed.
 
     Parameters
     ----------
     t, v : array_like, shape (M,)
-        The record in the table's units (as :class:`~minefinder.inversion.RecordEstimate` holds it).
+        The record in the table's units (as :class:`~minefinder.inversion.RecordEstimate` holds it), the one
+        the estimate was made from.
     estimate : minefinder.inversion.Estimate
+    pristine : array_like, shape (M,), optional
+        The pristine response subtracted from the record; default ``estimate.curves["pristine"]``, the
+        response of the estimate's own model chain. NaN where unknown.
+    fitted : array_like, shape (M,), optional
+        The fitted model's record on the same samples (e.g. ``estimate.curves["model"]()``, which simulates
+        it); without it the residual is drawn alone.
     time_scale, velocity_scale : float
         Factors from the table's units to the units drawn (e.g. to milliseconds and m/s for an SI record).
     time_label, velocity_label : str
-        Axis labels, with their units.
+        Axis labels, their units in parentheses at the end; every time and velocity the figure quotes is in
+        those units.
     truth : sequence of float, optional
         True object depths (synthetic records), quoted in the legend.
     title : str, optional
     fig : matplotlib.figure.Figure, optional
+        Drawn into (its size is kept; a long text panel then gets smaller type).
 
     Returns
     -------
     matplotlib.figure.Figure
+        Three axes: record, residual, text.
+
+    Raises
+    ------
+    SignalError
+        ``t``, ``v``, ``pristine`` or ``fitted`` of different shapes (a pristine response or model of another
+        record).
     """
     import textwrap
 
@@ -389,24 +336,36 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
     v = np.asarray(v, dtype=float)
     if v.shape != t.shape:
         raise SignalError(f"signal and time arrays differ in shape: {t.shape}, {v.shape}")
+    if pristine is None:
+        pristine = estimate.curves.get("pristine")
+    for name, curve in (("pristine", pristine), ("fitted", fitted)):
+        if curve is not None and np.shape(curve) != t.shape:
+            raise SignalError(f"the {name} curve has shape {np.shape(curve)}, the record {t.shape}: it belongs to "
+                              "another record", parameter=name)
+    t_unit, v_unit = _unit_of(time_label), _unit_of(velocity_label)
+    t_suffix, v_suffix = (f" {t_unit}" if t_unit else ""), (f" {v_unit}" if v_unit else "")
+    lines = _text_lines(estimate, fitted is not None, time_scale, velocity_scale, t_unit, v_unit)
+    wrapped = "\n".join(textwrap.fill(x, 150, subsequent_indent="    ") for x in lines)
+    n_lines = wrapped.count("\n") + 1
     if fig is None:
         import matplotlib.pyplot as plt
 
-        fig = plt.figure(figsize=(12, 8.5), layout="constrained")
-    gs = fig.add_gridspec(3, 1, height_ratios=(3, 3, 1.4))
+        # the text panel grows with its lines (every warning is printed, in readable type)
+        fig = plt.figure(figsize=(12, 7.2 + 0.14 * n_lines), layout="constrained")
+        text_height = 0.14 * n_lines + 0.3
+    else:
+        text_height = 1.4
+    gs = fig.add_gridspec(3, 1, height_ratios=(3, 3, 3 * text_height / 3.1))
     a, b, c = fig.add_subplot(gs[0]), fig.add_subplot(gs[1]), fig.add_subplot(gs[2])
     ts, vs = t * time_scale, v * velocity_scale
-    fitted = None
-    pristine = estimate.curves.get("pristine")
     a.plot(ts, vs, color="k", lw=0.9, label="record")
-    if pristine is not None and np.shape(pristine) == t.shape:
+    if pristine is not None:
         p = np.asarray(pristine, dtype=float) * velocity_scale
-        a.plot(ts, p, color="0.55", lw=1.1, ls="--", label="pristine response (model)")
+        a.plot(ts, p, color="0.55", lw=1.1, ls="--", label="pristine response (the estimate's model)")
         b.plot(ts, vs - p, color="k", lw=0.8, label="record − pristine")
-        model = estimate.curves.get("model")
-        if model is not None and (estimate.echoes or estimate.bottom is not None):
-            fitted = np.asarray(model(), dtype=float) - np.asarray(pristine, dtype=float)
-            b.plot(ts, fitted * velocity_scale, color="tab:red", lw=0.9, alpha=0.8, label="fitted model − pristine")
+        if fitted is not None:
+            b.plot(ts, np.asarray(fitted, dtype=float) * velocity_scale - p, color="tab:red", lw=0.9, alpha=0.8,
+                   label="fitted model − pristine")
     else:
         b.text(0.5, 0.5, "no pristine response to subtract", transform=b.transAxes, ha="center")
     floor = _noise_floor(vs)
@@ -418,7 +377,8 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
     for k, e in enumerate(estimate.echoes):
         lo, hi = e.depth_interval
         lab = (f"object {k + 1}: {e.reflector}, depth {e.depth:.1f} [{lo:.1f}, {hi:.1f}], m = {e.mass_ratio:.3g}"
-               f"{'' if e.count is None else f', {e.count} grains'}")
+               f"{'' if e.count is None else ', ' + grains_text(e.count)}, t = {e.arrival_time * time_scale:.4g}"
+               f"{t_suffix}")
         if truth is not None and k < len(truth):
             lab += f" (true {truth[k]:g})"
         col = colors[k % len(colors)]
@@ -430,15 +390,28 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
         lo, hi = bt.depth_interval
         for ax in (a, b):
             ax.axvline(bt.arrival_time * time_scale, color="0.3", lw=1.0, ls="-.",
-                       label=f"bottom: wall under grain {bt.depth:.0f} [{lo:.0f}, {hi:.0f}]" if ax is a else None)
+                       label=(f"bottom: wall under grain {bt.depth:.0f} [{lo:.0f}, {hi:.0f}], "
+                              f"t = {bt.arrival_time * time_scale:.4g}{t_suffix}") if ax is a else None)
         _mark_multiples(a, b, getattr(bt, "multiples", ()), time_scale, "0.3", "the bottom")
     for ax, name in ((a, "record"), (b, "residual: record − pristine, with the fitted echoes")):
         ax.set_xlabel(time_label)
-        ax.set_ylabel(velocity_label)
-        ax.set_xlim(ts[0], ts[-1])
+        ax.set_ylabel(_fit_label(velocity_label))
+        if ts.size:
+            ax.set_xlim(ts[0], ts[-1])
         ax.set_title(name, fontsize=9)
-        legend_outside(ax)
+        entries = len(ax.get_legend_handles_labels()[1])
+        legend_outside(ax, ncol=max(1, math.ceil(entries / _LEGEND_ROWS)))
     c.axis("off")
+    c.text(0.0, 1.0, wrapped, transform=c.transAxes, va="top", ha="left",
+           fontsize=7.5 if text_height > 1.4 else max(4.5, min(7.5, 7.5 * 16 / n_lines)), family="monospace",
+           color="darkred" if estimate.warnings else "k")
+    fig.suptitle(title or f"vᵢ = {estimate.vi * velocity_scale:.4g}{v_suffix}, contact exponent n = "
+                 f"{estimate.exponent:g} — {status_line(estimate)}", fontsize=10)
+    return fig
+
+
+def _text_lines(estimate, fitted, time_scale, velocity_scale, t_unit, v_unit):
+    """The text panel of :func:`estimate_record_figure`: status, search, multiples, warnings and notes."""
     lines = [status_line(estimate)]
     if estimate.searched_depths is not None:
         lines.append(estimate.searched_text() + f"; vᵢ from {estimate.vi_source}; exponent {estimate.exponent:g}")
@@ -446,21 +419,50 @@ def estimate_record_figure(t, v, estimate, *, time_scale=1.0, time_label=TIME_LA
         len(getattr(estimate.bottom, "multiples", ())) if estimate.bottom is not None else 0)
     if n_mult:
         lines.append(f"{n_mult} surface multiple(s) within the record (marked with sparse dots): they are in the "
-                     "fitted model (red), not fitted as objects")
-    elif fitted is not None:
+                     "fitted model" + (" (red)" if fitted else "") + ", not fitted as objects")
+    elif fitted:
         lines.append("no surface multiple within the record; codas are in the fitted model (red)")
+    if (time_scale, velocity_scale) != (1.0, 1.0) and (estimate.warnings or estimate.notes):
+        # the inversion's messages speak its table's units; say how they read on these axes
+        lines.append(f"times and velocities in the warnings and notes are in the table's units: 1 time unit = "
+                     f"{time_scale:.4g} {t_unit or 'on the time axis'}, 1 velocity unit = {velocity_scale:.4g} "
+                     f"{v_unit or 'on the velocity axis'}")
     lines += [f"WARNING: {w}" for w in estimate.warnings] or ["no warnings"]
     lines += [f"note: {n}" for n in estimate.notes[:3]]
     if len(estimate.notes) > 3:
         lines.append(f"(+ {len(estimate.notes) - 3} more notes)")
-    # every warning is printed (a long list shrinks the type rather than losing lines)
-    wrapped = [textwrap.fill(x, 170, subsequent_indent="    ") for x in lines]
-    body = "\n".join(wrapped)
-    n_lines = body.count("\n") + 1
-    c.text(0.0, 1.0, body, transform=c.transAxes, va="top", ha="left",
-           fontsize=max(4.5, min(7.5, 7.5 * 16 / n_lines)), family="monospace",
-           color="darkred" if estimate.warnings else "k")
-    fig.suptitle(title or f"vᵢ = {estimate.vi * velocity_scale:.4g}, contact exponent n = {estimate.exponent:g}"
-                 f" — {status_line(estimate)}", fontsize=10)
-    return fig
+    return lines
 
+
+def estimate_figure(t, v, pristine, estimate, *, model=None, truth=None, title=None, fig=None):
+    """Deprecated alias of :func:`estimate_record_figure` (``model``, a table's, is no longer drawn: the
+    figure marks the estimate's own echoes and bottom); kept for one release."""
+    import warnings
+
+    warnings.warn("minefinder.plotting.estimate_figure is deprecated; use estimate_record_figure",
+                  DeprecationWarning, stacklevel=2)
+    return estimate_record_figure(t, v, estimate, pristine=pristine, truth=None if truth is None else [truth],
+                                  title=title, fig=fig)
+
+
+def signal_report(t, v, vi=None, *, table=None, exponent=2.5, estimate=None, noise=None, truth=None, title=None,
+                  fig=None):
+    """Deprecated alias of :func:`estimate_record_figure` for an estimate already made (``vi``, ``table``,
+    ``exponent`` and ``noise`` are no longer used: the figure draws the estimate's own model); kept for one
+    release.
+
+    Raises
+    ------
+    EstimateError
+        No ``estimate`` given: the figure draws an estimate, it does not make one.
+    """
+    import warnings
+
+    from ..base.errors import EstimateError
+
+    warnings.warn("minefinder.plotting.signal_report is deprecated; use estimate_record_figure",
+                  DeprecationWarning, stacklevel=2)
+    if estimate is None:
+        raise EstimateError("signal_report draws an estimate it is given: pass estimate=minefinder.inversion."
+                            "estimate(...)", parameter="estimate")
+    return estimate_record_figure(t, v, estimate, truth=None if truth is None else [truth], title=title, fig=fig)

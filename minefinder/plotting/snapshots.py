@@ -44,7 +44,8 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     v_grains : array_like, shape (K, N)
         Velocity of every grain (positive upward) at each snapshot.
     times : sequence of float, optional
-        Times to draw (the nearest snapshot each); default ``count`` spread over the record.
+        Times to draw (the nearest snapshot each; the title says which were drawn when they differ);
+        default ``count`` spread over the record.
     grains : (int, int), optional
         1-based range of grains shown (default all).
     downward : bool
@@ -69,6 +70,7 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     if v.ndim != 2 or v.shape[0] != t.size:
         raise SignalError(f"snapshots: velocities of shape {v.shape} do not match {t.size} snapshot times")
     idx = snapshot_times(t, times, count)
+    note = drawn_times_note(t, times, idx)
     n = v.shape[1]
     g = np.arange(1, n + 1)
     lo, hi = grains if grains else (1, n)
@@ -77,15 +79,46 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     colors = _vi_colors(len(idx))
     for k, i in enumerate(idx):
         shift = (offset or 0.0) * k
-        ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0, label=f"t = {t[i]:.2f} (program units)" if k == 0 else f"t = {t[i]:.2f}")
+        ax.plot(g[sel], sign * v[i, sel] + shift, color=colors[k], lw=1.0,
+                label=f"t = {t[i]:.4g}" + (" (program units)" if k == 0 else ""))
     for first, last in impurities:
         ax.axvspan(first - 0.5, last + 0.5, color="tab:orange", alpha=0.3, lw=0,
-                   label=f"impurity grains {first}–{last}")
+                   label=f"impurity grain {first}" if first == last else f"impurity grains {first}–{last}")
     ax.axhline(0, color="0.8", lw=0.6, zorder=0)
     ax.set_xlim(lo, hi)
     ax.set_xlabel("grain index (1 = top, dimensionless)")
     ax.set_ylabel(("downward velocity −v" if downward else "velocity v, up > 0") + " (program units)")
     legend_outside(ax, fontsize=8)
-    if title:
-        ax.set_title(title)
+    if title or note:
+        ax.set_title("\n".join(x for x in (title, note) if x), fontsize=10 if note else None)
     return ax
+
+
+def drawn_times_note(t, times, idx) -> str:
+    """What a snapshot figure says when the frames drawn are not at the times asked for (empty when they are).
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Snapshot times.
+    times : sequence of float or None
+        The times asked for (None: the default spread, nothing to say).
+    idx : sequence of int
+        The frames drawn (:func:`snapshot_times`).
+
+    Returns
+    -------
+    str
+        E.g. ``"no snapshot at t = 2, 6; drawn the nearest: t = 1.987, 5.962 (snapshots every 0.4968)"``.
+    """
+    if times is None:
+        return ""
+    t = np.asarray(t, dtype=float)
+    asked = np.atleast_1d(np.asarray(times, dtype=float))
+    nearest = t[[int(np.argmin(np.abs(t - x))) for x in asked]]
+    off = np.abs(nearest - asked) > 1e-9 * np.maximum(1.0, np.abs(asked))
+    if not off.any():
+        return ""
+    step = float(np.median(np.diff(t))) if t.size > 1 else float("nan")
+    return (f"no snapshot at t = {', '.join(f'{x:g}' for x in asked[off])}; drawn the nearest: t = "
+            f"{', '.join(f'{x:.4g}' for x in nearest[off])} (snapshots every {step:.4g})")

@@ -91,7 +91,7 @@ def test_reports_are_figures(record, estimates, table):
     from minefinder.tables.model import table_model
 
     t, v, p = record
-    fig = plotting.signal_report(t, v, 0.1, table=table, truth=300)
+    fig = plotting.signal_report(t, v, 0.1, table=table, estimate=estimates[0], truth=300)
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     pm, _ = table_model(table).pristine(0.1, t)
     fig = plotting.estimate_figure(t, v, pm, estimates[0])
