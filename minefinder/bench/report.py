@@ -28,19 +28,34 @@ def _fmt(v, digits=3) -> str:
     return str(v)
 
 
+def _csv_field(value) -> str:
+    """A CSV field that needs no quoting: commas become semicolons, quotes apostrophes, line breaks spaces, and a
+    ``#`` (a comment to ``numpy.genfromtxt``) becomes ``no.``; numbers at full precision."""
+    if isinstance(value, (float, np.floating)):
+        return _fmt(value, 10)
+    text = "" if value is None else str(value)
+    for old, new in ((",", ";"), ('"', "'"), ("\r", " "), ("\n", " "), ("#", "no.")):
+        text = text.replace(old, new)
+    return text
+
+
 def write_csv(rows: list[dict], path) -> None:
-    """One row per configuration, columns :data:`COLUMNS` (full precision), written atomically."""
+    """One row per configuration, columns :data:`COLUMNS` (full precision), written atomically.
+
+    No field holds a comma, quote, line break or ``#``, so ``numpy.genfromtxt(path, names=True,
+    delimiter=",")`` reads it as well as the :mod:`csv` module does.
+    """
     import csv
 
     from ..base.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore", quoting=csv.QUOTE_NONE,
+                               escapechar=None)
             w.writeheader()
             for r in rows:
-                w.writerow({c: (_fmt(r[c], 10) if isinstance(r[c], (float, np.floating)) else r[c])
-                            for c in COLUMNS})
+                w.writerow({c: _csv_field(r[c]) for c in COLUMNS})
 
 
 def markdown_table(rows: list[dict], columns: list[tuple[str, str]]) -> str:
@@ -255,13 +270,50 @@ def downstream_readme(summary: dict) -> list[str]:
     return L
 
 
-def write_results(summary: dict, out_dir) -> dict:
-    """Write ``accuracy_cost.csv``, ``accuracy_cost.png`` and ``README.md`` into ``out_dir``; return the paths."""
+def result_paths(out_dir) -> dict:
+    """The files the study writes into ``out_dir``: ``csv``, ``png`` and ``readme`` → path."""
     from pathlib import Path
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "accuracy_cost.csv", "png": out / "accuracy_cost.png", "readme": out / "README.md"}
+    return {"csv": out / "accuracy_cost.csv", "png": out / "accuracy_cost.png", "readme": out / "README.md"}
+
+
+def check_results(out_dir) -> dict:
+    """Refuse, before any work, results that cannot be written into ``out_dir`` (a file in its place, a link
+    or a directory where a result goes); return :func:`result_paths`.
+
+    Raises
+    ------
+    OutputError
+        With ``parameter="out"``.
+    """
+    from pathlib import Path
+
+    from ..base.atomic import check_outputs
+    from ..base.errors import OutputError
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{str(out)!r} is not a directory", parameter="out")
+    paths = result_paths(out)
+    if out.is_dir():
+        try:
+            check_outputs(paths)
+        except OutputError as exc:
+            raise OutputError(str(exc), parameter="out") from None
+    return paths
+
+
+def write_results(summary: dict, out_dir) -> dict:
+    """Write ``accuracy_cost.csv``, ``accuracy_cost.png`` and ``README.md`` into ``out_dir``; return the paths.
+
+    Every output is checked before the first is written: a refused one leaves none behind.
+    """
+    from pathlib import Path
+
+    check_results(out_dir)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    paths = check_results(out_dir)
     write_csv(summary["rows"], paths["csv"])
     write_figure(summary, paths["png"])
     write_readme(summary, paths["readme"])

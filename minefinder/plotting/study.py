@@ -137,11 +137,33 @@ def accuracy_cost_figure(summary: dict, *, methods, target_echo_error: float, to
     return fig
 
 
+def error_floor(errors, *, lowest=1e-12, highest=1e-4) -> float:
+    """Where a log axis of errors draws an exact (zero) error: a decade below the smallest positive error
+    (between ``lowest`` and ``highest``), so that small errors are drawn where they are, not at the floor.
+
+    Parameters
+    ----------
+    errors : sequence of float
+        Errors of any sign (their magnitudes count); zeros and NaNs are skipped.
+
+    Returns
+    -------
+    float
+        A power of ten.
+    """
+    a = np.abs(np.asarray(list(errors), dtype=float))
+    a = a[np.isfinite(a) & (a > 0)]
+    if not a.size:
+        return highest
+    return float(min(highest, max(lowest, 10.0 ** (math.floor(math.log10(float(a.min()))) - 1))))
+
+
 def downstream_panels(ax_cost, ax_cases, down: list[dict], ds: dict, *, tolerance: float) -> None:
     """(e) depth error against calibration seconds per table setting; (f) each case's error against depth."""
     from matplotlib.ticker import NullFormatter
 
-    floor = 1e-4     # errors are plotted on a log axis: an exact estimate would vanish
+    floor = error_floor([r["depth_error_median"] for r in down] + [r["depth_error_max"] for r in down]
+                        + [e for r in down for e in np.abs(np.asarray(r["case_errors"], dtype=float))])
     cheapest = (ds.get("cheapest") or {}).get("table_setting")
     colors = [f"C{i % 10}" for i in range(len(down))]
     best = down[0]
