@@ -250,3 +250,36 @@ def test_the_circle_finder_finds_a_circle():
     assert _circles({"a": {"b"}, "b": set()}) == []
     graph = _import_graph()
     assert "minefinder.base.errors" in graph["minefinder.scene.schema"]
+
+
+#: What plotting must never run: it draws the results it is handed.
+COMPUTING = frozenset({"estimate", "simulate", "pristine_twin"})
+
+
+def _computing_uses(source: str) -> list[str]:
+    """``name:line`` of every call to, or import of, a :data:`COMPUTING` name in ``source`` (also as an
+    attribute, ``inversion.estimate(...)``, or under another name, ``from ..inversion import estimate as e``)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
+            if name in COMPUTING:
+                out.append(f"{name}:{node.lineno}")
+        elif isinstance(node, ast.ImportFrom):
+            out += [f"{a.name}:{node.lineno}" for a in node.names if a.name in COMPUTING]
+        elif isinstance(node, ast.Import):
+            out += [f"{a.name}:{node.lineno}" for a in node.names if a.name.split(".")[-1] in COMPUTING]
+    return out
+
+
+def test_plotting_never_runs_an_estimate_or_a_simulation():
+    """Plotting draws what it is handed: no module in plotting/ calls or imports estimate, simulate or
+    pristine_twin (the checker itself is shown a violation of each kind)."""
+    found = {str(p.relative_to(PACKAGE)): _computing_uses(p.read_text(encoding="utf-8"))
+             for p in sorted((PACKAGE / "plotting").rglob("*.py"))}
+    assert found and not {k: v for k, v in found.items() if v}
+    bad = ("from ..inversion import estimate as run\nimport minefinder.forward.simulate\n"
+           "def f(r):\n    inversion.estimate(r)\n    pristine_twin(r)\n")
+    assert _computing_uses(bad) == ["estimate:1", "minefinder.forward.simulate:2", "estimate:4",
+                                    "pristine_twin:5"]
