@@ -84,7 +84,8 @@ def main(argv=None):
     est = estimate((res.t, v), vi, table=table)
     print(f"\ntruth: depth {truth}, mass ratio 0.5\nwith the medium's own table:\n  "
           + est.summary().replace("\n", "\n  "))
-    plotting.save_figure(plotting.signal_report(res.t, v, vi, table=table, estimate=est, truth=truth),
+    fitted = est.curves["model"]() if est.echoes or est.bottom is not None else None
+    plotting.save_figure(plotting.estimate_record_figure(res.t, v, est, fitted=fitted, truth=[truth]),
                          out / "estimate.png", dpi=70 if args.quick else 100)
 
     # The paper's table models a different chain (1000 grains, stiffer, no lid): its pristine response and

@@ -83,8 +83,9 @@ lo, hi = est.depth_interval
 print(f"truth {TRUE_DEPTH}: {'inside' if lo <= TRUE_DEPTH <= hi else 'OUTSIDE'} the 90 % interval "
       f"[{lo:.2f}, {hi:.2f}]")
 
-# %% 6. Pictures: the three-panel report, or single panels on your own axes
-fig = plotting.signal_report(sig.t, sig.v, VI, table=table, estimate=est, truth=TRUE_DEPTH)
+# %% 6. Pictures: the estimate's figure, or single panels on your own axes. Plotting draws what it is handed:
+# the estimate carries its own pristine response; its fitted model is simulated here, on request.
+fig = plotting.estimate_record_figure(sig.t, sig.v, est, fitted=est.curves["model"](), truth=[TRUE_DEPTH])
 plotting.save_figure(fig, OUT / "report.png")
 
 model = table_model(table)            # the table's interpolants: pristine response, echo shapes, features
