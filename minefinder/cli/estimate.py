@@ -45,7 +45,8 @@ def estimate(
     table: Annotated[Optional[Path], typer.Option(help="Calibration table (.npz) instead of a shipped one.")]
     = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")] = False,
-    plot: Annotated[Optional[Path], typer.Option(help="Draw signal, pristine, echo and posterior (PNG).")]
+    plot: Annotated[Optional[Path], typer.Option(help="Draw the record, its residual, every object's and the "
+                                                                "bottom's echo and the warnings (.png, .pdf, .svg).")]
     = None,
     noise: Annotated[Optional[float], typer.Option(help="Noise standard deviation of the record.")] = None,
     units: Annotated[Optional[Units], typer.Option(help="Units of the signal, --vi, --vr, --tr and --noise "
