@@ -90,7 +90,11 @@ def plot_snapshots(t, v_grains, times=None, ax=None, *, grains=None, downward=Fa
     ax.set_ylabel(("downward velocity −v" if downward else "velocity v, up > 0") + " (program units)")
     legend_outside(ax, fontsize=8)
     if title or note:
-        ax.set_title("\n".join(x for x in (title, note) if x), fontsize=10 if note else None)
+        import textwrap
+
+        # the note wrapped to the axes' width (a centred title wider than the axes runs off the figure)
+        ax.set_title("\n".join(([title] if title else []) + textwrap.wrap(note, 80)),
+                     fontsize=9 if note else None)
     return ax
 
 

@@ -150,8 +150,9 @@ def test_snapshots_say_which_frames_were_drawn(tmp_path, capsys):
     t = np.arange(31) * step
     v = np.random.default_rng(0).normal(size=(t.size, 60))
     ax = plotting.plot_snapshots(t, v, times=[2, 6, 10, 14], title="chain")
-    title = ax.get_title()
+    title = ax.get_title().replace("\n", " ")
     assert "no snapshot at t = 2, 6, 10, 14" in title and "1.987, 5.962, 9.936, 13.91" in title
+    assert _outside(ax.figure) == []
     assert [lab.split()[2] for lab in ax.get_legend_handles_labels()[1]] == ["1.987", "5.962", "9.936", "13.91"]
     exact = plotting.plot_snapshots(t, v, times=[t[4], t[8]], title="chain")
     assert exact.get_title() == "chain"
