@@ -45,7 +45,8 @@ def estimate(
     table: Annotated[Optional[Path], typer.Option(help="Calibration table (.npz) instead of a shipped one.")]
     = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")] = False,
-    plot: Annotated[Optional[Path], typer.Option(help="Draw signal, pristine, echo and posterior (PNG).")]
+    plot: Annotated[Optional[Path], typer.Option(help="Draw the record, its residual, every object's and the "
+                                                                "bottom's echo and the warnings (.png, .pdf, .svg).")]
     = None,
     noise: Annotated[Optional[float], typer.Option(help="Noise standard deviation of the record.")] = None,
     units: Annotated[Optional[Units], typer.Option(help="Units of the signal, --vi, --vr, --tr and --noise "
@@ -177,4 +178,15 @@ def _plot(path, result):
                       velocity_label="velocity of grain 1, up > 0 (the record's program units)")
     else:
         scales = {}
-    plotting.save_figure(plotting.estimate_record_figure(result.t, result.v, result.estimate, **scales), path)
+    est = result.estimate
+    plotting.save_figure(plotting.estimate_record_figure(result.t, result.v, est, fitted=fitted_curve(est), **scales),
+                         path)
+
+
+def fitted_curve(est):
+    """The estimate's fitted model on its record's samples (simulated here, so the figure only draws), or None
+    when nothing was fitted."""
+    model = est.curves.get("model")
+    if model is None or not (est.echoes or est.bottom is not None):
+        return None
+    return model() if callable(model) else model
