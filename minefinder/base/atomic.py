@@ -20,6 +20,10 @@ Notes
   caller's code raised; turning an ``OSError`` into a typed error is the caller's job.
 * :func:`check_outputs` checks every output of a command before any work: its directory exists, it is not a
   link or a directory, and it is neither an input nor another output (same resolved path or same inode).
+* :func:`atomic_paths` writes several outputs all or nothing: none is renamed into place unless every one
+  was written.
+* :func:`terminate_as_interrupt` makes ``SIGTERM`` raise :class:`KeyboardInterrupt` like ``SIGINT``, so the
+  temporary files of a terminated write are removed as those of an interrupted one.
 """
 
 from __future__ import annotations
@@ -27,15 +31,18 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from .validate import shown
 from .errors import OutputError
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_outputs"]
+__all__ = ["atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text", "check_output_folder",
+           "check_outputs", "terminate_as_interrupt"]
 
 # The process umask can only be read by setting it; do it once, at import time (single-threaded).
 _UMASK = os.umask(0o022)
@@ -190,6 +197,45 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     _fsync_dir(directory)
 
 
+@contextlib.contextmanager
+def atomic_paths(*paths: str | os.PathLike[str] | None) -> Iterator[tuple[Path | None, ...]]:
+    """Temporary paths for several outputs, renamed onto them only when the ``with`` block succeeds.
+
+    As :func:`atomic_path` for each of ``paths`` (None: that output is not written, None is yielded for it),
+    with one difference: if the block raises, *no* output is replaced, not only the one being written. The
+    renames at the end follow one another (each atomic, the set not), after every output was written.
+
+    Examples
+    --------
+    >>> with atomic_paths("a.csv", "b.png") as (a, b):     # doctest: +SKIP
+    ...     write_signal(a, signal); fig.savefig(b)
+    """
+    with contextlib.ExitStack() as stack:
+        yield tuple(None if p is None else stack.enter_context(atomic_path(p)) for p in paths)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(f"terminated by signal {signum}")
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Within the block, ``SIGTERM`` raises :class:`KeyboardInterrupt` (as ``SIGINT`` does), so ``finally``
+    clauses and :func:`atomic_path` clean up a terminated run; the previous handler is restored after.
+
+    Only in the main thread (the only one Python delivers signals to); elsewhere the block runs unchanged.
+    Long native calls (a numba kernel) are interrupted when they next return to Python, as with ``SIGINT``.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
 def _identity(path: Path):
     """What a path names, for "same file" checks: (device, inode) if it exists, else its resolved path."""
     try:
@@ -245,6 +291,28 @@ def check_outputs(outputs: Mapping[str, object], inputs: Mapping[str, object] | 
             raise OutputError(f"{q} is the same file as the {kind} {shown(os.fspath(other_path), 200)} "
                               f"({other.replace('_', ' ')}); refusing to overwrite it", parameter=role)
         seen[key] = ("output", role, p)
+
+
+def check_output_folder(folder: str | os.PathLike[str], names, *, parameter: str = "out") -> None:
+    """:func:`check_outputs` for the files ``names`` a command writes into ``folder``, before any work.
+
+    An existing ``folder`` (a link to a folder is followed: it is the user's way of naming one) has each file
+    checked; a missing one will be made with its missing parents, so the outermost missing folder is checked
+    as an output (its parent exists, it is no dangling link).
+
+    Raises
+    ------
+    OutputError
+        With ``parameter``, as :func:`check_outputs`.
+    """
+    folder = Path(os.fspath(folder))
+    if folder.is_dir():
+        for name in names:
+            check_outputs({parameter: folder / name})
+        return
+    while not os.path.lexists(folder) and not folder.parent.exists() and folder.parent != folder:
+        folder = folder.parent
+    check_outputs({parameter: folder})
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:

@@ -28,9 +28,24 @@ def demo(
 def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dict:
     """End to end on the shipped defaults: bury five light grains at a random off-grid depth of the paper's
     chain, simulate the surface signal, estimate the depth from it with the shipped table, and compare.
+
+    The outputs (``signal.csv``, ``estimate.png`` in ``out_dir``, made if missing) are checked before any work
+    and written together at the end, all or none.
     """
+    from ..base.atomic import check_output_folder, terminate_as_interrupt
+
+    out_dir = Path(out_dir)
+    signal_path = out_dir / "signal.csv"
+    picture_path = out_dir / "estimate.png" if picture else None
+    check_output_folder(out_dir, ["signal.csv"] + (["estimate.png"] if picture else []))
+    with terminate_as_interrupt():
+        return _run_demo(seed, out_dir, signal_path, picture_path)
+
+
+def _run_demo(seed, out_dir: Path, signal_path: Path, picture_path: Path | None) -> dict:
     import numpy as np
 
+    from ..base.atomic import atomic_paths
     from ..forward import kernels_ready, simulate
     from ..inversion import estimate
     from ..scene.schema import paper_scene
@@ -45,18 +60,14 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
         depth += 1
     vi = float(np.exp(rng.uniform(np.log(0.02), np.log(0.15))))
     scene = paper_scene(depth=depth, velocity=vi)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     if kernels_ready() is False:
         err("compiling kernels (once, about 10 s)")
     result = simulate(scene)
-    signal_path = out_dir / "signal.csv"
-    write_signal(signal_path, result.t, result.v)
     t0 = time.perf_counter()
     est = estimate(result, vi, table=table)
     est_seconds = time.perf_counter() - t0
-    picture_path = None
-    if picture:
+    fig = None
+    if picture_path is not None:
         import matplotlib
 
         matplotlib.use("Agg")
@@ -64,8 +75,11 @@ def run_demo(*, seed=None, out_dir=Path("minefinder-demo"), picture=True) -> dic
 
         fig = estimate_record_figure(result.t, result.v, est, truth=[depth],
                                      title=f"minefinder demo: five grains of mass 0.5 buried at grain {depth}")
-        picture_path = out_dir / "estimate.png"
-        save_figure(fig, picture_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_paths(signal_path, picture_path) as (signal_tmp, picture_tmp):     # both or neither
+        write_signal(signal_tmp, result.t, result.v)
+        if fig is not None:
+            save_figure(fig, picture_tmp)
     report = [
         f"buried: 5 grains of mass 0.5 at grain {depth} of the paper's Hertz chain (N = {scene.chain.grains}), "
         f"impulse vi = {vi:.4g}",

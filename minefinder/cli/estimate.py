@@ -99,10 +99,10 @@ def estimate(
     for value, name in ((noise, "noise"), (vr, "vr"), (tr, "tr")):
         if value is not None:
             number(value, name, error=EstimateError, minimum=-1e100, maximum=1e100, parameter=name)
-    if plot is not None:    # before any work: never the input, never a link, its directory exists
-        from ..base.atomic import check_outputs
+    from ..base.atomic import check_outputs
 
-        check_outputs({"plot": plot}, {"signal": signal, "table": table, "scene": scene})
+    # every output before any work (--json goes to stdout): never an input, never a link, its directory exists
+    check_outputs({"plot": plot}, {"signal": signal, "table": table, "scene": scene})
     medium = None
     if scene is not None:
         from ..scene.schema import Scene

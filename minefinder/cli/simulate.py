@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 from typing import Annotated, Optional
@@ -69,17 +68,28 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
     directory exists); ``max_memory`` (bytes) bounds the run. ``echo``: also run the pristine twin (only as
     far as the echo search window, grain 1 only) and report the first echo; otherwise the kernel runs once
     and ``first_echo`` is null. ``on_compile()`` is called before a run that will compile the kernels (a cold
-    numba cache).
+    numba cache). The outputs are written together at the end, all or none: a failure anywhere (the echo
+    search included), ``SIGINT`` or ``SIGTERM`` leaves no output changed and no temporary file (a signal
+    that arrives while the kernel runs is served when it returns: after the next progress report, or at the
+    end of the run without a bar).
     """
-    from ..base.atomic import check_outputs
+    from ..base.atomic import check_outputs, terminate_as_interrupt
+
+    with terminate_as_interrupt():
+        check_outputs({"out": out, "snapshots": snapshots}, {"scene_path": scene_path})
+        return _run_simulate(scene_path, out, snapshots, snapshot_interval, shortcuts, progress, units, max_memory,
+                             echo, on_compile)
+
+
+def _run_simulate(scene_path, out, snapshots, snapshot_interval, shortcuts, progress, units, max_memory, echo,
+                  on_compile) -> dict:
+    from ..base.atomic import atomic_paths
     from ..base.validate import positive
     from ..forward import budget
 
-    check_outputs({"out": out, "snapshots": snapshots}, {"scene_path": scene_path})
     if snapshots:
         positive(snapshot_interval, "snapshot interval", parameter="snapshot_interval")
-    from ..echo.features import first_echo, predicted_bottom_onset, search_end
-    from ..forward import kernels_ready, pristine_twin, simulate as run
+    from ..forward import kernels_ready, simulate as run
     from ..scene.schema import Scene
     from ..io.signal import Signal, write_signal
     from ..io.snapshots import write_snapshots
@@ -100,27 +110,18 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
                      light_cone=shortcuts, progress=bar)
     extra = {f"v{g}": result.trace(g) for g in result.sensors if g != 1}
     signal = Signal(result.t, result.v, units=scene.units, extra=extra or None)
-    fresh = not os.path.lexists(out)
-    write_signal(out, signal.converted(units or scene.units))
-    if snapshots:
-        try:
-            write_snapshots(Path(snapshots), result.snapshot_times, result.snapshot_u, result.snapshot_v,
-                            result.scene.to_toml())
-        except BaseException:     # all outputs or none: the signal written just before goes too
-            if fresh and os.path.isfile(out) and not os.path.islink(out):
-                os.unlink(out)
-            raise
     pristine_seconds = 0.0
     found = None
     searched = bool(echo and scene.impurities)
     if searched:
         t1 = time.perf_counter()
-        bottom = predicted_bottom_onset(result.model.round_trip_time()) if scene.chain.bottom == "wall" else None
-        # the twin only as far as the search window, only the surface: its light cone is the echo's
-        twin = pristine_twin(result, until=search_end(float(result.t[-1]), bottom), surface_only=True)
-        m = twin.t.size
-        found = first_echo(result.t[:m], result.v[:m], twin.v, bottom_onset=bottom)
+        found = _first_echo(scene, result)
         pristine_seconds = time.perf_counter() - t1
+    with atomic_paths(out, snapshots) as (signal_tmp, snapshots_tmp):    # all outputs or none
+        write_signal(signal_tmp, signal.converted(units or scene.units))
+        if snapshots:
+            write_snapshots(snapshots_tmp, result.snapshot_times, result.snapshot_u, result.snapshot_v,
+                            result.scene.to_toml())
     return {
         "out": str(out),
         "samples": int(result.t.size),
@@ -146,3 +147,27 @@ def run_simulate(scene_path, out, *, snapshots=None, snapshot_interval=0.5, shor
         "warnings": list(result.warnings),
         "snapshots": str(snapshots) if snapshots else None,
     }
+
+
+def _first_echo(scene, result) -> dict | None:
+    """The first echo of ``result`` against its pristine twin, times in the scene's units.
+
+    The search window's guard before the bottom echo is defined in program time units, so the search runs on
+    the record's times in program units (an exact change of unit; the identity for a program-unit scene).
+    """
+    from ..echo.features import first_echo, predicted_bottom_onset, search_end
+    from ..forward import pristine_twin
+    from ..physics.units import PROGRAM
+
+    to_program = 1.0 if scene.units == "program" else PROGRAM.from_si(scene.unit_system().to_si(1.0, "time"), "time")
+    t = result.t * to_program
+    bottom = (predicted_bottom_onset(result.model.round_trip_time() * to_program) if scene.chain.bottom == "wall"
+              else None)
+    # the twin only as far as the search window, only the surface: its light cone is the echo's
+    twin = pristine_twin(result, until=search_end(float(t[-1]), bottom) / to_program, surface_only=True)
+    m = twin.t.size
+    found = first_echo(t[:m], result.v[:m], twin.v, bottom_onset=bottom)
+    if found is not None:
+        found["onset_time"] /= to_program
+        found["peak_time"] /= to_program
+    return found
