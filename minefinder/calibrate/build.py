@@ -26,6 +26,7 @@ from ..tables.format import FEATURES as TABLE_FEATURES
 from ..tables.format import FORMAT, SCHEMA_VERSION, make_table, save_table
 from . import sweep
 from .fits import fit_table
+from .manifest import check_folder
 from .runs import Plan, _solver, make_plan, run_point, run_pristine
 from .spec import CalibrationSpec
 
@@ -59,7 +60,9 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
         Continue from existing checkpoints of the same spec (finished runs are not repeated; the table is
         identical to that of an uninterrupted run, except ``meta["created"]`` and ``meta["build"]``).
     backend, n_jobs, scheduler
-        See :mod:`minefinder.calibrate.sweep`.
+        See :mod:`minefinder.calibrate.sweep`. ``n_jobs`` above the machine's usable cores is capped at them
+        (unless a dask scheduler is named): ``meta["build"]`` records ``n_jobs`` (the workers that ran),
+        ``n_jobs_requested`` and ``n_jobs_note`` (why they differ; None when they do not).
     progress : callable or None
         ``progress(done, total, fresh)`` after every finished run: runs done of ``total`` (checkpointed ones
         included) and ``fresh`` of them computed in this call (None: no reports).
@@ -97,8 +100,9 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
         try:
             table, fresh, done = _sweep(spec, plan, ckpt, backend, n_jobs, client, progress)
             build = {"seconds": time.perf_counter() - t_start, "backend": backend,
-                     "n_jobs": sweep.effective_jobs(n_jobs) if backend != "serial" else 1, "runs": spec.n_runs,
-                     "runs_this_session": fresh, "resumed": len(done) > 0}
+                     "n_jobs": sweep.effective_jobs(n_jobs, backend, scheduler) if backend != "serial" else 1,
+                     "n_jobs_requested": n_jobs, "n_jobs_note": sweep.jobs_note(n_jobs, backend, scheduler),
+                     "runs": spec.n_runs, "runs_this_session": fresh, "resumed": len(done) > 0}
             table = assemble_table(spec, plan, *table, build=build)
             save_table(table, out)
         except BaseException:
@@ -114,13 +118,15 @@ def calibrate(spec: CalibrationSpec, out, *, resume: bool = False, backend: str 
 def check_table_output(out) -> None:
     """Refuse a table output that is a link, a directory, a device or a FIFO, or whose directory is missing.
 
-    A table is written beside its checkpoint directory ``<out>.parts``, so it must be a regular file path.
+    A table is written beside its checkpoint directory ``<out>.parts``, so it must be a regular file path, and
+    an existing ``<out>.parts`` must be this tool's checkpoint folder (:func:`.manifest.check_folder`).
     """
     check_outputs({"out": out})
     p = Path(out)
     if os.path.lexists(p) and not p.is_file():
         raise CalibrationError(f"{shown(str(p), 200)} is not a regular file (a device or FIFO): a table is "
                                "written beside its checkpoints, give a file name", parameter="out")
+    check_folder(parts_directory(p))
 
 
 def _sweep(spec, plan, ckpt, backend, n_jobs, client, progress):

@@ -30,7 +30,6 @@ import contextlib
 import io
 import json
 import os
-import shutil
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -38,16 +37,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base.atomic import atomic_write_bytes, atomic_write_text
+from ..base.atomic import atomic_write_bytes
 from ..base.validate import shown
 from ..base.errors import CalibrationError
+from .manifest import LOCK, MANIFEST, check_folder, is_temporary, remove_own, write_manifest
 
 BACKENDS = ("serial", "loky", "threads", "dask")
 _JOBLIB_NAMES = {"loky": "loky", "threads": "threading", "dask": "dask"}
 #: Seconds to wait for a dask scheduler before calling it unreachable.
 SCHEDULER_TIMEOUT = 10.0
-MANIFEST = "manifest.json"
-LOCK = "lock"
 #: :meth:`Checkpoint.add` writes the pending results once this many have come in, or once this many seconds
 #: have passed since its last write (a file per run costs ~0.1 ms to write; syncing each to the disk would cost
 #: ~5 ms of waiting, a quarter of a typical run).
@@ -81,14 +79,33 @@ def validate_backend(backend: str, n_jobs: int, scheduler: str | None = None) ->
         raise CalibrationError("a scheduler address needs backend='dask'", parameter="scheduler")
 
 
-def effective_jobs(n_jobs: int) -> int:
-    """``n_jobs`` with -1 resolved to the number of usable cores."""
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system has one, else all of them)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:       # not on Linux
+        return os.cpu_count() or 1
+
+
+def effective_jobs(n_jobs: int, backend: str | None = None, scheduler: str | None = None) -> int:
+    """The workers a sweep starts: ``n_jobs`` with -1 resolved to, and anything larger capped at, the usable
+    cores (:func:`usable_cores`) -- more processes or threads than cores only compete for them. A dask
+    scheduler (``backend="dask"`` with ``scheduler``) is another machine's: its request is not capped."""
+    cores = usable_cores()
     if n_jobs == -1:
-        try:
-            return len(os.sched_getaffinity(0))
-        except AttributeError:       # not on Linux
-            return os.cpu_count() or 1
-    return n_jobs
+        return cores
+    if backend == "dask" and scheduler:
+        return n_jobs
+    return min(n_jobs, cores)
+
+
+def jobs_note(n_jobs: int, backend: str | None = None, scheduler: str | None = None) -> str | None:
+    """Why fewer workers than ``n_jobs`` run (None when they all do); for the sweep's result and its caller."""
+    used = effective_jobs(n_jobs, backend, scheduler)
+    if n_jobs == -1 or used >= n_jobs or backend == "serial":
+        return None
+    return (f"n_jobs = {n_jobs} is more than the {used} usable cores of this machine: {used} workers run "
+            "(name a dask scheduler to use more machines)")
 
 
 def warm_kernels(exponent: float = 2.5, method: str = "srkn4") -> None:
@@ -149,7 +166,8 @@ def run_tasks(tasks: Iterable[Task], *, backend: str = "loky", n_jobs: int = -1,
     tasks : iterable of Task
     backend : {"serial", "loky", "threads", "dask"}
     n_jobs : int
-        Workers (-1: all cores). Ignored by ``serial``; with ``dask`` the cluster decides.
+        Workers (-1: all usable cores; more are capped at them, see :func:`effective_jobs`). Ignored by
+        ``serial``; with ``dask`` the cluster decides.
     client : dask.distributed.Client, optional
         Required for ``backend="dask"`` (see :func:`dask_client`).
     """
@@ -181,6 +199,11 @@ class Checkpoint:
     a second sweep on the same directory is refused naming that process; a lock whose holder died (even by
     ``kill -9``) is released by the kernel and simply taken over.
 
+    An existing directory is used only when it is this tool's checkpoint folder, checked before anything is
+    written in it (:func:`.manifest.check_folder`): a symbolic link, a folder without the manifest or with
+    files this tool does not write is refused naming it, never followed or emptied; only this tool's own
+    files are ever removed from it.
+
     Parameters
     ----------
     directory : Path
@@ -200,7 +223,8 @@ class Checkpoint:
         self._lock_fd, self._made_lock = None, False
         self._pending: list[tuple[str, bytes]] = []
         self._last_flush = time.monotonic()
-        self.created = not self.directory.exists()
+        check_folder(self.directory)          # before anything is created in it: never a link or a foreign folder
+        self.created = not os.path.lexists(self.directory)
         if self.created:
             try:
                 self.directory.mkdir()
@@ -224,7 +248,8 @@ class Checkpoint:
         for _ in range(3):
             made = not os.path.lexists(lock_path)
             try:
-                fd = os.open(lock_path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+                fd = os.open(lock_path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0)
+                             | getattr(os, "O_NOFOLLOW", 0), 0o644)
             except OSError as exc:
                 raise CalibrationError(f"cannot lock {shown(str(self.directory), 200)}: {exc.strerror or exc}",
                                        parameter="out") from None
@@ -254,43 +279,35 @@ class Checkpoint:
                                parameter="out")
 
     def _adopt(self, resume: bool, description: str) -> None:
-        manifest = self.directory / MANIFEST
+        found = check_folder(self.directory)        # again, now that the lock keeps other sweeps out
+        where = shown(str(self.directory), 200)
         keys = self.keys()
         if not keys:
-            # nothing finished yet (a fresh directory, or a sweep killed during its first run): start afresh
-            for p in self.directory.iterdir():
-                if p.name != LOCK:
-                    with contextlib.suppress(OSError):
-                        shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
-            atomic_write_text(manifest, json.dumps({"digest": self.digest, "description": description,
-                                                    "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, indent=1))
+            # nothing finished yet (a fresh folder, or a sweep killed during its first run): start afresh,
+            # removing only what this tool wrote
+            self._remove_temporaries()
+            write_manifest(self.directory, self.digest, description)
             return
-        where = shown(str(self.directory), 200)
+        if found is None or not isinstance(found.get("digest"), str):
+            raise CalibrationError(f"{where}/{MANIFEST} is corrupt (not a minefinder manifest): delete the "
+                                   "directory", parameter="out")
         if not resume:
             raise CalibrationError(f"{where} holds checkpoints of an interrupted calibration: resume it "
                                    "(resume=True), or delete the directory", parameter="resume")
-        try:
-            text = manifest.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise CalibrationError(f"{where} holds checkpoints but no {MANIFEST} (not written by minefinder, or "
-                                   "damaged): delete the directory", parameter="out") from None
-        except OSError as exc:
-            raise CalibrationError(f"cannot read {where}/{MANIFEST}: {exc.strerror or exc}", parameter="out"
-                                   ) from None
-        try:
-            found = json.loads(text)
-        except ValueError:
-            found = None
-        if not isinstance(found, dict) or not isinstance(found.get("digest"), str):
-            raise CalibrationError(f"{where}/{MANIFEST} is corrupt (not a minefinder manifest): delete the "
-                                   "directory", parameter="out")
         if found["digest"] != self.digest:
             raise CalibrationError(f"{where} holds checkpoints of a different calibration spec (digest "
                                    f"{found['digest'][:12]}, this spec {self.digest[:12]}); delete it or write the "
                                    "table elsewhere", parameter="out")
-        for stale in self.directory.glob(".*.tmp*"):      # left behind by a kill during a write
-            with contextlib.suppress(OSError):
-                stale.unlink()
+        self._remove_temporaries()                  # left behind by a kill during a write
+        if found["legacy"]:                         # an earlier version's manifest: the current format from now on
+            write_manifest(self.directory, self.digest, str(found.get("description", description)),
+                           found.get("created") if isinstance(found.get("created"), str) else None)
+
+    def _remove_temporaries(self) -> None:
+        for entry in os.scandir(self.directory):
+            if is_temporary(entry.name) and entry.is_file(follow_symlinks=False):
+                with contextlib.suppress(OSError):
+                    os.unlink(entry.path)
 
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
@@ -361,7 +378,7 @@ class Checkpoint:
     def remove(self) -> None:
         """Delete the directory (after the table has been written) and release the lock."""
         self._pending = []
-        shutil.rmtree(self.directory, ignore_errors=True)
+        remove_own(self.directory)
         self.release()
 
     def release(self, *, remove_if_created: bool = False) -> None:
@@ -371,9 +388,9 @@ class Checkpoint:
             with contextlib.suppress(OSError):     # keep what finished for a resume, if the disk lets us
                 self.flush()
         if remove_if_created and self.created and self._lock_fd is not None and not self.keys():
-            shutil.rmtree(self.directory, ignore_errors=True)
+            remove_own(self.directory)
         elif remove_if_created and self.created and self._lock_fd is None:
-            with contextlib.suppress(OSError):
+            with contextlib.suppress(OSError):     # empty unless another run took it over: then it is theirs
                 os.rmdir(self.directory)
         elif remove_if_created and self._made_lock and self._lock_fd is not None:
             with contextlib.suppress(OSError):    # a refused start on someone else's directory: leave it as it was

@@ -64,7 +64,7 @@ def calibrate_command(
     24 depths from 20 to 950, rounded to whole grains).
     """
     from ..calibrate import calibrate
-    from ..calibrate.sweep import validate_backend
+    from ..calibrate.sweep import effective_jobs, validate_backend
 
     from ..base.atomic import check_outputs
     from ..calibrate.build import check_table_output
@@ -75,11 +75,17 @@ def calibrate_command(
     check_table_output(out)
     the_spec = build_spec(spec, scene=scene, exponent=exponent, vi=vi, depths=depths, impurity_mass=impurity_mass,
                           impurity_count=impurity_count)
+    jobs = effective_jobs(n_jobs, backend, scheduler) if backend != "serial" else 1
+    if backend != "serial" and n_jobs != -1 and jobs < n_jobs:     # said even with --quiet: never silently
+        err(f"note: --n-jobs {n_jobs} is more than the {jobs} usable cores of this machine: running {jobs} "
+            "workers (--backend dask --scheduler ADDRESS runs more on a cluster)")
     if not quiet:
         v, d, m = the_spec.grid_shape
         err(f"calibrating n = {the_spec.exponent:g}: {v} vi x {d} depths x {m} masses = {the_spec.n_runs} runs "
-            f"({backend}, n_jobs = {n_jobs})")
-    with sweep_bar(not quiet) as progress:
+            f"({backend}, n_jobs = {jobs})")
+    from ..base.atomic import terminate_as_interrupt
+
+    with terminate_as_interrupt(), sweep_bar(not quiet) as progress:     # SIGTERM keeps what finished, as ^C
         table = calibrate(the_spec, out, resume=resume, backend=backend, n_jobs=n_jobs, scheduler=scheduler,
                           progress=progress, max_memory=gib(max_memory))
     build = table.meta.get("build", {})
