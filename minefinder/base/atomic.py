@@ -197,21 +197,52 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     _fsync_dir(directory)
 
 
+class _Abandoned(Exception):
+    """Thrown into the contexts of outputs not to be renamed into place (never escapes this module)."""
+
+
+def _abandon(managers) -> None:
+    """Remove the temporary files of ``managers`` (``atomic_path`` contexts) without renaming them."""
+    for manager in managers:
+        with contextlib.suppress(_Abandoned):
+            manager.__exit__(_Abandoned, _Abandoned(), None)
+
+
 @contextlib.contextmanager
 def atomic_paths(*paths: str | os.PathLike[str] | None) -> Iterator[tuple[Path | None, ...]]:
     """Temporary paths for several outputs, renamed onto them only when the ``with`` block succeeds.
 
     As :func:`atomic_path` for each of ``paths`` (None: that output is not written, None is yielded for it),
-    with one difference: if the block raises, *no* output is replaced, not only the one being written. The
-    renames at the end follow one another (each atomic, the set not), after every output was written.
+    with one difference: if the block raises, *no* output is replaced, not only the one being written, and
+    the block's exception propagates unchanged. The renames at the end follow one another (each atomic, the
+    set not), after every output was written. A device or FIFO among ``paths`` is yielded itself, for the
+    writer to write through (see :func:`atomic_path`): what went through it cannot be taken back.
 
     Examples
     --------
     >>> with atomic_paths("a.csv", "b.png") as (a, b):     # doctest: +SKIP
     ...     write_signal(a, signal); fig.savefig(b)
     """
-    with contextlib.ExitStack() as stack:
-        yield tuple(None if p is None else stack.enter_context(atomic_path(p)) for p in paths)
+    managers, temporaries = [], []
+    try:
+        for p in paths:
+            target = None if p is None else Path(os.fspath(p))
+            if target is None or _through_kind(target) is not None:
+                temporaries.append(target)
+                continue
+            manager = atomic_path(target)
+            temporaries.append(manager.__enter__())
+            managers.append(manager)
+        yield tuple(temporaries)
+    except BaseException:
+        _abandon(managers)
+        raise
+    for i, manager in enumerate(managers):
+        try:
+            manager.__exit__(None, None, None)
+        except BaseException:
+            _abandon(managers[i + 1:])
+            raise
 
 
 def _raise_interrupt(signum, frame):

@@ -279,3 +279,22 @@ def test_simulate_writes_nothing_when_the_echo_search_fails(tmp_path, capsys, mo
     rc = run(["simulate", str(tmp_path / "scene.toml"), "-o", str(out), "--snapshots", str(snap), "--echo", "-q"])
     assert rc == 2 and "echo search failed" in _one_error_line(capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_atomic_paths_replaces_all_outputs_or_none(tmp_path):
+    from minefinder.base.atomic import atomic_paths
+
+    a, b = tmp_path / "a.csv", tmp_path / "b.png"
+    a.write_text("old a")
+    with pytest.raises(OSError) as info:
+        with atomic_paths(a, None, b) as (ta, none, tb):
+            assert none is None
+            ta.write_text("new a")
+            raise OSError(errno.ENOSPC, "No space left on device", str(b))
+    assert info.value.filename == str(b)               # the block's own error, not renamed after another output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv"] and a.read_text() == "old a"
+    with atomic_paths(a, b) as (ta, tb):
+        ta.write_text("new a")
+        tb.write_bytes(b"png")
+    assert a.read_text() == "new a" and b.read_bytes() == b"png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.png"]
