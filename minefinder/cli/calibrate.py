@@ -66,7 +66,7 @@ def calibrate_command(
     from ..calibrate import calibrate
     from ..calibrate.sweep import effective_jobs, validate_backend
 
-    from ..base.atomic import check_outputs
+    from ..base.atomic import check_outputs, terminate_as_interrupt
     from ..calibrate.build import check_table_output
 
     backend = backend.value
@@ -83,8 +83,6 @@ def calibrate_command(
         v, d, m = the_spec.grid_shape
         err(f"calibrating n = {the_spec.exponent:g}: {v} vi x {d} depths x {m} masses = {the_spec.n_runs} runs "
             f"({backend}, n_jobs = {jobs})")
-    from ..base.atomic import terminate_as_interrupt
-
     with terminate_as_interrupt(), sweep_bar(not quiet) as progress:     # SIGTERM keeps what finished, as ^C
         table = calibrate(the_spec, out, resume=resume, backend=backend, n_jobs=n_jobs, scheduler=scheduler,
                           progress=progress, max_memory=gib(max_memory))
