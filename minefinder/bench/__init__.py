@@ -13,7 +13,8 @@ from .forward import (candidate_rows, drift_rows, forward_rows, impulse_load_rat
 from .frontier import (NICE_FRACTIONS, RECOMMEND_MARGIN, STRONG_IMPULSE_RATIO, TARGET_ECHO_ERROR, auto_envelope,
                        choose_method, convergence_order, cost_at_error, envelope_constants, envelope_fraction,
                        mark_frontier, recommend_default)
-from .report import markdown_table, readme_text, write_csv, write_figure, write_readme, write_results
+from .report import (check_results, markdown_table, readme_text, write_csv, write_figure, write_readme,
+                     write_results)
 from .runs import (COLUMNS, METHODS, EchoRun, References, cpu_timed, echo_run, echo_window_end, energy_error,
                    machine_info, reference, sqrt_floor_ns, warm_up)
 from .study import ENVELOPE_FRACTIONS, PROFILES, format_envelope, must_show, run_accuracy_cost, run_envelope
@@ -22,7 +23,7 @@ __all__ = [
     "COLUMNS", "METHODS", "PROFILES", "TARGET_ECHO_ERROR", "RECOMMEND_MARGIN", "NICE_FRACTIONS",
     "STRONG_IMPULSE_RATIO", "DOWNSTREAM_PROFILES", "DOWNSTREAM_SEED", "DOWNSTREAM_TOLERANCE",
     "run_accuracy_cost", "run_envelope", "format_envelope", "ENVELOPE_FRACTIONS", "must_show",
-    "write_results", "write_csv", "write_figure", "write_readme", "readme_text",
+    "check_results", "write_results", "write_csv", "write_figure", "write_readme", "readme_text",
     "markdown_table",
     "machine_info", "warm_up", "cpu_timed", "sqrt_floor_ns", "EchoRun", "echo_run", "energy_error",
     "echo_window_end", "References", "reference",

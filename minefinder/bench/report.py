@@ -280,41 +280,34 @@ def result_paths(out_dir) -> dict:
 
 def check_results(out_dir) -> dict:
     """Refuse, before any work, results that cannot be written into ``out_dir`` (a file in its place, a link
-    or a directory where a result goes); return :func:`result_paths`.
+    or a directory where a result goes, an output that is an input); return :func:`result_paths`.
 
     Raises
     ------
     OutputError
         With ``parameter="out"``.
     """
-    from pathlib import Path
+    from ..base.atomic import check_output_folder
 
-    from ..base.atomic import check_outputs
-    from ..base.errors import OutputError
-
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"{str(out)!r} is not a directory", parameter="out")
-    paths = result_paths(out)
-    if out.is_dir():
-        try:
-            check_outputs(paths)
-        except OutputError as exc:
-            raise OutputError(str(exc), parameter="out") from None
+    paths = result_paths(out_dir)
+    check_output_folder(out_dir, [p.name for p in paths.values()], parameter="out")
     return paths
 
 
 def write_results(summary: dict, out_dir) -> dict:
     """Write ``accuracy_cost.csv``, ``accuracy_cost.png`` and ``README.md`` into ``out_dir``; return the paths.
 
-    Every output is checked before the first is written: a refused one leaves none behind.
+    Every output is checked before the first is written, and the three are renamed into place together: a
+    refused or failed one leaves none behind.
     """
     from pathlib import Path
 
-    check_results(out_dir)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    from ..base.atomic import atomic_paths
+
     paths = check_results(out_dir)
-    write_csv(summary["rows"], paths["csv"])
-    write_figure(summary, paths["png"])
-    write_readme(summary, paths["readme"])
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    with atomic_paths(paths["csv"], paths["png"], paths["readme"]) as (csv_tmp, png_tmp, readme_tmp):
+        write_csv(summary["rows"], csv_tmp)
+        write_figure(summary, png_tmp)
+        write_readme(summary, readme_tmp)
     return paths

@@ -32,20 +32,15 @@ def accuracy_cost(
     the machine, the recommended default). The full run takes several minutes; --quick about one.
     """
     from .. import bench
-    from ..base.atomic import atomic_paths, check_output_folder, terminate_as_interrupt
+    from ..base.atomic import terminate_as_interrupt
 
     profile = "tiny" if tiny else "quick" if quick else "full"
     log = None if quiet else (lambda m: err(f"bench: {m}"))
-    paths = {"csv": out / "accuracy_cost.csv", "png": out / "accuracy_cost.png", "readme": out / "README.md"}
     # every output before the study (minutes of work): an existing folder's files, else the folder to be made
-    check_output_folder(out, [p.name for p in paths.values()])
+    bench.check_results(out)
     with terminate_as_interrupt():
         summary = bench.run_accuracy_cost(profile, log=log)
-        out.mkdir(parents=True, exist_ok=True)
-        with atomic_paths(paths["csv"], paths["png"], paths["readme"]) as (csv_tmp, png_tmp, readme_tmp):
-            bench.write_csv(summary["rows"], csv_tmp)            # all three or none
-            bench.write_figure(summary, png_tmp)
-            bench.write_readme(summary, readme_tmp)
+        paths = bench.write_results(summary, out)                 # all three or none
     ms = summary["must_show"]
     rec = summary["recommendation"]
     short = ms.get("shortcuts", {})

@@ -72,8 +72,9 @@ def _run_demo(seed, out_dir: Path, signal_path: Path, picture_path: Path | None)
 
         matplotlib.use("Agg")
         from ..plotting import estimate_record_figure, save_figure
+        from .estimate import fitted_curve
 
-        fig = estimate_record_figure(result.t, result.v, est, truth=[depth],
+        fig = estimate_record_figure(result.t, result.v, est, truth=[depth], fitted=fitted_curve(est),
                                      title=f"minefinder demo: five grains of mass 0.5 buried at grain {depth}")
     out_dir.mkdir(parents=True, exist_ok=True)
     with atomic_paths(signal_path, picture_path) as (signal_tmp, picture_tmp):     # both or neither
