@@ -11,6 +11,10 @@ import stat
 
 #: Signal files (CSV or NPZ): 15 000 samples are 0.45 MB; 256 MiB is about 8 million CSV rows.
 MAX_SIGNAL_BYTES = 256 << 20
+#: Samples of one record (WAV frames × channels, scope-CSV rows): 16.8 M, 268 MB as a float64 (t, v) pair.
+MAX_SIGNAL_SAMPLES = 1 << 24
+#: Arrays of an NPZ signal once decompressed: no more than an uncompressed file within MAX_SIGNAL_BYTES holds.
+MAX_SIGNAL_ARRAY_BYTES = MAX_SIGNAL_BYTES
 #: Scene and spec TOML files: the schema has fewer than 40 keys.
 MAX_TOML_BYTES = 1 << 20
 #: Calibration table files on disk, and the total size of their arrays once decompressed.
@@ -105,7 +109,11 @@ def read_regular(path, limit: int, what: str, error: type[Exception]) -> bytes:
     fh = open_regular(path, limit, what, error)
     try:
         with fh:
-            data = fh.read(limit + 1)
+            # Sized by the file, not the limit: read(limit + 1) would allocate the whole limit for any file.
+            size = os.fstat(fh.fileno()).st_size
+            data = fh.read(min(size, limit) + 1)
+            if len(data) > size:
+                data += fh.read(limit + 1 - len(data))
     except OSError as exc:
         name = repr(os.fspath(path))[:200]
         raise error(f"cannot read {what} {name}: {exc.strerror or exc}") from None

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..base.errors import SignalError
+from ..scene.materials import WINDOWS
 
 #: Accepted unit-system labels.
 UNITS: tuple[str, ...] = ("program", "si")
@@ -19,6 +20,13 @@ UNITS: tuple[str, ...] = ("program", "si")
 UNIFORM_RTOL: float = 1e-6
 #: Fewest samples a signal may have (one interval is needed to define ``dt``).
 MIN_SAMPLES: int = 2
+#: Largest magnitude of a time or velocity: the bound of every dimensional scene input. Beyond it squares,
+#: sums and residuals of the samples overflow float64 in the inversion and the plots.
+MAX_MAGNITUDE: float = WINDOWS["magnitude"][1]
+#: Supported sample intervals of a record in program units (the time unit is τ): the window of a scene's
+#: ``sensor.sample_interval / τ``. Finer sampling leaves too few time units in a record for its head wave
+#: and echoes, and the inversion's fine grid degenerates.
+PROGRAM_INTERVALS: tuple[float, float] = WINDOWS["sample"]
 
 RESERVED_EXTRA = frozenset({"t", "v", "units", "comment"})
 #: A ``# units: ...`` metadata comment (CSV header block; refused inside a free-text header comment).
@@ -125,6 +133,29 @@ def check_samples(columns: Mapping[str, np.ndarray]) -> None:
             f"(limit {UNIFORM_RTOL:g})",
             k + 1,
         )
+
+
+def check_magnitudes(columns: Mapping[str, np.ndarray]) -> None:
+    """Refuse values beyond :data:`MAX_MAGNITUDE` (raise :class:`BadSamples` at the first one)."""
+    for name, col in columns.items():
+        big = np.abs(col) > MAX_MAGNITUDE
+        if big.any():
+            i = int(np.argmax(big))
+            raise BadSamples(f"value {float(col[i]):.4g} in column {quote(name)} is beyond the supported "
+                             f"magnitude {MAX_MAGNITUDE:g}", i)
+
+
+def check_program_interval(t: np.ndarray, units: str) -> None:
+    """Refuse a program-unit record whose sample interval leaves :data:`PROGRAM_INTERVALS` (raise
+    :class:`BadSamples`); SI records are checked against their medium's τ when they are mapped onto it."""
+    if units != "program":
+        return
+    dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
+    lo, hi = PROGRAM_INTERVALS
+    if not lo <= dt <= hi:
+        raise BadSamples(f"the sample interval {dt:.3g} is outside the supported range [{lo:g}, {hi:g}] of a "
+                         f"scene's sensor.sample_interval / τ (program time units; the record spans "
+                         f"{float(t[-1] - t[0]):.3g} of them)")
 
 
 def check_units(units: Any) -> str:

@@ -14,6 +14,8 @@ import numpy as np
 from numpy.lib import format as _npy_format
 
 from ..base.atomic import atomic_path
+from ..base.errors import SignalError
+from ..base.limits import MAX_SIGNAL_ARRAY_BYTES, members_bytes, npz_members, size_text
 from .checks import as_column, BadSamples, check_name, check_samples, exc_text, fail, quote, resolve_units
 
 if TYPE_CHECKING:
@@ -30,6 +32,13 @@ def read_npz(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
     """
     if not raw.startswith((ZIP_MAGIC, EMPTY_ZIP_MAGIC)):
         raise fail(name, "not a valid .npz archive (no zip signature)")
+    # The members' headers declare what decompression would allocate: check that before numpy does it.
+    members = npz_members(io.BytesIO(raw), f"signal file {name}", SignalError)
+    total = members_bytes(members)
+    if total > MAX_SIGNAL_ARRAY_BYTES:
+        shapes = ", ".join(f"{key} {shape}" for key, (shape, _) in list(members.items())[:4])
+        raise fail(name, f"the .npz arrays ({shapes}) hold {size_text(total)} once decompressed; the limit is "
+                         f"{size_text(MAX_SIGNAL_ARRAY_BYTES)}")
     try:
         archive = np.load(io.BytesIO(raw), allow_pickle=False)
     except MemoryError:

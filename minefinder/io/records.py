@@ -21,18 +21,22 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import math
 import os
 import re
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .checks import UNITS, quote
+from .checks import UNITS, BadSamples, check_samples, quote
+from ..base.limits import MAX_SIGNAL_BYTES, MAX_SIGNAL_SAMPLES, read_regular
 from ..base.validate import number
 from ..base.errors import SignalError
 from .signal import Signal
+from .wav import read_wav
 
 __all__ = ["RecordInfo", "read_record", "IMPULSE_FRACTION", "MIN_PRE_TRIGGER", "TRIGGER_SNR"]
 
@@ -53,6 +57,8 @@ _VALUE_UNITS = {"v": 1.0, "volt": 1.0, "volts": 1.0, "mv": 1e-3, "uv": 1e-6, "µ
                 "m/s": 1.0, "m_per_s": 1.0}
 _UNIT_IN_NAME = re.compile(r"^(.*?)\s*[(\[]\s*([^()\[\]]*?)\s*[)\]]\s*$")
 _COMMENT_START = ("#", "%", "//")
+#: Rows above a CSV record's numeric block searched for its header and unit rows.
+_MAX_HEAD_ROWS = 100
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,9 @@ class RecordInfo:
         Standard deviation of the pre-trigger samples (robust, velocity units), when there are enough.
     times_regularised : bool
         The printed times were rounded versions of a uniform grid and were replaced by it.
+    notes : tuple of str
+        What was irregular in the file but did not stop the reading (a WAV chunk skipped, a file shorter
+        than its header says).
     """
 
     path: str
@@ -109,6 +118,7 @@ class RecordInfo:
     impulse_velocity: float
     pre_trigger_noise: float | None = None
     times_regularised: bool = False
+    notes: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """One line for a terminal: where the impulse was found and what was removed."""
@@ -124,10 +134,12 @@ class RecordInfo:
             if self.pre_trigger_noise is not None:
                 parts.append(f"pre-trigger noise σ {self.pre_trigger_noise:.3g}")
             parts.append(f"offset {self.offset:.4g} removed; time re-based to the impulse")
+        parts += [f"note: {note}" for note in self.notes]
         return "; ".join(parts)
 
 
-def read_record(path: str | os.PathLike[str], *, time_column: str | None = None, value_column: str | None = None,
+def read_record(path: str | os.PathLike[str], *, time_column: str | int | None = None,
+                value_column: str | int | None = None,
                 scale: float | None = None, trigger: str | float | None = None, units: str = "program",
                 remove_offset: bool = True) -> tuple[Signal, RecordInfo]:
     """Read an instrument record (WAV or oscilloscope CSV) as a surface signal that starts at the impulse.
@@ -136,9 +148,9 @@ def read_record(path: str | os.PathLike[str], *, time_column: str | None = None,
     ----------
     path : str or os.PathLike
         A ``.wav`` file, or a CSV text file (any other name).
-    time_column, value_column : str, optional
+    time_column, value_column : str or int, optional
         CSV header names of the time and the value columns (matched without case and without a unit in
-        parentheses, so ``time`` finds ``Time (ms)``). Default: the first column, and ``v`` if there is one,
+        parentheses, so ``time`` finds ``Time (ms)``), or their 0-based column numbers. Default: the first column, and ``v`` if there is one,
         else the second column. For a multi-channel WAV, ``value_column`` is the channel number (default 0).
     scale : float, optional
         Velocity per stored unit (per volt, or per PCM full scale), in the record's units; negative for a
@@ -183,23 +195,24 @@ def read_record(path: str | os.PathLike[str], *, time_column: str | None = None,
     else:
         t, raw, meta = _read_scope_csv(p, name, time_column, value_column, units)
     t, regular = _uniform_times(t, name)
-    return _locate_impulse(t, raw * gain, trigger, remove_offset, name,
+    with np.errstate(over="ignore"):    # an overflow is refused by name just below
+        v = raw * gain
+    try:
+        check_samples({"t": t, "v": v})
+    except BadSamples as bad:
+        where = "" if bad.row is None else f" at sample {bad.row}"
+        raise SignalError(f"record {name}: {bad.problem}{where}") from None
+    return _locate_impulse(t, v, trigger, remove_offset, name,
                            dict(meta, path=os.fspath(p), units=units, scale=gain, times_regularised=regular))
 
 
 def _read_wav(p: Path, name: str, channel: str | None, units: str):
-    from scipy.io import wavfile
-
-    try:
-        rate, data = wavfile.read(p)
-    except (ValueError, EOFError, OSError) as exc:
-        raise SignalError(f"record {name}: not a readable WAV file ({str(exc).splitlines()[0][:120]})") from None
-    data = np.asarray(data)
+    rate, data, header = read_wav(p, name)
     k = 0
     if channel is not None:
         try:
             k = int(channel)
-        except ValueError:
+        except (ValueError, TypeError):
             raise SignalError(f"a WAV record's value column is a channel number, got {channel!r}",
                               parameter="value_column") from None
     channels = 1 if data.ndim == 1 else data.shape[1]
@@ -216,34 +229,35 @@ def _read_wav(p: Path, name: str, channel: str | None, units: str):
         # scipy returns 24-bit samples left-aligned in int32, so one full scale serves 24 and 32 bits.
         bits = 8 * x.dtype.itemsize
         values = x.astype(np.float64) / float(2 ** (bits - 1))
-        encoding = f"{_wav_bits(p, bits)}-bit PCM WAV"
+        encoding = f"{header.bits or bits}-bit PCM WAV"
     else:  # pragma: no cover - scipy returns only the kinds above
         raise SignalError(f"record {name}: unsupported WAV sample type {x.dtype}")
     if rate <= 0 or values.size < 2:
         raise SignalError(f"record {name}: WAV file has no samples or no sample rate")
     t = np.arange(values.size, dtype=np.float64) / float(rate)
     return t, values, dict(kind="wav", encoding=encoding, sample_rate=float(rate), time_column="sample rate",
-                           value_column=f"channel {k}")
-
-
-def _wav_bits(p: Path, container_bits: int) -> int:
-    """Bits per sample as stored in the file's fmt chunk (24-bit PCM is returned by scipy as int32)."""
-    with open(p, "rb") as fh:
-        head = fh.read(4096)
-    at = head.find(b"fmt ")
-    if at < 0 or len(head) < at + 24:
-        return container_bits
-    return int.from_bytes(head[at + 22:at + 24], "little") or container_bits
+                           value_column=f"channel {k}", notes=header.notes)
 
 
 def _decode(p: Path, name: str) -> str:
-    raw = p.read_bytes()
+    raw = read_regular(p, MAX_SIGNAL_BYTES, "record", SignalError)
     if b"\x00" in raw[:65536]:
         raise SignalError(f"record {name}: binary file; expected a CSV export or a .wav file")
+    lines = max(raw.count(b"\n"), raw.count(b"\r"))
+    if lines > 2 * MAX_SIGNAL_SAMPLES:      # comments and blank lines aside; the rows are counted exactly later
+        raise SignalError(f"record {name} has {lines} lines; a record holds at most {MAX_SIGNAL_SAMPLES} samples")
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError:   # scope software often writes Latin-1 (µs)
         return raw.decode("latin-1")
+
+
+def _content_lines(text: str):
+    """``(line number, line)`` of the lines that are neither blank nor comments, split lazily."""
+    for k, line in enumerate(io.StringIO(text, newline=None)):
+        line = line.rstrip("\n")
+        if line.strip() and not line.lstrip().lstrip('"').startswith(_COMMENT_START):
+            yield k + 1, line
 
 
 def _is_number(text: str) -> bool:
@@ -269,20 +283,42 @@ def _unit_of(text: str | None) -> str | None:
     return u if (u in _TIME_UNITS or u in _VALUE_UNITS) else None
 
 
-def _read_scope_csv(p: Path, name: str, time_column: str | None, value_column: str | None, units: str):
+def _read_scope_csv(p: Path, name: str, time_column: str | int | None, value_column: str | int | None,
+                    units: str):
     text = _decode(p, name)
-    lines = [(k + 1, line) for k, line in enumerate(text.splitlines())
-             if line.strip() and not line.lstrip().lstrip('"').startswith(_COMMENT_START)]
-    if not lines:
+    # First pass: the row count (bounded before anything is stored per row) and the last rows, whose
+    # field count decides the delimiter.
+    count, tail = 0, deque(maxlen=20)
+    for _, line in _content_lines(text):
+        count += 1
+        tail.append(line)
+    if not count:
         raise SignalError(f"record {name}: no data (empty or only comments)")
-    tail = [line for _, line in lines[-20:]]
+    if count > MAX_SIGNAL_SAMPLES:
+        raise SignalError(f"record {name} has {count} rows; a record holds at most {MAX_SIGNAL_SAMPLES} samples")
     delimiter = max((",", ";", "\t"), key=lambda d: (min(len(x.split(d)) for x in tail), d == ","))
-    rows = [(no, [f.strip() for f in fields]) for (no, _), fields in
-            zip(lines, csv.reader(io.StringIO("\n".join(line for _, line in lines)), delimiter=delimiter))]
-    start = next((i for i in range(len(rows)) if all(
-        len(r) >= 2 and _is_number(r[0]) and _is_number(r[1]) for _, r in rows[i:i + 3])), None)
+    # Second pass: rows are parsed one at a time; only the few above the numeric block are kept (for the
+    # header and unit rows), and the block's values go straight into arrays.
+    line_no = [0]
+
+    def content():
+        for no, line in _content_lines(text):
+            line_no[0] = no
+            yield line
+
+    reader = csv.reader(content(), delimiter=delimiter)
+    rows = deque(maxlen=_MAX_HEAD_ROWS + 3)
+    start, seen = None, 0
+    for fields in reader:
+        rows.append((line_no[0], [f.strip() for f in fields]))
+        seen += 1
+        if len(rows) >= 3 and all(len(r) >= 2 and _is_number(r[0]) and _is_number(r[1])
+                                  for _, r in list(rows)[-3:]):
+            start = len(rows) - 3
+            break
     if start is None:
         raise SignalError(f"record {name}: no block of numeric rows (time, value) found")
+    rows = list(rows)
     # Header: the last row above the data that is not a row of units; rows of units between it and the data.
     header, unit_row = None, None
     for _, fields in reversed(rows[:start]):
@@ -301,14 +337,16 @@ def _read_scope_csv(p: Path, name: str, time_column: str | None, value_column: s
                                                        else None)
     v_unit = _unit_of(_split_unit(names[vi])[1]) or (_unit_of(unit_row[vi]) if unit_row and vi < len(unit_row)
                                                        else None)
-    try:
-        data = np.array([(float(r[ti]), float(r[vi])) for _, r in rows[start:]], dtype=np.float64)
-    except (ValueError, IndexError):
-        bad = next(no for no, r in rows[start:] if len(r) <= max(ti, vi) or not (_is_number(r[ti])
-                                                                                and _is_number(r[vi])))
-        raise SignalError(f"record {name}: line {bad} is not a row of numbers in columns "
-                          f"{quote(names[ti])} and {quote(names[vi])}") from None
-    t, values = data[:, 0], data[:, 1]
+    data = np.empty((count - seen + 3, 2), dtype=np.float64)
+    j = 0
+    for no, r in itertools.chain(rows[start:], ((line_no[0], [f.strip() for f in fields]) for fields in reader)):
+        try:
+            data[j] = float(r[ti]), float(r[vi])
+        except (ValueError, IndexError):
+            raise SignalError(f"record {name}: line {no} is not a row of numbers in columns "
+                              f"{quote(names[ti])} and {quote(names[vi])}") from None
+        j += 1
+    t, values = data[:j, 0], data[:j, 1]
     if t_unit is not None and t_unit in _TIME_UNITS:
         if units != "si":
             raise SignalError(f"record {name}: the time column {quote(names[ti])} is in {t_unit}, a physical "
@@ -321,11 +359,20 @@ def _read_scope_csv(p: Path, name: str, time_column: str | None, value_column: s
                            time_column=names[ti], value_column=names[vi])
 
 
-def _column(keys: list[str], wanted: str | None, default: int, names: list[str], name: str, parameter: str) -> int:
+def _column(keys: list[str], wanted: str | int | None, default: int, names: list[str], name: str,
+            parameter: str) -> int:
     if wanted is None:
         if default >= len(keys):
             raise SignalError(f"record {name} has only {len(keys)} column(s)", parameter=parameter)
         return default
+    if isinstance(wanted, (int, np.integer)) and not isinstance(wanted, bool):
+        if not 0 <= wanted < len(keys):
+            raise SignalError(f"{parameter} {int(wanted)} does not exist: record {name} has {len(keys)} "
+                              f"column(s), numbered from 0", parameter=parameter)
+        return int(wanted)
+    if not isinstance(wanted, str):
+        raise SignalError(f"{parameter} must be a column name or a 0-based column number, got "
+                          f"{type(wanted).__name__}", parameter=parameter)
     key = _split_unit(wanted)[0]
     for j, k in enumerate(keys):
         if k == key or names[j].strip().lower() == wanted.strip().lower():

@@ -46,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from .checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_column, check_name, check_samples,
-                     check_units, fail, printable, quote)
+from .checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_column, check_magnitudes, check_name,
+                     check_program_interval, check_samples, check_units, fail, printable, quote)
 from .csv import header_comment_lines, read_csv, write_csv
 from .npz import EMPTY_ZIP_MAGIC, ZIP_MAGIC, read_npz, write_npz
 from ..base.limits import MAX_SIGNAL_BYTES, read_regular
@@ -185,15 +185,31 @@ def as_signal(obj: Any) -> Signal:
     ------
     SignalError
         If ``obj`` is none of these (the message names its type), or its arrays do not form a valid
-        :class:`Signal` (uniform, finite, at least :data:`MIN_SAMPLES` samples).
+        :class:`Signal` (uniform, finite, at least :data:`MIN_SAMPLES` samples), or do not form a record the
+        inversion can compute with: a value beyond :data:`~minefinder.io.checks.MAX_MAGNITUDE` (its squares
+        and residuals overflow), or in program units a sample interval outside
+        :data:`~minefinder.io.checks.PROGRAM_INTERVALS`.
+
+    Notes
+    -----
+    A :class:`Signal` itself holds any finite values (files round-trip them); the bounds are those of a
+    record to invert, checked here because every inversion entry point converts its record here.
     """
     if isinstance(obj, Signal):
-        return obj
-    if isinstance(obj, SimulationResult):
-        return Signal(obj.t, obj.v, units=obj.scene.units)
-    if isinstance(obj, (tuple, list)) and len(obj) == 2:
-        return Signal(obj[0], obj[1])
-    raise SignalError(f"expected a Signal, a SimulationResult or a (t, v) pair, got {type(obj).__name__}")
+        sig = obj
+    elif isinstance(obj, SimulationResult):
+        sig = Signal(obj.t, obj.v, units=obj.scene.units)
+    elif isinstance(obj, (tuple, list)) and len(obj) == 2:
+        sig = Signal(obj[0], obj[1])
+    else:
+        raise SignalError(f"expected a Signal, a SimulationResult or a (t, v) pair, got {type(obj).__name__}")
+    try:
+        check_magnitudes({"t": sig.t, "v": sig.v})
+        check_program_interval(sig.t, sig.units)
+    except BadSamples as bad:
+        where = "" if bad.row is None else f" at index {bad.row}"
+        raise SignalError(f"the record cannot be inverted: {bad.problem}{where}") from None
+    return sig
 
 
 def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Signal:
