@@ -141,3 +141,70 @@ def check_contents(t, name: str) -> None:
         raise TableError(f"table {name} array 'template_valid' lies outside 0..{t.template.shape[-1]}")
     if np.any(t.grain_steps < 0):
         raise TableError(f"table {name} array 'grain_steps' has negative values")
+    check_physics(t, name)
+
+
+def _spec_exponent(spec) -> float | None:
+    """The exponent the table's calibration spec (TOML text) asked for, if it says."""
+    import tomllib
+
+    if not isinstance(spec, str):
+        return None
+    try:
+        value = tomllib.loads(spec).get("calibration", {}).get("exponent")
+    except (tomllib.TOMLDecodeError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
+def check_physics(t, name: str) -> None:
+    """Refuse a table whose contents contradict the physics of the chain it claims to describe.
+
+    * one contact exponent: the metadata's ``exponent``, that of its base scene (the chain simulated) and that
+      of its calibration spec agree;
+    * a pulse goes down: the leading peak reaches every grain later than the one above it, and every echo
+      (``onset_time``, ``peak_time``) comes later from a deeper object, and before the bottom's echo;
+    * an echo is something: where the table has an echo, its peak velocity is not 0 and its template is not
+      all zeros over its valid samples.
+    """
+    n = float(t.meta["exponent"])
+    claimed = {"its base scene's chain.exponent": float(t.base_scene.chain.exponent),
+               "its calibration spec's exponent": _spec_exponent(t.meta.get("spec"))}
+    for where, value in claimed.items():
+        if value is not None and not math.isclose(value, n, rel_tol=0.0, abs_tol=1e-9):
+            raise TableError(f"table {name}: metadata exponent {n:g} disagrees with {where} {value:g} (the "
+                             "arrays and fits are those of the chain simulated)")
+    reached = t.leading_peak_time[:, :int(t.depth[-1]) + t.count - 1]
+    bad = np.argwhere(np.diff(reached, axis=1) <= 0)
+    if bad.size:
+        i, g = bad[0]
+        raise TableError(f"table {name} array 'leading_peak_time': the pulse reaches grain {g + 2} at "
+                         f"{reached[i, g + 1]:g}, not after grain {g + 1} ({reached[i, g]:g}; vi = {t.vi[i]:g}): "
+                         "arrival times must increase with depth")
+    for key in ("onset_time", "peak_time"):
+        a = getattr(t, key)
+        for i, k in np.ndindex(a.shape[0], a.shape[2]):
+            series = a[i, :, k]
+            have = np.flatnonzero(np.isfinite(series))
+            drop = np.flatnonzero(np.diff(series[have]) <= 0)
+            if drop.size:
+                j0, j1 = have[drop[0]], have[drop[0] + 1]
+                raise TableError(f"table {name} array {key!r}: the echo from depth {t.depth[j1]} arrives at "
+                                 f"{series[j1]:g}, not after that from depth {t.depth[j0]} ({series[j0]:g}; "
+                                 f"vi = {t.vi[i]:g}, mass ratio {t.mass_ratio[k]:g}): echo times must increase "
+                                 "with depth")
+        late = np.isfinite(a) & (a >= t.wall_echo_time[:, None, None])
+        if key == "onset_time" and late.any():
+            i, j, k = np.argwhere(late)[0]
+            raise TableError(f"table {name} array 'onset_time': the echo from depth {t.depth[j]} starts at "
+                             f"{a[i, j, k]:g}, after the bottom's echo ({t.wall_echo_time[i]:g})")
+    echo = np.isfinite(t.peak_time)
+    if np.any(echo & (t.peak_velocity == 0)):
+        raise TableError(f"table {name} array 'peak_velocity' is 0 where the table has an echo (degenerate)")
+    valid = np.arange(t.template.shape[-1]) < t.template_valid[..., None]
+    flat = echo & (t.template_valid > 0) & ~np.any(valid & (t.template != 0), axis=-1)
+    if flat.any():
+        i, j, k = np.argwhere(flat)[0]
+        raise TableError(f"table {name} array 'template': {int(flat.sum())} of its echo templates are all zeros "
+                         f"(first at vi = {t.vi[i]:g}, depth {t.depth[j]}, mass ratio {t.mass_ratio[k]:g}); "
+                         "a template is the echo's shape")
