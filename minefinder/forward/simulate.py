@@ -45,6 +45,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     Parameters
     ----------
     scene : Scene
+        A :class:`~minefinder.scene.Scene`; a path is refused (:class:`SceneError`, ``parameter="scene"``):
+        read it with :meth:`Scene.from_toml`.
     leading_peaks : bool
         Record each grain's first-pass leading peak (the paper's Fig. 1b); disables the light cone.
     snapshots : float, optional
@@ -58,6 +60,10 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     -------
     SimulationResult
     """
+    if not isinstance(scene, Scene):
+        what = f"{type(scene).__name__} {scene!r}"[:200] if isinstance(scene, str) else type(scene).__name__
+        raise SceneError(f"scene must be a Scene, got {what}; read a scene file with Scene.from_toml(path)",
+                         parameter="scene")
     from . import _kernels as K
 
     # memory and work from the scene before anything is allocated; the check builds the model it needs

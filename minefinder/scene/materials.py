@@ -43,6 +43,8 @@ def apply_materials(chain: dict, impurities: list, units: str, default_diameter:
         raise SceneError(f"chain.material needs the Hertz exponent 2.5, got chain.exponent = {exponent!r}")
     diameter = positive(chain.get("diameter", default_diameter), "chain.diameter", error=SceneError)
     d_m = system.to_si(diameter, "length")
+    check_material_name(chain["material"], "chain.material")
+    check_material_name(chain.get("wall_material"), "chain.wall_material")
     host = mat.get_material(chain["material"])
     wall = mat.get_material(chain.get("wall_material") or chain["material"])
 
@@ -60,6 +62,7 @@ def apply_materials(chain: dict, impurities: list, units: str, default_diameter:
                 raise SceneError(f"impurity[{i}].mass and impurity[{i}].material are exclusive")
             imp_d = positive(raw.get("diameter", diameter), f"impurity[{i}].diameter", error=SceneError)
             imp_m = system.to_si(imp_d, "length")
+            check_material_name(raw["material"], f"impurity[{i}].material")
             kind = mat.get_material(raw["material"])
             raw = dict(raw)
             raw["mass"] = float(system.from_si(mat.sphere_mass(kind, imp_m), "mass"))
@@ -83,6 +86,57 @@ def refuse_orphan_materials(chain, impurities) -> None:
                 if raw.get(key) is not None:
                     raise SceneError(f"impurity[{i}].{key} needs chain.material (the host's), or give "
                                      f"impurity[{i}].mass and contact coefficients")
+
+
+def check_material_name(value, where: str) -> None:
+    """Refuse a ``material`` entry that is not a known material's name (``where`` names the field)."""
+    if value is None:
+        return
+    if not isinstance(value, str):
+        raise SceneError(f"{where} must be a material name, got {value!r}"[:300])
+    try:
+        mat.get_material(value)
+    except SceneError as exc:
+        raise SceneError(f"{where}: {exc}") from None
+
+
+def check_resolved_materials(scene) -> None:
+    """Refuse a scene whose ``material`` entries do not carry the values those materials give.
+
+    :meth:`~minefinder.scene.Scene.from_dict` (and so every TOML file) resolves a chain's and an impurity's
+    ``material`` into masses and contact coefficients when it reads them, and keeps the names as a record.
+    A scene built from the dataclasses directly (``Chain(material="ptfe")``) has not been resolved: its
+    masses are the defaults, which the material would silently contradict, so it is refused, naming the
+    field and the values the material gives.
+    """
+    ch = scene.chain
+    imps = [imp for imp in scene.impurities if imp.material is not None]
+    if ch.material is None:
+        refuse_orphan_materials({"wall_material": ch.wall_material},
+                                [{"material": imp.material} for imp in scene.impurities])
+        return
+    raw = {"material": ch.material, "wall_material": ch.wall_material, "diameter": ch.diameter,
+           "exponent": ch.exponent}
+    raw_imps = [{"material": imp.material, **({"diameter": imp.diameter} if imp.diameter is not None else {})}
+                for imp in imps]
+    chain, resolved = apply_materials(raw, raw_imps, scene.units, ch.diameter)
+    how = "build the scene with Scene.from_dict or Scene.from_toml, which resolve materials"
+    for key in ("mass", "contact_coefficient"):
+        if not math.isclose(getattr(ch, key), chain[key], rel_tol=1e-9):
+            raise SceneError(f"chain.{key} = {getattr(ch, key):.6g}, but chain.material = {ch.material!r} with "
+                             f"chain.diameter = {ch.diameter:g} gives {chain[key]:.6g} ({scene.units} units); {how}")
+    if ch.wall_contact_coefficient is None:
+        raise SceneError(f"chain.wall_contact_coefficient is unset, but chain.material = {ch.material!r} gives "
+                         f"{chain['wall_contact_coefficient']:.6g}; {how}")
+    for imp, want in zip(imps, resolved):
+        i = scene.impurities.index(imp)
+        if not math.isclose(imp.mass, want["mass"], rel_tol=1e-9):
+            raise SceneError(f"impurity[{i}].mass = {imp.mass:.6g}, but impurity[{i}].material = {imp.material!r} "
+                             f"gives {want['mass']:.6g} ({scene.units} units); {how}")
+        for key in ("contact_coefficient", "host_contact_coefficient"):
+            if getattr(imp, key) is None:
+                raise SceneError(f"impurity[{i}].{key} is unset, but impurity[{i}].material = {imp.material!r} "
+                                 f"gives {want[key]:.6g}; {how}")
 
 
 #: Supported ranges of a scene's dimensionless numbers. Outside them the automatic step, the duration or the

@@ -37,14 +37,16 @@ names the offending field.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .materials import apply_materials, check_physics, refuse_orphan_materials
+from .materials import (apply_materials, check_material_name, check_physics, check_resolved_materials,
+                        refuse_orphan_materials)
 from ..base.toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
+from .build import build_section
 from .disorder import DISTRIBUTIONS, disorder_factors
-from ..base.validate import number, shown, shown_key
+from ..base.validate import number, shown
 from ..base.errors import SceneError
 
 METHODS = ("auto", "verlet", "gear3", "srkn4")
@@ -85,6 +87,11 @@ class Chain:
         Relative spreads (>= 0, < 0.5) of grain masses and diameters, drawn per grain from ``seed``
         ("uniform": ±spread; "normal": σ, truncated at ±2σ); masses follow D³, contact coefficients
         √R_eff (:mod:`minefinder.scene.disorder`).
+    material, wall_material : str or None
+        Names of the materials the mass and contact coefficients come from. :meth:`Scene.from_dict` (every
+        TOML file) resolves them into those values; a :class:`Scene` built from dataclasses refuses a material
+        whose values its chain does not carry (``Chain(material="ptfe")`` keeps the default mass 1), naming
+        the field. Unknown names are refused here.
     """
 
     grains: int = 1000
@@ -117,8 +124,7 @@ class Chain:
                                _number("chain", "wall_contact_coefficient", self.wall_contact_coefficient,
                                        minimum=0, strict_min=True))
         for key in ("material", "wall_material"):
-            if getattr(self, key) is not None and not isinstance(getattr(self, key), str):
-                raise SceneError(f"chain.{key} must be a material name, got {shown(getattr(self, key))}")
+            check_material_name(getattr(self, key), f"chain.{key}")
         for key in ("diameter", "mass", "contact_coefficient"):
             object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0, strict_min=True))
         object.__setattr__(self, "exponent", _number("chain", "exponent", self.exponent, minimum=2))
@@ -134,7 +140,11 @@ class Chain:
 
 @dataclass(frozen=True)
 class Impurity:
-    """A run of ``count`` grains of another mass starting at 1-based grain ``depth``."""
+    """A run of ``count`` grains of another mass starting at 1-based grain ``depth``.
+
+    ``material`` follows the rule of :attr:`Chain.material`: resolved by :meth:`Scene.from_dict`, refused by a
+    :class:`Scene` whose impurity does not carry the values it gives.
+    """
 
     depth: int = 500
     count: int = 5
@@ -148,6 +158,7 @@ class Impurity:
         object.__setattr__(self, "depth", _number("impurity", "depth", self.depth, minimum=1, integer=True))
         object.__setattr__(self, "count", _number("impurity", "count", self.count, minimum=1, integer=True))
         object.__setattr__(self, "mass", _number("impurity", "mass", self.mass, minimum=0, strict_min=True))
+        check_material_name(self.material, "impurity.material")
         for key in ("contact_coefficient", "host_contact_coefficient", "diameter"):
             if getattr(self, key) is not None:
                 object.__setattr__(self, key, _number("impurity", key, getattr(self, key), minimum=0,
@@ -261,6 +272,7 @@ class Scene:
             raise SceneError(f"sensor.grains {bad} lie outside the chain of {n} grains")
         if self.sensor.duration == "auto" and self.chain.gravity == 0 and self.chain.top_load == 0:
             raise SceneError('sensor.duration = "auto" needs a precompressed chain (gravity or top_load > 0)')
+        check_resolved_materials(self)
         check_physics(self)
 
     # -- derived arrays --------------------------------------------------------------------------------
@@ -324,7 +336,9 @@ class Scene:
             raise SceneError(f'units must be "program" or "si", got {shown(units)}')
         if units == self.units:
             return self
-        src, dst = self.unit_system(), (self.with_(units=units)).unit_system()
+        from ..physics.units import PROGRAM, SI
+
+        src, dst = self.unit_system(), (SI if units == "si" else PROGRAM)
         n = self.chain.exponent
 
         def cv(value, kind):
@@ -339,11 +353,13 @@ class Scene:
                         contact_coefficient=cv(ch.contact_coefficient, "contact_coefficient"),
                         gravity=cv(ch.gravity, "acceleration"), top_load=cv(ch.top_load, "force"),
                         damping=cv(ch.damping, "mass") / cv(1.0, "time"),
-                        wall_contact_coefficient=cv(ch.wall_contact_coefficient, "contact_coefficient"))
+                        wall_contact_coefficient=cv(ch.wall_contact_coefficient, "contact_coefficient"),
+                        material=None, wall_material=None)
+        # The materials were resolved in the original units; the converted values stand on their own.
         imps = tuple(replace(i, mass=cv(i.mass, "mass"),
                              contact_coefficient=cv(i.contact_coefficient, "contact_coefficient"),
                              host_contact_coefficient=cv(i.host_contact_coefficient, "contact_coefficient"),
-                             diameter=cv(i.diameter, "length")) for i in self.impurities)
+                             diameter=cv(i.diameter, "length"), material=None) for i in self.impurities)
         sensor = replace(self.sensor, sample_interval=cv(self.sensor.sample_interval, "time"),
                          duration=self.sensor.duration if self.sensor.duration == "auto"
                          else cv(self.sensor.duration, "time"))
@@ -432,10 +448,10 @@ class Scene:
         for name, klass in _SECTIONS.items():
             if name == "chain":
                 if "chain" in data:
-                    kwargs[name] = _build(klass, name, raw_chain)
+                    kwargs[name] = build_section(klass, name, raw_chain)
             elif name in data:
-                kwargs[name] = _build(klass, name, data[name])
-        kwargs["impurities"] = tuple(_build(Impurity, f"impurity[{i}]", d) for i, d in enumerate(raw_imps))
+                kwargs[name] = build_section(klass, name, data[name])
+        kwargs["impurities"] = tuple(build_section(Impurity, f"impurity[{i}]", d) for i, d in enumerate(raw_imps))
         return cls(**kwargs)
 
     @classmethod
@@ -473,22 +489,6 @@ class Scene:
         for imp in d.get("impurity", []):
             lines += toml_tables("impurity", imp, array_item=True)
         return "\n".join(lines)
-
-
-def _build(klass, section, data):
-    if not isinstance(data, dict):
-        raise SceneError(f"[{section}] must be a table")
-    names = {f.name for f in fields(klass)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise SceneError(f"unknown key {section}.{shown_key(unknown[0])} (known: {', '.join(sorted(names))})")
-    try:
-        return klass(**data)
-    except SceneError as exc:
-        msg = str(exc)
-        if section.startswith("impurity[") and msg.startswith("impurity."):
-            msg = section + msg[len("impurity"):]
-        raise SceneError(msg) from None
 
 
 def paper_scene(depth: int | None = 500, velocity: float = 0.1, exponent: float = 2.5, **chain) -> Scene:
