@@ -32,14 +32,20 @@ from __future__ import annotations
 
 import threading
 import time
+import warnings
 
 import numba
 import numpy as np
 
 from ._codes import (IS_GRAIN_STEPS, IS_NEXT_SAMPLE, IS_NEXT_SNAP, IS_STEP, IS_WCONE, IS_WFRONT, METHOD_GEAR,
                      METHOD_SRKN, METHOD_VERLET)
+from ._jitcache import JIT_ENABLED, KernelCacheWarning, cache_note
 
-_jit = numba.njit(cache=True, nogil=True)
+#: Why the kernels are not cached on disk, or None when they are (see :mod:`minefinder.forward._jitcache`).
+CACHE_NOTE = cache_note()
+if CACHE_NOTE is not None:
+    warnings.warn(CACHE_NOTE, KernelCacheWarning, stacklevel=2)
+_jit = numba.njit(cache=CACHE_NOTE is None, nogil=True)
 
 # Blanes & Moan (2002), J. Comput. Appl. Math. 142:313, Table 3, SRKN_6^b (order 4, 6 force evaluations
 # per step with the first-same-as-last kick): kicks b1 a1 b2 a2 b3 a3 b4 a3 b3 a2 b2 a1 b1.
@@ -452,10 +458,13 @@ def cache_is_warm() -> bool | None:
     """Whether :func:`prepare` will load :func:`advance` from numba's disk cache (True) or compile it (False).
 
     Reads numba's cache index for :func:`advance` without loading anything; True also when the kernel is
-    already in this process. None when it cannot tell (a numba without the cache layout this reads).
+    already in this process or the JIT is disabled (nothing compiles), False when there is no disk cache
+    (:data:`CACHE_NOTE`). None when it cannot tell (a numba without the cache layout this reads).
     """
-    if _ENTRY.overloads:
+    if not JIT_ENABLED or _ENTRY.overloads:
         return True
+    if CACHE_NOTE is not None:
+        return False
     try:
         cache = _ENTRY._cache
         index = cache._cache_file._load_index()
@@ -469,9 +478,9 @@ def prepare() -> float:
     """Compile :func:`advance` for :data:`ADVANCE_SIGNATURE`, or load it from the disk cache; seconds spent.
 
     Further compilation is disabled afterwards, so an argument of another type raises instead of silently
-    compiling a second specialisation.
+    compiling a second specialisation. With ``NUMBA_DISABLE_JIT=1`` nothing is compiled (0 s).
     """
-    if _ENTRY.overloads:
+    if not JIT_ENABLED or _ENTRY.overloads:
         return 0.0
     # Threads simulating at once (the estimate's worker pool) must not both compile: the second would find
     # compilation disabled by the first.
