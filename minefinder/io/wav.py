@@ -116,12 +116,12 @@ def read_wav(path, name: str) -> tuple[int, np.ndarray, WavHeader]:
     header checked by :func:`wav_header`, then decoded by :func:`scipy.io.wavfile.read`; scipy's warnings
     become notes of the returned header.
     """
-    from scipy.io import wavfile
-
     fh = open_regular(path, MAX_SIGNAL_BYTES, "record", SignalError)
     with fh:
         size = os.fstat(fh.fileno()).st_size
         header = wav_header(fh, size, name)
+        from scipy.io import wavfile      # imported after the checks: a refusal costs no scipy import
+
         fh.seek(0)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", wavfile.WavFileWarning)
