@@ -49,3 +49,8 @@ class LimitError(MinefinderError):
 class OutputError(MinefinderError):
     """An output path cannot be written safely (a symbolic link, a directory, an input, another output, a
     missing directory); the message names the path."""
+
+
+class MinefinderNote(UserWarning):
+    """Something a user should know that changes no number (issued with :func:`warnings.warn`); the command
+    line prints each as one line ``note: …``."""

@@ -57,12 +57,20 @@ def run(argv: list[str] | None = None) -> int:
 
     numpy runtime warnings (overflow, invalid value) never reach stderr in Python's two-line form: after
     an error they are dropped (the error says what is wrong), after a success each distinct one is one line
-    ``warning: numerical: …``.
+    ``warning: numerical: …``. The library's notes (:class:`~minefinder.base.errors.MinefinderNote`) are one line
+    ``note: …`` each after a success (after an error, the error is the one line).
     """
+    from ..base.errors import MinefinderNote
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
+        warnings.simplefilter("always", MinefinderNote)
         code = _run(argv)
+    notes = dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, MinefinderNote))
+    caught = [w for w in caught if not issubclass(w.category, MinefinderNote)]
     if code == 0:
+        for text in notes:
+            err(f"note: {_one_line(text)}")
         for text in dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)):
             err(f"warning: numerical: {_one_line(text)}")
     for w in caught:       # anything else keeps Python's own handling

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import numba
 
+from ..base.errors import MinefinderNote
 
-class KernelCacheWarning(RuntimeWarning):
+
+class KernelCacheWarning(MinefinderNote):
     """The kernels cannot be cached on disk (no writable cache directory): they compile in every process."""
 
 

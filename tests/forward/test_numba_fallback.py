@@ -62,7 +62,7 @@ def test_simulate_on_a_read_only_install_prints_one_note_line(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Traceback" not in out.stderr
     notes = [line for line in out.stderr.splitlines() if "NUMBA_CACHE_DIR" in line]
-    assert len(notes) == 1 and notes[0].startswith("warning:")
+    assert len(notes) == 1 and notes[0].startswith("note: numba finds no writable cache")
     assert (tmp_path / "out.csv").is_file()
 
 
