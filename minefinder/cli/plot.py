@@ -99,12 +99,12 @@ def plot_signal_cmd(
     as_json: JsonOpt = False,
 ):
     """Plot a surface signal; with --estimate also its residual, every object and the bottom found in it."""
-    from ..io.signal import read_signal
+    from ..io.signal import as_signal, read_signal
 
     _check_out(out, {"signal_path": signal_path, "table": table})
     if vi is not None:
         positive(vi, "--vi", parameter="vi")
-    sig = read_signal(signal_path)
+    sig = as_signal(read_signal(signal_path))     # the inversion's checks: values whose squares overflow cannot be drawn
     summary = {"out": str(out), "signal": str(signal_path), "samples": len(sig)}
     if vi is None:
         # The record starts at the impulse: grain 1 moves down at vi, so v(0) = -vi.
