@@ -151,14 +151,29 @@ def to_toml(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=int(os.environ.get("MINEFINDER_HYPOTHESIS_EXAMPLES", "12")), deadline=None,
-          derandomize=os.environ.get("MINEFINDER_HYPOTHESIS_RANDOM") is None, database=None,
+#: Documents of the default run (each is a ``simulate`` subprocess, about a second); ``-m slow`` adds 12
+#: derandomized and 60 random ones.
+DEFAULT_EXAMPLES = int(os.environ.get("MINEFINDER_HYPOTHESIS_EXAMPLES", "4"))
+DERANDOMIZE = os.environ.get("MINEFINDER_HYPOTHESIS_RANDOM") is None
+
+
+@settings(max_examples=DEFAULT_EXAMPLES, deadline=None, derandomize=DERANDOMIZE, database=None,
           phases=[Phase.explicit, Phase.generate], report_multiple_bugs=False,
           suppress_health_check=list(HealthCheck))
 @given(doc=scene_docs())
 def test_generated_scenes_run_or_fail_in_one_line(doc):
     """Any scene document: `simulate` exits 0 (and wrote its CSV), or exits 2 with one line and leaves nothing,
-    within 20 s and 4 GB of address space (12 documents by default; ``-m slow`` runs 60 more)."""
+    within 20 s and 4 GB of address space (4 documents by default; ``-m slow`` runs 12 + 60 more)."""
+    _check_generated_scene(doc)
+
+
+@pytest.mark.slow
+@settings(max_examples=12, deadline=None, derandomize=DERANDOMIZE, database=None,
+          phases=[Phase.explicit, Phase.generate], report_multiple_bugs=False,
+          suppress_health_check=list(HealthCheck))
+@given(doc=scene_docs())
+def test_generated_scenes_run_or_fail_in_one_line_twelve(doc):
+    """The property test above on 12 derandomized documents."""
     _check_generated_scene(doc)
 
 
