@@ -260,12 +260,16 @@ def test_cli_plot_import_is_light():
 
 # -- legends never cover data; axis labels carry units; a table's own fit range ----------------------------
 
-def _legend_hits(ax, *others):
-    """Labels of the artists (of ``ax`` and its twins) whose visible extent overlaps ``ax``'s legend."""
+def _legend_hits(ax, *others, drawn=False):
+    """Labels of the artists (of ``ax`` and its twins) whose visible extent overlaps ``ax``'s legend.
+
+    ``drawn``: the figure was drawn since its last change, so its layout is final and it is not drawn again (a
+    large figure's draw costs seconds)."""
     from matplotlib.transforms import Bbox
 
     fig = ax.figure
-    fig.canvas.draw()
+    if not drawn:
+        fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     legend = ax.get_legend()
     assert legend is not None
@@ -339,8 +343,9 @@ def test_bench_figure_legends_cover_no_data_and_axes_are_honest():
     main = [ax for ax in fig.axes if ax.get_legend() is not None]
     assert len(main) == 6
     twins = {id(a): [b for b in fig.axes if b is not a and b.bbox.bounds == a.bbox.bounds] for a in main}
+    fig.canvas.draw()
     for ax in main:
-        assert _legend_hits(ax, *twins[id(ax)]) == [], ax.get_title()
+        assert _legend_hits(ax, *twins[id(ax)], drawn=True) == [], ax.get_title()
         assert _has_units(ax.get_xlabel()) and _has_units(ax.get_ylabel()) or "/" in ax.get_ylabel(), \
             (ax.get_title(), ax.get_xlabel(), ax.get_ylabel())
     c = next(ax for ax in main if ax.get_title().startswith("(c)"))
