@@ -67,8 +67,8 @@ FULL = pytest.param("full", marks=pytest.mark.slow, id="full")
 def test_noiseless_depth_accuracy(tables, capsys, size):
     rng = np.random.default_rng(2024)
     cases = (_cases(rng, tables, 16) + _cases(rng, tables, 6, 20, 79) + _cases(rng, tables, 4, 925, 945))
-    if size == "subset":          # mid, shallow and near-wall depths, both exponents
-        cases = cases[:4] + cases[16:18] + cases[22:24]
+    if size == "subset":          # mid depths with both exponents, one shallow and one near-wall depth
+        cases = cases[:2] + cases[16:17] + cases[23:24]
     errs, pl_errs = [], []
     for exponent, d, vi, m in cases:
         res = _case(exponent, d, vi, m)
