@@ -171,14 +171,22 @@ def test_trigger_refuses_pure_noise_and_bad_columns(tmp_path):
         read_record(csvp, scale=0)
 
 
-def test_cli_estimate_reads_a_wav_with_trigger(bench, capsys):
+# The CLI's default medium is fitted to the record's head wave, tens of seconds per estimate on 2 cores: the
+# default run reads the records in the table's medium, `slow` also in the fitted one.
+MEDIUMS = [pytest.param(("--medium", "table"), id="table-medium"),
+           pytest.param((), marks=pytest.mark.slow, id="fitted-medium")]
+
+
+@pytest.mark.parametrize("medium", MEDIUMS)
+def test_cli_estimate_reads_a_wav_with_trigger(bench, capsys, medium):
     path = bench["dir"] / "cli.wav"
     _write_wav(path, bench["volts"], 500, "int16")
-    code = run(["estimate", str(path), "--vi", str(VI), "--scale", str(SCALE), "--trigger", "auto", "--json"])
+    code = run(["estimate", str(path), "--vi", str(VI), "--scale", str(SCALE), "--trigger", "auto", "--json",
+                *medium])
     out, err = capsys.readouterr()
     assert code == 0, err
     rec = json.loads(out)
-    assert run(["estimate", str(bench["plain"]), "--vi", str(VI), "--json"]) == 0   # the same command on the CSV
+    assert run(["estimate", str(bench["plain"]), "--vi", str(VI), "--json", *medium]) == 0   # the same, on the CSV
     lo, hi = json.loads(capsys.readouterr().out)["depth_interval"]
     assert lo <= rec["depth"] <= hi
     assert f"impulse at t = {PRE * bench['dt']:g}" in err and f"(sample {PRE})" in err
