@@ -1,5 +1,8 @@
 """Every example runs end to end in its --quick mode (into a temporary directory) and writes what it promises."""
 
+import contextlib
+import importlib.util
+import io
 import re
 import shutil
 import subprocess
@@ -20,6 +23,21 @@ def run_example(name, *args, cwd):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, f"{name} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     return proc.stdout
+
+
+def run_example_main(name, *args, cwd, monkeypatch):
+    """Run ``main(["--quick", *args])`` of an example in this process, in ``cwd``; return what it printed.
+
+    The session's imports and compiled kernels are shared, so a run costs its own work only (a subprocess pays
+    seconds of imports first); an example that fails raises, which fails the test."""
+    spec = importlib.util.spec_from_file_location(f"example_{Path(name).stem}", EXAMPLES / name)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.chdir(cwd)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        spec.loader.exec_module(module)
+        module.main(["--quick", *map(str, args)])
+    return out.getvalue()
 
 
 def is_png(path):
@@ -65,9 +83,11 @@ def test_paper_figures(tmp_path, shipped):
     assert "done in" in stdout
 
 
-def test_detection_roc(tmp_path, shipped):
+# Every trial is two estimates per depth and SNR: the default run draws 4 noisy records per case, `slow` 12.
+@pytest.mark.parametrize("trials", [4, pytest.param(12, marks=pytest.mark.slow)])
+def test_detection_roc(tmp_path, shipped, trials, monkeypatch):
     before = committed_state()
-    stdout = run_example("detection_roc.py", "--trials", 12, cwd=tmp_path)
+    stdout = run_example_main("detection_roc.py", "--trials", trials, cwd=tmp_path, monkeypatch=monkeypatch)
     assert committed_state() == before                          # docs/figures/detection_roc.png untouched
     out = Path(re.search(r"wrote (.+\.png) in", stdout).group(1))
     assert is_png(out) and REPO not in out.parents
@@ -82,9 +102,9 @@ def test_python_api(tmp_path, shipped):
     assert "truth 437:" in stdout and "echo detected" in stdout
 
 
-def test_custom_medium(tmp_path, shipped):
+def test_custom_medium(tmp_path, shipped, monkeypatch):
     out = tmp_path / "cm"
-    stdout = run_example("custom_medium.py", "--out", out, cwd=tmp_path)
+    stdout = run_example_main("custom_medium.py", "--out", out, cwd=tmp_path, monkeypatch=monkeypatch)
     for name in ("table.png", "estimate.png"):
         assert is_png(out / name)
     assert (out / "custom.npz").is_file() and (out / "spec.toml").is_file()
@@ -97,9 +117,9 @@ def test_custom_medium(tmp_path, shipped):
     assert spec.base_scene.chain.grains == 400 and spec.base_scene.chain.top_load == 20.0
 
 
-def test_lab_record_wav_to_depth(tmp_path, shipped):
+def test_lab_record_wav_to_depth(tmp_path, shipped, monkeypatch):
     out = tmp_path / "lab"
-    stdout = run_example("lab_record.py", "--out", out, cwd=tmp_path)
+    stdout = run_example_main("lab_record.py", "--out", out, cwd=tmp_path, monkeypatch=monkeypatch)
     assert (out / "bench.wav").is_file() and is_png(out / "estimate.png")
     assert "inside the interval" in stdout and "light reflector" in stdout
 
