@@ -64,9 +64,10 @@ def committed_state():
     return status, stamps
 
 
-def test_paper_figures(tmp_path, shipped):
+def test_paper_figures(tmp_path, shipped, monkeypatch):
     before = committed_state()
-    stdout = run_example("paper_figures.py", cwd=tmp_path)     # no --out: a quick run picks a temporary folder
+    # no --out: a quick run picks a temporary folder
+    stdout = run_example_main("paper_figures.py", cwd=tmp_path, monkeypatch=monkeypatch)
     assert committed_state() == before                          # docs/figures untouched
     out = Path(re.search(r"wrote (.+)README\.md", stdout).group(1).strip())
     assert REPO not in out.parents
