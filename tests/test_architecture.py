@@ -306,17 +306,13 @@ def test_the_state_checker_sees_module_caches():
 # (``forward/``, ``plotting/`` and below), whose modules use its public names. A package's ``__init__`` may
 # import anything from its own submodules. Tests stand outside the package, except that the tests of a package
 # (``tests/forward/`` for ``minefinder/forward/``) may use its private modules' public names: they test its
-# internals (the kernels' coefficients and signature). tests/test_hostile.py is exempt until it is split.
+# internals (the kernels' coefficients and signature).
 
 TESTS = Path(__file__).resolve().parent
 #: Test files not yet held to the private-name rule.
-PRIVATE_NAME_EXEMPT = {"test_hostile.py"}
+PRIVATE_NAME_EXEMPT: set[str] = set()
 #: Known uses still to be given a public name, with why they remain (file under tests/ -> names used).
 PRIVATE_NAME_PENDING = {
-    # The kernels' force routine, compared bit for bit with ChainModel's static force; a public name needs an
-    # edit of the numba module (and a recompile), which is not part of this restructure.
-    "forward/test_simulate_numerics.py": {"minefinder.forward._kernels._force_change"},
-    "forward/test_simulate_physics.py": {"minefinder.forward._kernels._force_change"},
     # Counts the kernel's calls during a command-line run by patching the kernel's entry point.
     "cli/test_cli_simulate.py": {"minefinder.forward._kernels"},
 }

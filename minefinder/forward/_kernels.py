@@ -64,7 +64,7 @@ GEAR_C = np.array([1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0])
 
 
 @_jit
-def _force_change(u, d0, c, f0, mode, p, w, df):
+def force_change(u, d0, c, f0, mode, p, w, df):
     """Fill ``df[0:w]`` with the change of contact forces from their static values."""
     if mode == 0:
         for k in range(w):
@@ -98,7 +98,7 @@ def _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, kick, drift):
 
     Grain k is kicked with the old forces of contacts k-1 and k and drifted; then contact k-1, both of whose
     grains have moved, gets its new force. The arithmetic is that of a kick-drift pass followed by
-    :func:`_force_change`, operation for operation (bit-identical results), but each array is read and
+    :func:`force_change`, operation for operation (bit-identical results), but each array is read and
     written once per stage instead of twice. One loop per exponent mode keeps each loop branch-free.
     """
     if w == 0:
@@ -369,7 +369,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                 u[k] += dt * v[k] + g2[k] + g3[k]
                 v[k] += (2.0 * g2[k] + 3.0 * g3[k]) / dt
                 g2[k] += 3.0 * g3[k]
-            _force_change(u, d0, c, f0, mode, p, w, df)
+            force_change(u, d0, c, f0, mode, p, w, df)
             prev = 0.0
             for k in range(w):
                 cur = df[k]

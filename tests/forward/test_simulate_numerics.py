@@ -271,7 +271,7 @@ def test_static_forces_are_bit_identical_to_the_kernels(mode, p, rng):
     c = 10 ** rng.uniform(0, 5, 5000)
     f0 = static_forces(d0, c, mode, p)
     df = np.empty_like(d0)
-    K._force_change(np.zeros(d0.size + 1), d0, c, f0, mode, p, d0.size, df)
+    K.force_change(np.zeros(d0.size + 1), d0, c, f0, mode, p, d0.size, df)
     assert np.all(df == 0.0)
 
 

@@ -27,7 +27,7 @@ def test_static_balance_is_discrete_and_exact():
     # The kernel's own force at the static overlaps minus f0 is exactly zero: a grain at rest stays at rest.
     u = np.zeros(sc.chain.grains + 1)
     df = np.empty(sc.chain.grains)
-    K._force_change(u, model.overlaps, model.force_coefficient, model.static_force, model.mode, model.p,
+    K.force_change(u, model.overlaps, model.force_coefficient, model.static_force, model.mode, model.p,
                     sc.chain.grains, df)
     assert np.all(df == 0.0)
 
