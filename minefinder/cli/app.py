@@ -7,8 +7,13 @@ library inside their functions, so ``--help`` loads neither numba nor matplotlib
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
 import sys
+import tempfile
 import warnings
+from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
@@ -59,6 +64,7 @@ def run(argv: list[str] | None = None) -> int:
     an error they are dropped (the error says what is wrong), after a success each distinct one is one line
     ``warning: numerical: …``.
     """
+    _writable_matplotlib_dirs()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         code = _run(argv)
@@ -76,9 +82,67 @@ def _one_line(text: str, limit: int = 500) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def _writable_matplotlib_dirs() -> None:
+    """Point ``MPLCONFIGDIR`` at a private temporary folder when matplotlib's configured folders are not writable.
+
+    matplotlib would make one itself, but says so in two lines on stderr (and again in every process): they
+    would break the one-line error rule and clutter normal output. The folder is removed at exit. Nothing is
+    changed once matplotlib is imported (it has chosen its folders) or when its folders are writable.
+    """
+    if "matplotlib" in sys.modules:
+        return
+    given = os.environ.get("MPLCONFIGDIR")
+    if given:
+        folders = [Path(given)]
+    else:
+        home = Path.home()
+        folders = [Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config") / "matplotlib",
+                   Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "matplotlib"]
+    if all(_usable_folder(f) for f in folders):
+        return
+    private = tempfile.mkdtemp(prefix="minefinder-matplotlib-")
+    atexit.register(shutil.rmtree, private, ignore_errors=True)
+    os.environ["MPLCONFIGDIR"] = private
+
+
+def _usable_folder(folder: Path) -> bool:
+    """Whether ``folder`` is (or can be made) a writable directory, as matplotlib tests it."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return folder.is_dir() and os.access(folder, os.W_OK)
+
+
+#: Parameters that name a file or folder a command writes: "-" there would make a file named "-".
+OUTPUT_PARAMETERS = ("out", "plot", "snapshots")
+
+
+def _refuse_dash(ctx, param, value, then=None):
+    if value is not None and os.fspath(value) == "-":
+        raise typer.BadParameter("'-' (standard output) cannot be written to; give a file name", ctx=ctx,
+                                 param=param)
+    return then(ctx, param, value) if then is not None else value
+
+
+def _command():
+    """The click command of :data:`app`, every output parameter refusing ``-`` as its value."""
+    import functools
+
+    root = typer.main.get_command(app)
+    pending = [root]
+    while pending:
+        cmd = pending.pop()
+        pending.extend(getattr(cmd, "commands", {}).values())
+        for param in cmd.params:
+            if param.name in OUTPUT_PARAMETERS:
+                param.callback = functools.partial(_refuse_dash, then=param.callback)
+    return root
+
+
 def _run(argv: list[str] | None) -> int:
     try:
-        rv = app(args=argv, prog_name="minefinder", standalone_mode=False)
+        rv = _command()(args=argv, prog_name="minefinder", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code)
     except typer.Abort:

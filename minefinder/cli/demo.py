@@ -12,7 +12,7 @@ from ._output import emit_json, err
 
 
 def demo(
-    seed: Annotated[Optional[int], typer.Option(help="Random seed of the buried depth.")] = None,
+    seed: Annotated[Optional[int], typer.Option(min=0, help="Random seed of the buried depth (>= 0).")] = None,
     out: Annotated[Path, typer.Option(help="Directory for the signal and picture.")] = Path("minefinder-demo"),
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout.")] = False,
 ):

@@ -132,9 +132,16 @@ def _decimate(t, r, dt_c):
     return td, rd, k * ds
 
 
+def _window(td, win):
+    """Samples of a running window of ``win`` time units, at most the series' length: a longer kernel would
+    make ``np.convolve(..., "same")`` return the kernel's length instead of the series'."""
+    return min(max(2, int(round(win / (td[1] - td[0])))), td.size)
+
+
 def _level_fit(td, rd, keep, vi, win=1.0, t_min=1.2):
-    dt = td[1] - td[0]
-    h = max(2, int(round(win / dt)))
+    if td.size < 4:
+        return FLOOR * vi, 0.0
+    h = _window(td, win)
     x2 = np.where(keep, rd * rd, 0.0)
     c = np.convolve(x2, np.ones(h), "same")
     nk = np.convolve(keep.astype(float), np.ones(h), "same")
@@ -154,7 +161,9 @@ def _level_fit(td, rd, keep, vi, win=1.0, t_min=1.2):
 
 def _running_rms(td, rd, keep, win=1.0):
     """RMS over ``win`` of the kept samples, interpolated across excluded spans."""
-    h = max(2, int(round(win / (td[1] - td[0]))))
+    if td.size < 2:
+        return np.zeros_like(td)
+    h = _window(td, win)
     c = np.convolve(np.where(keep, rd * rd, 0.0), np.ones(h), "same")
     nk = np.convolve(keep.astype(float), np.ones(h), "same")
     ok = nk > 0.25 * h
@@ -255,6 +264,10 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     t_stop = min(wall - WALL_MARGIN, t[-1])
     sel = t <= t_stop
     td, rd, dtd = _decimate(t[sel], r[sel], dt_c)
+    if td.size < 4:     # a record shorter than a few decimated samples has no clutter to measure or scan
+        return ClutterResult(detected=False, z=0.0, threshold=threshold_factor * _threshold(false_alarm, 0.0),
+                             arrival_time=None, level_coef=floor * vi, level_exponent=0.0, corr_time=0.0,
+                             hidden_level=math.inf, hidden_depth=None, warning="", ar=np.array([1.0]), vi=vi)
     keep0 = td > 0.9 * model.round_trip(model.depth[0]) - 0.3
     for lo, hi in exclude or []:
         keep0 &= ~((td >= lo) & (td <= hi))
@@ -329,7 +342,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     # White noise decorrelates within a sample of the decimated series (or of a coarser record); a medium's
     # scattering stays correlated over several (see CORRELATED): only a correlated residual is called scattering.
     dt_rec = float(np.median(np.diff(t[sel]))) if np.count_nonzero(sel) > 1 else dtd
-    if hidden > 10 * floor and ctime > CORRELATED * max(dtd, dt_rec):
+    if math.isfinite(hidden) and hidden > 10 * floor and ctime > CORRELATED * max(dtd, dt_rec):
         deep = f"; a mass-0.5 object below grain {hidden_depth:.0f} would be hidden" if hidden_depth else ""
         warning = (f"echoes weaker than {hidden:.2g}·vi are hidden by the medium's own scattering{deep} "
                    f"(clutter {c * 10.0 ** q / vi:.2g}·vi at t = 10, growing as t^{q:.2f}, correlation time "

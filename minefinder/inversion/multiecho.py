@@ -403,11 +403,15 @@ def multiple_times(e, fine, T, t_end, most=4):
         Time units; empty when the record ends before the first multiple.
     """
     out = []
+    if not T > 0:
+        return ()
     for k in range(2, most + 1):
         c = k * T
         half = MULTIPLE_SPAN + 0.05 * c
         full = int((c + half) / fine)
-        lo, hi = int((c - half) / fine), min(full, int(t_end / fine), e.size - 1)
+        # an early echo's span would reach back to the previous arrival (or before t = 0): start midway
+        lo = max(int((c - half) / fine), int((k - 0.5) * T / fine))
+        hi = min(full, int(t_end / fine), e.size - 1)
         if hi - lo < 3:
             break
         seg = np.abs(e[lo:hi + 1])
