@@ -21,6 +21,7 @@ import typer
 
 from ._output import emit_json
 from .options import Units
+from .progress import stage_spinner
 from ..base.errors import EstimateError
 
 
@@ -81,10 +82,13 @@ def estimate(
         "--refine", help="Then refine every object's depth and mass and the medium's stiffness scale, damping and "
                          "impulse jointly by least squares with the simulator in the loop (seconds per record); "
                          "prints the refined values and the misfit (--json gains a refinement block).")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display (shown on a terminal's stderr "
+                                                              "when the estimate runs over a second).")] = False,
 ):
     """Estimate the depth (with a 90 % interval), mass ratio and type of a buried reflector."""
-    from ..inversion import estimate_record, estimate_record_from_features
-
+    if signal is None and vr is None and tr is None:
+        raise EstimateError("nothing to estimate: give a SIGNAL file (the record), or the echo's --vr and --tr "
+                            "with --vi")
     if vi is None and signal is None:
         raise EstimateError("--vi is required with --vr/--tr (the impulse velocity)")
     if plot is not None and signal is None:
@@ -112,6 +116,24 @@ def estimate(
         from ..tables.format import resolve_table
 
         resolve_table(table, exponent)
+    with stage_spinner(not quiet) as progress:
+        result, refinement = _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior,
+                                       medium, time_column, value_column, scale, medium_model, trigger, refine,
+                                       progress)
+    if plot is not None:
+        _plot(plot, result)
+    if as_json:
+        emit_json(dict(result.record, refinement=refinement.to_dict() if refinement else None) if refine
+                  else result.record)
+    else:
+        _print_text(result, refinement, refine)
+
+
+def _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior, medium, time_column,
+              value_column, scale, medium_model, trigger, refine, progress):
+    """(RecordEstimate, Refinement or None) of the command's arguments, checked already."""
+    from ..inversion import estimate_record, estimate_record_from_features
+
     uv = units.value if units is not None else None
     common = dict(table=table, exponent=exponent, units=uv or "program", medium=medium, noise=noise,
                   posterior=posterior)
@@ -127,22 +149,25 @@ def estimate(
             raise EstimateError("give either a SIGNAL file or --vr/--tr, not both")
         record = _read(signal, uv, time_column, value_column, scale, trigger)
         common["units"] = uv or getattr(record, "units", None) or "program"
-        model = (medium_model or (MediumModel.table if scene is not None else MediumModel.fit)).value
-        result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, **common)
+        model = (medium_model or (MediumModel.table if medium is not None else MediumModel.fit)).value
+        result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, progress=progress,
+                                 **common)
     refinement = None
     if refine:
         from ..inversion.refine import refine_record
+        from ..inversion.result import report_stage
 
+        if result.refinement is None:
+            report_stage(progress, 2)
         refinement = result.refinement or refine_record(result, noise=noise)
-    if plot is not None:
-        _plot(plot, result)
-    if as_json:
-        emit_json(dict(result.record, refinement=refinement.to_dict() if refinement else None) if refine
-                  else result.record)
-    else:
-        print(result.estimate.summary())
-        if refine:
-            print(refinement.summary() if refinement else "full-waveform refinement: no object to refine")
+    return result, refinement
+
+
+def _print_text(result, refinement, refine: bool) -> None:
+    """The text output: the estimate in the record's units (as in --json), its warnings and notes."""
+    print(result.summary())
+    if refine:
+        print(refinement.summary() if refinement else "full-waveform refinement: no object to refine")
 
 
 def _read(path, units, time_column, value_column, scale, trigger):
@@ -155,9 +180,31 @@ def _read(path, units, time_column, value_column, scale, trigger):
     from ._output import err
 
     signal, info = read_record(path, time_column=time_column, value_column=value_column, scale=scale,
-                               trigger=trigger, units=units or "program")
+                               trigger=_trigger(trigger), units=units or "program")
     err(info.describe())
+    _check_polarity(info, scale)
     return signal
+
+
+def _trigger(text: str | None):
+    """``--trigger``: None, "auto", or a time (float) in the record's time unit."""
+    if text is None or text.strip().lower() == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise EstimateError(f"--trigger must be auto or a time in the record's time unit, got {text!r}",
+                            parameter="trigger") from None
+
+
+def _check_polarity(info, scale: float | None) -> None:
+    """Refuse a record whose impulse points up after ``--scale``: the impulse is a downward kick (v < 0), so
+    an upward one means the sensor's sign is the other way round."""
+    if info.impulse_velocity > 0:
+        given = 1.0 if scale is None else scale
+        raise EstimateError(f"the record's impulse is upward (v = {info.impulse_velocity:+.3g} at t = "
+                            f"{info.trigger_time:.6g}) after scaling by {given:g}: the sign looks inverted "
+                            f"(the impulse is a downward kick, v < 0); try --scale {-given:g}", parameter="scale")
 
 
 def _plot(path, result):

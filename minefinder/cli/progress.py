@@ -57,3 +57,45 @@ def sweep_bar(enabled: bool = True, description: str = "calibrating"
 
     with bar:
         yield update
+
+
+#: Seconds an estimate runs before its stage is shown: quick ones finish without a flicker.
+SHOW_AFTER = 1.0
+
+
+@contextlib.contextmanager
+def stage_spinner(enabled: bool = True, show_after: float = SHOW_AFTER
+                  ) -> Iterator[Callable[[int, str], None] | None]:
+    """A transient spinner on stderr naming the current stage of an estimate (its ``progress(stage, name)``).
+
+    Shown only when ``enabled`` and stderr is a terminal, and only once the work has run ``show_after`` seconds;
+    it disappears when the block ends. Disabled, the callback still records the stage (the spinner has no
+    effect on what the command prints).
+    """
+    import sys
+
+    if not enabled or not sys.stderr.isatty():
+        yield None
+        return
+    import threading
+
+    from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    # stderr lines written meanwhile print above the spinner; stdout is left alone (it carries the results)
+    bar = Progress(SpinnerColumn(), TextColumn("estimating: {task.description}"), TimeElapsedColumn(),
+                   console=Console(stderr=True), transient=True, redirect_stdout=False)
+    task = bar.add_task("starting", total=None)
+    timer = threading.Timer(show_after, bar.start)
+    timer.daemon = True
+
+    def update(stage: int, name: str) -> None:
+        bar.update(task, description=name)
+
+    timer.start()
+    try:
+        yield update
+    finally:
+        timer.cancel()
+        timer.join()
+        bar.stop()

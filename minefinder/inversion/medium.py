@@ -9,7 +9,7 @@ depths in metres of the record's medium.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,7 +20,7 @@ from ..io.signal import as_signal
 from .detection import FALSE_ALARM
 from .estimate import estimate, estimate_from_features
 from .known_medium import load_estimate_table
-from .result import Estimate
+from .result import Estimate, report_stage
 
 if TYPE_CHECKING:
     from ..scene.schema import Scene
@@ -155,12 +155,23 @@ class RecordEstimate:
     v: np.ndarray | None = None
     refinement: object = None
 
+    def summary(self) -> str:
+        """:meth:`Estimate.summary` in the record's units (those of :attr:`record`: seconds and metres per
+        second for an SI record), depths in metres of the record's medium."""
+        r = self.record
+        fields = _VELOCITY_FIELDS + _TIME_FIELDS + ("depth_m",)
+        values = {k: r[k] for k in fields if r.get(k) is not None}
+        if r.get("depth_m_interval") is not None:
+            values["depth_m_interval"] = tuple(r["depth_m_interval"])
+        est = replace(self.estimate, **values)
+        return est.summary(*(("s", "m/s") if self.mapping.units == "si" else ()))
+
 
 def estimate_record(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
                     units: str = "program",
                     medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
                     posterior: bool = False, medium_model: str = "table",
-                    refine_unexplained: bool = True) -> RecordEstimate:
+                    refine_unexplained: bool = True, progress=None) -> RecordEstimate:
     """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
 
     Parameters
@@ -193,6 +204,9 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         With ``medium_model="fit"``: when a fitted object leaves a significant residual beside its echo, refine
         objects and medium jointly on the waveform and take the depths and masses from that refinement if it
         explains the record (:func:`~minefinder.inversion.refined.refine_if_unexplained`; seconds).
+    progress : callable, optional
+        ``progress(stage, name)``, called as each stage begins with its index in
+        :data:`~minefinder.inversion.result.ESTIMATE_STAGES` (increasing; stages that do not run are skipped).
 
     Returns
     -------
@@ -220,8 +234,9 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
 
         est, mapping, t, v = record_in_medium(t, v, mapping.to_table(None, vi)[1], mapping, table=table,
                                               exponent=exponent, noise=mapping.to_table(None, noise)[1],
-                                              false_alarm=false_alarm)
+                                              false_alarm=false_alarm, progress=progress)
     else:
+        report_stage(progress, 1)
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
                        noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm)
     tab = load_estimate_table(table, est.exponent)
@@ -229,6 +244,7 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     if medium_model == "fit" and refine_unexplained:
         from .refined import refine_if_unexplained
 
+        report_stage(progress, 2)
         result = refine_if_unexplained(result, noise=noise)
     return result
 

@@ -32,7 +32,7 @@ from .detection import FALSE_ALARM
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
-from .result import Estimate
+from .result import Estimate, report_stage
 from .simmodel import map_pairwise
 
 
@@ -314,7 +314,7 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
 def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
                        noise: float | None = None, false_alarm: float = FALSE_ALARM,
                        threshold_factor: float = THRESHOLD_FACTOR, fit: MediumFit | None = None,
-                       ensemble: int = ENSEMBLE_SIZE) -> MediumEstimate:
+                       ensemble: int = ENSEMBLE_SIZE, progress=None) -> MediumEstimate:
     """Fit the medium from the record's head wave, then estimate in it (see the module docstring).
 
     Parameters
@@ -337,11 +337,14 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     ensemble : int
         Members of the disorder ensemble for a disordered medium's depth intervals (0: none, the ``σ_ln s``
         rule only).
+    progress : callable, optional
+        ``progress(stage, name)`` as each stage begins (:data:`~.result.ESTIMATE_STAGES`).
 
     Returns
     -------
     MediumEstimate
     """
+    report_stage(progress, 0)
     sig = as_signal(signal)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
     if fit is None:
@@ -349,6 +352,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
                          table_scene=tab0.base_scene, noise=noise)
     fit = choose_stiffness(fit)
+    report_stage(progress, 1)
     tab = load_estimate_table(table, fit.exponent)
     est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
     if cl is None:
@@ -404,7 +408,8 @@ def _clutter_without_objects(cl: ClutterResult, est: Estimate, fit: MediumFit, t
                    hidden_level=clean.hidden_level, hidden_depth=clean.hidden_depth, warning=clean.warning)
 
 
-def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM):
+def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM,
+                     progress=None):
     """:func:`estimate_in_medium` of a record already in the table's units, for :func:`estimate_record`.
 
     Parameters
@@ -415,7 +420,7 @@ def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None
         In the table's units.
     mapping : RecordMapping
         The record's unit mapping onto the table.
-    table, exponent, false_alarm
+    table, exponent, false_alarm, progress
         As for :func:`estimate_in_medium`.
 
     Returns
@@ -425,7 +430,8 @@ def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None
         (its factors times :attr:`MediumFit.time_factor`, so results convert back to the record's units); and
         the record mapped onto the table's medium (what the estimate's times and velocities refer to).
     """
-    res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm)
+    res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
+                             progress=progress)
     f = res.medium.time_factor
     composed = replace(mapping, time_factor=mapping.time_factor * f, velocity_factor=mapping.velocity_factor * f)
     return res.result(), composed, np.asarray(t, float) * f, np.asarray(v, float) * f

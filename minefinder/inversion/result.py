@@ -7,6 +7,17 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 
+#: The stages of an estimate, in order, as its ``progress(stage, name)`` callback is told them (``stage``: the
+#: index here); a stage that does not run (no medium fit in a given medium, no refinement needed) is skipped.
+ESTIMATE_STAGES = ("medium fit", "object search", "refinement")
+
+
+def report_stage(progress, stage: int) -> None:
+    """Tell ``progress`` (a callable or None) that stage ``stage`` of :data:`ESTIMATE_STAGES` begins."""
+    if progress is not None:
+        progress(stage, ESTIMATE_STAGES[stage])
+
+
 @dataclass(frozen=True)
 class EchoEstimate:
     """One buried object found in a record (table units). Intervals are 90 %.
@@ -188,15 +199,23 @@ class Estimate:
         lo, hi = self.searched_depths
         return f"searched depths {lo:.0f}–{hi:.0f} grains"
 
-    def summary(self) -> str:
-        """A short human summary (several lines)."""
-        tail = self._summary_tail()
+    def summary(self, time_unit: str = "", velocity_unit: str = "") -> str:
+        """A short human summary (several lines): the numbers, then the bottom, the warnings and the notes.
+
+        Parameters
+        ----------
+        time_unit, velocity_unit : str
+            Unit names written after times and velocities (e.g. ``"s"``, ``"m/s"``); empty: the program's units,
+            unnamed, times with four decimals.
+        """
+        tail = self._summary_tail(velocity_unit)
+        tu, vu = (" " + time_unit if time_unit else ""), (" " + velocity_unit if velocity_unit else "")
         if not self.detected:
             below = "<" if self.detection_statistic < self.detection_threshold else "≥"
             why = "" if below == "<" else " (candidates did not fit as objects)"
             return (f"no echo detected (statistic {self.detection_statistic:.2f} {below} threshold "
                     f"{self.detection_threshold:.2f} at false-alarm probability {self.false_alarm:g}{why}; "
-                    f"noise σ = {self.noise_sigma:.3g}; {self.searched_text()})" + tail)
+                    f"noise σ = {self.noise_sigma:.3g}{vu}; {self.searched_text()})" + tail)
         if self.depth is None:
             return f"echo detected (SNR {self.snr:.1f}) but no trustworthy depth: {self.message}" + tail
         lo, hi = self.depth_interval
@@ -207,8 +226,8 @@ class Estimate:
             f"depth {self.depth:.2f} grains, 90 % interval [{lo:.2f}, {hi:.2f}]"
             + (f"  ({self.depth_m * 1e3:.2f} mm)" if self.depth_m is not None else ""),
             f"mass ratio {self.mass_ratio:.3g}, 90 % interval [{mlo:.3g}, {mhi:.3g}]",
-            f"arrival {self.arrival_time:.4f} ± {self.arrival_time_sigma:.2g}, leading peak "
-            f"{self.peak_velocity:+.4e} ± {self.peak_velocity_sigma:.2g}",
+            f"arrival {self.arrival_time:{'.6g' if time_unit else '.4f'}} ± {self.arrival_time_sigma:.2g}{tu}, "
+            f"leading peak {self.peak_velocity:+.4e} ± {self.peak_velocity_sigma:.2g}{vu}",
         ]
         if self.depth_powerlaw is not None:
             lines.append(f"paper's amplitude-only power law would say depth {self.depth_powerlaw:.1f}")
@@ -220,14 +239,16 @@ class Estimate:
                          f"{e.mass_ratio_interval[1]:.3g}], SNR {e.snr:.3g}")
         return "\n".join(lines) + tail
 
-    def _summary_tail(self) -> str:
+    def _summary_tail(self, velocity_unit: str = "") -> str:
         lines = []
         if self.searched_depths is not None:
-            lines.append(f"{self.searched_text()}; exponent {self.exponent:g}, vi {self.vi:.6g} ({self.vi_source})")
+            vu = " " + velocity_unit if velocity_unit else ""
+            lines.append(f"{self.searched_text()}; exponent {self.exponent:g}, vi {self.vi:.6g}{vu} ({self.vi_source})")
         if self.bottom is not None:
             b = self.bottom
             lines.append(f"bottom at grain {b.depth:.2f} [{b.depth_interval[0]:.2f}, {b.depth_interval[1]:.2f}]")
         lines += [f"warning: {w}" for w in self.warnings]
+        lines += [f"note: {n}" for n in self.notes]
         return "".join("\n" + x for x in lines)
 
 

@@ -368,7 +368,8 @@ def _count_search(ctx, best, T, a, N, sel, notes):
         return best
     b, rm_c = tried[c_best]
     ctx["rm"] = rm_c
-    notes.append(f"the echo at t = {T:.3f} is explained by objects of {c_best} grains, not the table's {rm.count} "
+    grains = f"{c_best} grain" + ("" if c_best == 1 else "s")
+    notes.append(f"the echo at t = {T:.3f} is explained by objects of {grains}, not the table's {rm.count} "
                  f"(reduced chi2 {b[0].chi2 / max(b[0].n - 2, 1):.3g} against {fr.chi2 / max(fr.n - 2, 1):.3g}): "
                  "the record's objects were modelled with that count")
     return b
