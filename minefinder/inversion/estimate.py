@@ -73,7 +73,8 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     SignalError
         If ``signal`` is not a valid record.
     EstimateError
-        If an argument is out of range, or the record does not start at the impulse.
+        If an argument is out of range, the record does not start at the impulse, or a ``medium`` scene is not
+        in program units (``parameter="medium"``).
     TableError
         If the table cannot be loaded.
     """
@@ -86,6 +87,12 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
         if medium != "table":
             raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
         medium = None
+    elif medium is not None and getattr(medium, "units", "program") != "program":
+        # its SI times and velocities would be read as the table's program units: every echo would be misplaced
+        raise EstimateError(f"the medium is a scene in {medium.units!r} units; estimate works in the table's "
+                            "program units: pass medium.converted('program') with a record in program units, or "
+                            "use estimate_record(signal, vi, units='si', medium=...) for an SI record",
+                            parameter="medium")
     return estimate_known(signal, vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
                           medium=medium, echo_test=echo_test)
 

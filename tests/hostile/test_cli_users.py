@@ -68,6 +68,14 @@ def test_a_heavy_grain_at_depth_two_in_a_given_medium():
     assert "1 grains" not in est.summary()
 
 
+def test_a_medium_in_si_units_is_refused_before_any_work(head_record):
+    # its seconds were taken for program time units: a minute or more, then "no medium reproduces ..."
+    t, v = head_record[0.002]
+    with pytest.raises(EstimateError, match="program units") as info:
+        estimate((t, v), 0.1, medium=paper_scene(depth=None).converted("si"))
+    assert info.value.parameter == "medium"
+
+
 def test_demo_refuses_a_negative_seed(capsys):
     assert run(["demo", "--seed", "-1", "--out", "unused"]) == 2
     assert "--seed" in _one_error_line(capsys)
