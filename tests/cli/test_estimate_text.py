@@ -1,6 +1,9 @@
 """``minefinder estimate``'s text output, messages, --trigger and --scale, and its progress callback."""
 
+import io
 import json
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -106,3 +109,23 @@ def test_trigger_must_be_auto_or_a_time(record, tmp_path, capsys):
     assert run(["estimate", str(path), "--trigger", "soon"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--trigger" in err[0] and "auto" in err[0], err
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_the_spinner_names_the_stage_on_a_terminals_stderr_only(monkeypatch, capsys):
+    from minefinder.cli.progress import stage_spinner
+
+    fake = _Terminal()
+    monkeypatch.setattr(sys, "stderr", fake)
+    with stage_spinner(show_after=0.0) as update:
+        update(1, "object search")
+        time.sleep(0.5)
+    assert "object search" in fake.getvalue()
+    assert capsys.readouterr().out == ""
+    with stage_spinner(show_after=30.0) as update:      # a quick estimate shows nothing
+        update(0, "medium fit")
+    assert "medium fit" not in fake.getvalue()
