@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "minefinder"
 #: Layer of each subpackage of ``minefinder`` (a module's layer is its folder's; higher layers may import lower ones).
 LAYERS = {
     "base": 0, "physics": 1, "scene": 2, "forward": 3, "echo": 4, "io": 4, "tables": 5, "calibrate": 6,
-    "inversion": 7, "plotting": 8, "bench": 9, "cli": 10,
+    "inversion": 7, "plotting": 8, "bench": 9, "survey": 9, "pod": 9, "cli": 10,
 }
 #: The only modules allowed flat at ``minefinder/``: the package, its entry point and the re-export shims of old
 #: import paths (each with the layer of what it re-exports).
