@@ -18,6 +18,7 @@ from pathlib import Path
 from ..base.errors import EstimateError, SignalError
 from ..base.limits import read_regular
 from ..base.validate import number, shown
+from ..inversion.detection import FALSE_ALARM
 
 #: Largest positions or manifest CSV read (bytes).
 MAX_TABLE_BYTES = 16 * 2**20
@@ -117,7 +118,10 @@ def check_options(options: dict | None, where: str = "estimate_options") -> dict
 
 def read_csv_table(path, what: str, parameter: str) -> list[dict]:
     """Rows of a small CSV file with a header (``#`` lines skipped), keys lower-cased and stripped."""
-    raw = read_regular(Path(os.fspath(path)), MAX_TABLE_BYTES, f"{what} file", EstimateError)
+    try:
+        raw = read_regular(Path(os.fspath(path)), MAX_TABLE_BYTES, f"{what} file", EstimateError)
+    except EstimateError as exc:
+        raise EstimateError(str(exc), parameter=parameter) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -242,7 +246,8 @@ def plan_records(records, positions: dict, options: dict, per_record: dict | Non
     if not paths:
         raise SignalError("a survey needs at least one record", parameter="records")
     per_record = per_record or {}
-    options = check_options(options)
+    # the default made explicit, so the same survey keys alike whether or not the default was spelled out
+    options = {"false_alarm": FALSE_ALARM, **check_options(options)}
     file_digests = {k: file_digest(options[k], k, EstimateError) for k in FILE_OPTIONS if k in options}
     names: dict[str, str] = {}
     digests: dict[str, str] = {}
