@@ -16,7 +16,7 @@ import typer
 from .. import __version__
 from ..base.errors import MinefinderError
 from . import bench, calibrate, demo, estimate, plot, simulate, units
-from . import plot_survey, survey
+from . import plot_survey, pod, survey
 from ._output import err
 
 app = typer.Typer(
@@ -53,6 +53,7 @@ app.add_typer(bench.bench_app, name="bench")
 plot.plot_app.command("survey")(plot_survey.plot_survey)
 app.add_typer(plot.plot_app, name="plot")
 app.command("survey")(survey.survey_command)
+app.command("pod")(pod.pod_command)
 
 
 def run(argv: list[str] | None = None) -> int:
