@@ -67,16 +67,24 @@ class SurveyFolder:
         if not self.path.parent.is_dir():
             raise OutputError(f"cannot write {where}: folder {shown(str(self.path.parent), 200)} does not exist",
                               parameter="out")
+        self._made_dir = not os.path.lexists(self.path)
         try:
             self.path.mkdir(exist_ok=True)
-            (self.path / RECORDS).mkdir(exist_ok=True)
         except OSError as exc:
             raise OutputError(f"cannot create {where}: {exc.strerror or exc}", parameter="out") from None
-        self._lock()
+        self._made_lock = not os.path.lexists(self.path / LOCK)
         try:
+            self._lock()
             self._adopt(records)
+            (self.path / RECORDS).mkdir(exist_ok=True)
         except BaseException:
             self.release()
+            if self._made_lock:      # a refused start leaves the folder as it found it
+                with contextlib.suppress(OSError):
+                    (self.path / LOCK).unlink()
+            if self._made_dir:
+                with contextlib.suppress(OSError):
+                    os.rmdir(self.path)
             raise
 
     def _lock(self) -> None:
@@ -110,9 +118,9 @@ class SurveyFolder:
         try:
             text = manifest.read_text(encoding="utf-8")
         except FileNotFoundError:
-            others = sorted(p.name for p in self.path.iterdir() if p.name not in (LOCK, RECORDS))
-            if others or any((self.path / RECORDS).iterdir()):
-                shown_names = ", ".join(others[:3]) or RECORDS
+            others = sorted(p.name for p in self.path.iterdir() if p.name != LOCK)
+            if others:
+                shown_names = ", ".join(others[:3])
                 raise OutputError(f"{where} holds files that are not a {self.kind}'s ({shown_names}) and no "
                                   f"{MANIFEST}: give an empty or new folder", parameter="out") from None
             atomic_write_text(manifest, json.dumps(self._manifest(records), indent=1) + "\n")

@@ -134,3 +134,4 @@ def test_bad_inputs_are_refused_before_any_work(line3, tmp_path):
     (other / "notes.txt").write_text("mine")
     with pytest.raises(OutputError, match="not a survey"):
         survey.run([bad], {"garbage.csv": (0, 0)}, other, estimate_options=OPTIONS)
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]      # left as it was found
