@@ -11,6 +11,7 @@ pools are warmed by an untimed run first. No assertions: timings depend on the m
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import tempfile
 import time
@@ -63,12 +64,25 @@ def main():
         for p in paths:
             estimate_signal(read_signal(p), OPTIONS)
         bare = time.perf_counter() - t0
-        serial, res = timed_survey(paths, positions, tmp, "serial")
-        inside = sum(r["seconds"] for r in res.records)           # time inside the record tasks
+        stamps = []
+        serial, res = timed_survey(paths, positions, tmp, "serial",
+                                   progress=lambda done, total, fresh: stamps.append(time.perf_counter()))
+        task = np.array([r["seconds"] for r in res.records])       # time inside each record's task
+        gaps = np.diff(stamps)                                      # serial: one task plus the parent's work
+        parent = gaps - task
+        fixed = serial - gaps.sum()
+        t0 = time.perf_counter()
+        for p in paths:                                             # what a task adds to the bare call
+            hashlib.sha256(p.read_bytes()).hexdigest()
+        digest = (time.perf_counter() - t0) / len(paths)
         print(f"{args.records} records: bare estimate calls {bare:.2f} s ({bare / args.records:.2f} s/record)")
-        print(f"  survey serial: {serial:.2f} s; overhead above the bare calls {100 * (serial - bare) / bare:+.1f} % "
-              f"({(serial - bare) / args.records * 1e3:+.0f} ms/record); outside the record tasks "
-              f"{(serial - inside) / args.records * 1e3:.0f} ms/record = {100 * (serial - inside) / inside:.1f} %")
+        print(f"  survey serial: {serial:.2f} s ({serial / args.records:.2f} s/record; the load changes between "
+              f"the two runs, so compare the next lines)")
+        print(f"  the survey's own work per record (between two records, outside the estimate): median "
+              f"{np.median(parent) * 1e3:.1f} ms = {100 * np.median(parent / task):.2f} % of the record's estimate "
+              f"(max {100 * np.max(parent / task):.2f} %, all records together {100 * parent.sum() / task.sum():.2f} "
+              f"%); once per survey (plan, folder, last summary) "
+              f"{fixed:.2f} s; inside the task, the record's digest {digest * 1e3:.2f} ms")
         rates = {}
         for jobs in (1, 2):
             timed_survey(paths[:2], {p.name: positions[p.name] for p in paths[:2]}, tmp, f"warm{jobs}",

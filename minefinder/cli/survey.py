@@ -53,8 +53,8 @@ def records_bar(enabled: bool = True, description: str = "surveying"
 
 
 def survey_command(
-    records: Annotated[list[Path], typer.Argument(help="Record files: signal CSV/NPZ, WAV or scope CSV (as for "
-                                                       "estimate).", show_default=False)],
+    records: Annotated[list[Path], typer.Argument(metavar="RECORD", help="Record files: signal CSV/NPZ, WAV "
+                                                  "or scope CSV (as for estimate).", show_default=False)],
     positions: Annotated[Path, typer.Option("--positions", help="CSV with columns record, x and optionally y "
                                             "(the probe positions, one length unit).", show_default=False)],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (made if missing): results.csv, "
