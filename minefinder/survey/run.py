@@ -149,6 +149,9 @@ def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolera
 
     if todo and backend != "serial":
         sweep.warm_kernels()
+    # the summaries of what is already finished, at once (this also pays the joining's one-off imports
+    # before the first record instead of in the middle of the survey)
+    write_results(current())
     last = time.monotonic()
     try:
         for key, result in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
