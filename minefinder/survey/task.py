@@ -8,11 +8,11 @@ object ``minefinder estimate --json`` prints.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from pathlib import Path
 
 from ..base.errors import MinefinderError, SignalError
+from .inputs import file_digest
 
 #: Options that make a file an instrument record (read by :func:`minefinder.io.read_record`).
 RECORD_OPTIONS = ("time_column", "value_column", "scale", "trigger")
@@ -72,11 +72,7 @@ def estimate_probe(path: str, digest: str, options: dict, scene=None) -> dict:
     """
     start = time.perf_counter()
     try:
-        try:
-            data = Path(path).read_bytes()
-        except OSError as exc:
-            raise SignalError(f"record {path!r}: {exc.strerror or exc}") from None
-        if hashlib.sha256(data).hexdigest() != digest:
+        if file_digest(path) != digest:      # read in chunks: the reader below enforces the size limits
             raise SignalError(f"record {path!r} changed while the survey ran: survey it again")
         estimate = estimate_signal(read_probe(path, options), options, scene)
         error = None

@@ -135,3 +135,22 @@ def test_bad_inputs_are_refused_before_any_work(line3, tmp_path):
     with pytest.raises(OutputError, match="not a survey"):
         survey.run([bad], {"garbage.csv": (0, 0)}, other, estimate_options=OPTIONS)
     assert [p.name for p in other.iterdir()] == ["notes.txt"]      # left as it was found
+
+
+def test_a_record_changed_since_it_was_planned_is_reported_not_estimated(tmp_path):
+    from minefinder.survey.task import estimate_probe
+
+    p = tmp_path / "r.csv"
+    p.write_text("t,v\n0,-0.05\n0.002,-0.04\n")
+    result = estimate_probe(str(p), "0" * 64, OPTIONS)
+    assert result["estimate"] is None and result["error"]["type"] == "SignalError"
+    assert "changed" in result["error"]["message"]
+
+
+def test_manifest_options_override_the_global_ones(tmp_path):
+    m = tmp_path / "manifest.csv"
+    m.write_text("# per-record options\nrecord,noise,medium\na.csv,1e-4,\nb.csv,,fit\n")
+    assert survey.read_manifest(m) == {"a.csv": {"noise": 1e-4}, "b.csv": {"medium": "fit"}}
+    m.write_text("record,noise\na.csv,loud\n")
+    with pytest.raises(EstimateError, match="not a number"):
+        survey.read_manifest(m)
