@@ -59,11 +59,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         paths, positions = write_records(tmp, args.records)
-        estimate_signal(read_signal(paths[0]), OPTIONS)               # warm: kernels, table
-        t0 = time.perf_counter()
-        for p in paths:
+        for p in paths:                                             # warm: kernels, table, the estimate's caches
             estimate_signal(read_signal(p), OPTIONS)
-        bare = time.perf_counter() - t0
         stamps = []
         serial, res = timed_survey(paths, positions, tmp, "serial",
                                    progress=lambda done, total, fresh: stamps.append(time.perf_counter()))
@@ -71,6 +68,10 @@ def main():
         gaps = np.diff(stamps)                                      # serial: one task plus the parent's work
         parent = gaps - task
         fixed = serial - gaps.sum()
+        t0 = time.perf_counter()
+        for p in paths:
+            estimate_signal(read_signal(p), OPTIONS)
+        bare = time.perf_counter() - t0
         t0 = time.perf_counter()
         for p in paths:                                             # what a task adds to the bare call
             hashlib.sha256(p.read_bytes()).hexdigest()

@@ -163,8 +163,22 @@ class SurveyFolder:
         return entry if isinstance(entry, dict) and entry.get("key") == key else None
 
     def save(self, key: str, entry: dict) -> None:
-        """Write a finished record's entry atomically (complete or absent, synced to the disk)."""
-        atomic_write_text(self.entry_path(key), json.dumps(finite(entry), allow_nan=False) + "\n")
+        """Write a finished record's entry: to a hidden temporary file renamed into place complete.
+
+        A killed process leaves complete entries and temporary files (removed on the next start), never a
+        partial entry. Entries are not synced one by one (that would wait ~5-50 ms for the disk per record): after
+        a power failure an entry whose data had not reached the disk does not parse, and its record runs again.
+        """
+        path = self.entry_path(key)
+        tmp = path.with_name(f".{key}.{os.urandom(4).hex()}.tmp.json")
+        try:
+            with open(tmp, "x", encoding="utf-8") as fh:
+                fh.write(json.dumps(finite(entry), allow_nan=False) + "\n")
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
 
     def release(self) -> None:
         """Release the lock (the folder and its results stay)."""

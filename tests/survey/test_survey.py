@@ -59,7 +59,7 @@ def test_line_survey_resumes_after_ctrl_c_and_is_the_same_on_every_backend(line3
         survey.run(paths, positions, out, estimate_options=OPTIONS, progress=interrupt_after_one)
     kept = (out / "results.csv").read_text().splitlines()
     assert len(kept) == 2 and kept[1].startswith("probe04.csv")     # the finished record is in the summary
-    assert len(list((out / "records").glob("*.json"))) == 1
+    assert len([p for p in (out / "records").glob("*.json") if not p.name.startswith(".")]) == 1
     serial = survey.run(paths, positions, out, estimate_options=OPTIONS)
     assert serial.fresh == 2 and serial.missing == 0             # only the unfinished records ran
     _check_line(serial, (4, 5, 6))

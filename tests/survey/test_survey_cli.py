@@ -57,6 +57,12 @@ def test_cli_bad_inputs_are_one_line(tmp_path, capsys, args, flag):
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and flag in lines[0], lines
 
 
+def _finished(out):
+    """The finished records' files (not a temporary file of one being written)."""
+    folder = out / "records"
+    return [p for p in folder.glob("*.json") if not p.name.startswith(".")] if folder.is_dir() else []
+
+
 @pytest.mark.slow
 def test_kill_9_mid_survey_then_a_rerun_redoes_only_the_unfinished_records(line3, tmp_path):
     paths, positions = line3
@@ -67,13 +73,13 @@ def test_kill_9_mid_survey_then_a_rerun_redoes_only_the_unfinished_records(line3
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
-        while not list((out / "records").glob("*.json")) if out.exists() else True:
+        while not _finished(out):
             assert proc.poll() is None and time.monotonic() < deadline, "the survey ended before it was killed"
             time.sleep(0.05)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
-    finished = {p.name: p.stat().st_mtime_ns for p in (out / "records").glob("*.json")}
+    finished = {p.name: p.stat().st_mtime_ns for p in _finished(out)}
     assert 1 <= len(finished) < 3
     res = survey.run(paths, positions, out, estimate_options=OPTIONS, draw_map=False)
     assert res.fresh == 3 - len(finished) and res.missing == 0
