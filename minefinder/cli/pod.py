@@ -14,6 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from ._output import emit_json, err
+from ..base.errors import MinefinderError
 from .options import GRID_HELP, Backend
 from .survey import records_bar
 
@@ -60,12 +61,17 @@ def pod_command(
     grid_depths = parse_grid(depths, "depths", integer=True)
     masses = parse_grid(mass, "mass")
     options = {"noise": noise if known_noise else None, "table": str(table) if table else None}
-    with records_bar(not quiet, "trials") as progress:
-        result = pod.run(scene, noise=noise, depths=grid_depths, mass_ratios=masses, trials=trials, out=out,
-                         pristine_trials=pristine_trials, false_alarm=false_alarm, roc_depth=roc_depth, seed=seed,
-                         count=count,
-                         estimate_options=options, backend=backend.value, scheduler=scheduler, n_jobs=n_jobs,
-                         progress=progress)
+    try:
+        with records_bar(not quiet, "trials") as progress:
+            result = pod.run(scene, noise=noise, depths=grid_depths, mass_ratios=masses, trials=trials, out=out,
+                             pristine_trials=pristine_trials, false_alarm=false_alarm, roc_depth=roc_depth,
+                             seed=seed, count=count,
+                             estimate_options=options, backend=backend.value, scheduler=scheduler,
+                             n_jobs=n_jobs, progress=progress)
+    except MinefinderError as exc:
+        if exc.parameter == "mass_ratios":      # the flag is --mass
+            exc.parameter = "mass"
+        raise
     if as_json:
         emit_json({"folder": str(out), "false_alarm": result.false_alarm, "cells": result.cells,
                    "minimum_detectable": {str(k): v for k, v in result.minimum_detectable.items()},

@@ -19,6 +19,7 @@ from typing import Annotated, Optional
 import typer
 
 from ._output import emit_json, err
+from ..base.errors import MinefinderError
 from .estimate import MediumModel
 from .options import Backend, Units
 
@@ -104,9 +105,14 @@ def survey_command(
                "time_column": time_column, "value_column": value_column, "scale": scale, "trigger": trigger}
     if not quiet:
         err(f"surveying {len(records)} records ({backend.value}, n_jobs = {n_jobs}) into {out}")
-    with records_bar(not quiet) as progress:
-        result = survey.run(records, positions, out, estimate_options=options, manifest=manifest,
-                            backend=backend.value, scheduler=scheduler, n_jobs=n_jobs, progress=progress)
+    try:
+        with records_bar(not quiet) as progress:
+            result = survey.run(records, positions, out, estimate_options=options, manifest=manifest,
+                                backend=backend.value, scheduler=scheduler, n_jobs=n_jobs, progress=progress)
+    except MinefinderError as exc:
+        if exc.parameter == "records":      # the RECORD arguments: no flag to name
+            exc.parameter = None
+        raise
     if as_json:
         emit_json({"folder": str(out), "records": len(result.records) + result.missing, "fresh": result.fresh,
                    "missing": result.missing, "seconds": result.seconds, "objects": result.objects,

@@ -108,3 +108,26 @@ def test_twelve_probes_over_two_objects_on_serial_loky_and_a_dask_cluster(line12
     assert dask.objects == loky.objects == serial.objects
     for name in ("results.csv", "objects.csv"):
         assert (tmp_path / "dask" / name).read_text() == (tmp_path / "serial" / name).read_text()
+
+
+@pytest.mark.parametrize("args, flag", [
+    (["--mass", "1"], "--mass:"),
+    (["--mass", "0.5", "--depths", "299"], "--depths:"),
+    (["--mass", "0.5", "--trials", "0"], "--trials:"),
+])
+def test_cli_pod_bad_inputs_name_their_flag(tmp_path, capsys, args, flag):
+    scene = tmp_path / "medium.toml"
+    scene.write_text("[chain]\ngrains = 300\n[impulse]\nvelocity = 0.05\n")
+    base = ["pod", "--scene", str(scene), "--noise", "1e-3", "--depths", "150", "--trials", "1", "--out",
+            str(tmp_path / "pod"), "-q"]
+    code = run(base + args)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: " + flag), lines
+    assert not (tmp_path / "pod").exists()
+
+
+def test_cli_a_record_given_twice_is_one_line_without_a_flag(tmp_path, capsys):
+    bad, pos = _garbage(tmp_path)
+    code = run(["survey", str(bad), str(bad), "--positions", str(pos), "--out", str(tmp_path / "o"), "-q"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and lines == [lines[0]] and lines[0].startswith("error: record 'garbage.csv' is given twice")
