@@ -65,9 +65,12 @@ def main():
         serial, res = timed_survey(paths, positions, tmp, "serial",
                                    progress=lambda done, total, fresh: stamps.append(time.perf_counter()))
         task = np.array([r["seconds"] for r in res.records])       # time inside each record's task
-        gaps = np.diff(stamps)                                      # serial: one task plus the parent's work
-        parent = gaps - task
-        fixed = serial - gaps.sum()
+        # serial: between two reports one task and the parent's work for it (the first gap also holds the
+        # survey's start-up, counted once per survey)
+        gaps = np.diff(stamps)[1:]
+        parent = gaps - task[1:]
+        task = task[1:]
+        fixed = serial - gaps.sum() - task.mean() - np.median(parent)
         t0 = time.perf_counter()
         for p in paths:
             estimate_signal(read_signal(p), OPTIONS)
@@ -77,11 +80,11 @@ def main():
             hashlib.sha256(p.read_bytes()).hexdigest()
         digest = (time.perf_counter() - t0) / len(paths)
         print(f"{args.records} records: bare estimate calls {bare:.2f} s ({bare / args.records:.2f} s/record)")
-        print(f"  survey serial: {serial:.2f} s ({serial / args.records:.2f} s/record; the load changes between "
-              f"the two runs, so compare the next lines)")
+        print(f"  survey serial: {serial:.2f} s ({serial / args.records:.2f} s/record): "
+              f"{100 * (serial - bare) / bare:+.1f} % above the bare calls (the load changes between the runs)")
         print(f"  the survey's own work per record (between two records, outside the estimate): median "
               f"{np.median(parent) * 1e3:.1f} ms = {100 * np.median(parent / task):.2f} % of the record's estimate "
-              f"(max {100 * np.max(parent / task):.2f} %, all records together {100 * parent.sum() / task.sum():.2f} "
+              f"(max {100 * np.max(parent / task):.2f} %, records 2.. together {100 * parent.sum() / task.sum():.2f} "
               f"%); once per survey (plan, folder, last summary) "
               f"{fixed:.2f} s; inside the task, the record's digest {digest * 1e3:.2f} ms")
         rates = {}

@@ -8,6 +8,7 @@ import pytest
 
 from minefinder.base.errors import EstimateError, OutputError, SignalError
 from minefinder import survey
+from minefinder.survey.inputs import plan_records
 
 from .conftest import LINE, OPTIONS
 
@@ -63,11 +64,12 @@ def test_line_survey_resumes_after_ctrl_c_and_is_the_same_on_every_backend(line3
     serial = survey.run(paths, positions, out, estimate_options=OPTIONS)
     assert serial.fresh == 2 and serial.missing == 0             # only the unfinished records ran
     _check_line(serial, (4, 5, 6))
-    # a changed option runs again only the record it changes
-    again = survey.run(paths, positions, out, estimate_options=OPTIONS, manifest={"probe06.csv": {"noise": 1e-5}},
-                       draw_map=False)
-    assert again.fresh == 1
-    assert again.records[0]["estimate"] == serial.records[0]["estimate"]
+    # a changed option changes the key (so the result to run) of only the records it changes
+    before = [r.key for r in plan_records(paths, survey.read_positions(positions), OPTIONS)]
+    after = [r.key for r in plan_records(paths, survey.read_positions(positions), OPTIONS,
+                                         {"probe06.csv": {"noise": 1e-5}})]
+    assert before == [r["key"] for r in serial.records]
+    assert after[:2] == before[:2] and after[2] != before[2]
     for backend, kw in (("loky", {"n_jobs": 2}), ("dask", {"n_jobs": 2})):
         other = survey.run(paths, positions, tmp_path / backend, estimate_options=OPTIONS, backend=backend, **kw)
         assert _estimates(other) == _estimates(serial), backend
