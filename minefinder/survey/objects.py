@@ -14,6 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+# imported with the module, not on the first join, which would stall a running survey for their load time
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 #: Probes closer than this many typical spacings are neighbours (a grid's diagonal is 1.41).
 NEIGHBOUR_FACTOR = 1.5
@@ -59,8 +63,6 @@ def layout(x, y) -> Layout:
 
 def neighbour_pairs(x, y) -> np.ndarray:
     """Index pairs (i < j), shape (K, 2), of neighbouring probes (see the module's notes)."""
-    from scipy.spatial import cKDTree
-
     xy = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
     if len(xy) < 2:
         return np.zeros((0, 2), int)
@@ -90,9 +92,6 @@ def join_objects(detections: list[dict], x, y, depth_tolerance: float = DEPTH_TO
     list of dict
         One per object (keys :data:`OBJECT_COLUMNS`), ordered by position then depth.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     x, y = np.asarray(x, float), np.asarray(y, float)
     n = len(detections)
     if n == 0:
