@@ -98,10 +98,6 @@ def test_twelve_probes_over_two_objects_on_serial_loky_and_a_dask_cluster(line12
     serial = survey.run(paths, positions, tmp_path / "serial", estimate_options=OPTIONS)
     _check_line(serial, range(12))
     assert len(serial.objects) == 2
-    # a changed option runs again only the record it changes
-    again = survey.run(paths, positions, tmp_path / "serial", estimate_options=OPTIONS, draw_map=False,
-                       manifest={"probe07.csv": {"noise": 1e-5}})
-    assert again.fresh == 1 and again.records[0]["estimate"] == serial.records[0]["estimate"]
     loky = survey.run(paths, positions, tmp_path / "loky", estimate_options=OPTIONS, backend="loky", n_jobs=2)
     assert _estimates(loky) == _estimates(serial)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -112,6 +108,10 @@ def test_twelve_probes_over_two_objects_on_serial_loky_and_a_dask_cluster(line12
     assert dask.objects == loky.objects == serial.objects
     for name in ("results.csv", "objects.csv"):
         assert (tmp_path / "dask" / name).read_text() == (tmp_path / "serial" / name).read_text()
+    # a changed option runs again only the record it changes
+    again = survey.run(paths, positions, tmp_path / "serial", estimate_options=OPTIONS, draw_map=False,
+                       manifest={"probe07.csv": {"noise": 1e-5}})
+    assert again.fresh == 1 and again.records[0]["estimate"] == serial.records[0]["estimate"]
 
 
 @pytest.mark.parametrize("args, flag", [
