@@ -312,10 +312,7 @@ TESTS = Path(__file__).resolve().parent
 #: Test files not yet held to the private-name rule.
 PRIVATE_NAME_EXEMPT: set[str] = set()
 #: Known uses still to be given a public name, with why they remain (file under tests/ -> names used).
-PRIVATE_NAME_PENDING = {
-    # Counts the kernel's calls during a command-line run by patching the kernel's entry point.
-    "cli/test_cli_simulate.py": {"minefinder.forward._kernels"},
-}
+PRIVATE_NAME_PENDING: dict[str, set[str]] = {}
 
 
 def _private(name: str) -> bool:
