@@ -16,7 +16,7 @@ import typer
 from ._output import emit_json, err
 from ..base.errors import MinefinderError
 from .options import GRID_HELP, Backend
-from .survey import records_bar
+from .progress import sweep_bar
 
 
 def pod_command(
@@ -62,7 +62,7 @@ def pod_command(
     masses = parse_grid(mass, "mass")
     options = {"noise": noise if known_noise else None, "table": str(table) if table else None}
     try:
-        with records_bar(not quiet, "trials") as progress:
+        with sweep_bar(not quiet, "trials", unit="records", digits=2) as progress:
             result = pod.run(scene, noise=noise, depths=grid_depths, mass_ratios=masses, trials=trials, out=out,
                              pristine_trials=pristine_trials, false_alarm=false_alarm, roc_depth=roc_depth,
                              seed=seed, count=count,

@@ -31,9 +31,10 @@ def simulation_bar(enabled: bool = True) -> Iterator[Callable[[int, int], None] 
 
 
 @contextlib.contextmanager
-def sweep_bar(enabled: bool = True, description: str = "calibrating"
+def sweep_bar(enabled: bool = True, description: str = "calibrating", unit: str = "runs", digits: int = 1
               ) -> Iterator[Callable[[int, int, int], None] | None]:
-    """A bar with rate and ETA for :func:`minefinder.calibrate.calibrate`'s ``progress(done, total, fresh)``."""
+    """A bar with rate and ETA for a sweep's ``progress(done, total, fresh)`` (:func:`minefinder.calibrate.calibrate`,
+    :func:`minefinder.survey.run`): ``fresh`` items done in this process give the rate in ``unit``/s."""
     if not enabled:
         yield None
         return
@@ -52,7 +53,7 @@ def sweep_bar(enabled: bool = True, description: str = "calibrating"
         if task is None:
             task = bar.add_task(description, total=total, completed=done, rate="")
         elapsed = time.perf_counter() - start
-        rate = f"{fresh / elapsed:.1f} runs/s" if elapsed > 0 and fresh else ""
+        rate = f"{fresh / elapsed:.{digits}f} {unit}/s" if elapsed > 0 and fresh else ""
         bar.update(task, completed=done, rate=rate)
 
     with bar:

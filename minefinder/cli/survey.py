@@ -10,9 +10,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import time
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -22,35 +19,7 @@ from ._output import emit_json, err
 from ..base.errors import MinefinderError
 from .estimate import MediumModel
 from .options import Backend, Units
-
-
-@contextlib.contextmanager
-def records_bar(enabled: bool = True, description: str = "surveying"
-                ) -> Iterator[Callable[[int, int, int], None] | None]:
-    """A bar on stderr with records/s and the ETA for the ``progress(done, total, fresh)`` of a survey."""
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
-
-    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-                   TimeRemainingColumn(), console=Console(stderr=True), transient=False)
-    start = time.perf_counter()
-    task = None
-
-    def update(done: int, total: int, fresh: int) -> None:
-        nonlocal task
-        if task is None:
-            task = bar.add_task(description, total=total, completed=done, rate="")
-        elapsed = time.perf_counter() - start
-        rate = f"{fresh / elapsed:.2f} records/s" if elapsed > 0 and fresh else ""
-        bar.update(task, completed=done, rate=rate)
-
-    with bar:
-        yield update
+from .progress import sweep_bar
 
 
 def survey_command(
@@ -106,7 +75,7 @@ def survey_command(
     if not quiet:
         err(f"surveying {len(records)} records ({backend.value}, n_jobs = {n_jobs}) into {out}")
     try:
-        with records_bar(not quiet) as progress:
+        with sweep_bar(not quiet, "surveying", unit="records", digits=2) as progress:
             result = survey.run(records, positions, out, estimate_options=options, manifest=manifest,
                                 backend=backend.value, scheduler=scheduler, n_jobs=n_jobs, progress=progress)
     except MinefinderError as exc:
