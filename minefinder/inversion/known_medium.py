@@ -71,7 +71,8 @@ def _to_estimate(res) -> Estimate:
                   detection_threshold=res["detection_threshold"], false_alarm=res["false_alarm"], vi=vi,
                   exponent=res["exponent"], echoes=echoes, bottom=bottom, warnings=tuple(res["warnings"]),
                   searched_depths=tuple(res["searched_depths"]), vi_source=res["vi_source"],
-                  notes=tuple(res["notes"]), timing=res["timing"], curves=res.get("curves", {}))
+                  notes=tuple(res["notes"]), timing=res["timing"], curves=res.get("curves", {}),
+                  warning_codes=tuple(res.get("warning_codes", ())))
     if not echoes:
         return Estimate(detected=False, snr=res["detection_statistic"], **_NOTHING, **common)
     e, raw = echoes[0], res["echoes"][0]

@@ -32,6 +32,7 @@ from .detection import FALSE_ALARM
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
+from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate
 from .simmodel import map_pairwise
 
@@ -357,7 +358,20 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     cl = _clutter_without_objects(cl, est, fit, t, v, tab, false_alarm, threshold_factor)
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
-    return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
+    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens)
+
+
+def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
+    """``est`` with ``vi_source`` saying where the fitted medium's vᵢ came from: "fitted" (none given),
+    "given" (the head wave's fit agrees with it) or "replaced" (with a warning: the head wave contradicts it
+    beyond its uncertainty). ``vi`` and ``fit.vi`` are in the record's units."""
+    if vi is None:
+        return replace(est, vi_source="fitted")
+    if not vi_contradicted(float(vi), fit.vi, fit.sigma_vi):
+        return replace(est, vi_source="given")
+    return replace(est, vi_source="replaced", warnings=tuple(est.warnings) + (vi_warning(float(vi), fit.vi,
+                                                                                         fit.sigma_vi),),
+                   warning_codes=tuple(est.warning_codes) + ("vi_replaced",))
 
 
 def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):

@@ -134,14 +134,15 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     vi_fit, vi_sig, _ = head[n_used]
     tab = tabs[n_used]
     model = table_model(tab)
+    codes = []
     if vi is None:
-        vi_used, vi_source = vi_fit, "head-wave fit"
+        vi_used, vi_source = vi_fit, "fitted"
     else:
         vi_used, vi_source = float(vi), "given"
-        if abs(float(vi) - vi_fit) > 4.0 * math.hypot(vi_sig, VI_TOL * vi_fit):
-            warnings.append(f"the given vi = {float(vi):g} is contradicted by the record's head wave: vi = "
-                            f"{vi_fit:.6g} ± {vi_sig:.2g} (from the head wave) was used")
-            vi_used, vi_source = vi_fit, "head-wave fit (given vi contradicted)"
+        if vi_contradicted(float(vi), vi_fit, vi_sig):
+            warnings.append(vi_warning(float(vi), vi_fit, vi_sig))
+            codes.append("vi_replaced")
+            vi_used, vi_source = vi_fit, "replaced"
     vi_used = model.check_vi(vi_used)
     scene0 = media[n_used]
     rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
@@ -217,12 +218,24 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
+                warning_codes=codes, exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
                 model_floor=SC.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
                 fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
                 timing=dict(total=time.perf_counter() - clock, head=t_head, sequential=t_seq, sims=rm.n_sims,
                             sim_time=rm.sim_time))
+
+
+def vi_contradicted(given: float, fitted: float, sigma: float) -> bool:
+    """Whether a given vᵢ lies beyond 4 standard errors of the head wave's (``sigma``, with the relative
+    tolerance :data:`VI_TOL` of the model in quadrature)."""
+    return abs(given - fitted) > 4.0 * math.hypot(sigma, VI_TOL * fitted)
+
+
+def vi_warning(given: float, fitted: float, sigma: float) -> str:
+    """The warning of a given vᵢ the head wave contradicts (velocity units of the record)."""
+    return (f"the given vi = {given:g} is contradicted by the record's head wave: vi = {fitted:.6g} ± {sigma:.2g} "
+            "(from the head wave) was used")
 
 
 def _noise(r, t, bd, block=1000):

@@ -7,6 +7,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 
+#: Codes of the warnings that carry one (``Estimate.warning_codes``), with what each says.
+WARNING_CODES = {
+    "vi_replaced": "a given vi is contradicted by the head wave beyond its uncertainty; the fitted one was used",
+}
+
+
 @dataclass(frozen=True)
 class EchoEstimate:
     """One buried object found in a record (table units). Intervals are 90 %.
@@ -117,8 +123,9 @@ class Estimate:
         Empty only when every reported number is vouched for.
     searched_depths : tuple (lo, hi) or None
         Depths (grains) whose echoes the record could show.
-    vi_source : str
-        Where ``vi`` came from ("given", "head-wave fit", ...).
+    vi_source : {"given", "fitted", "replaced"}
+        Where ``vi`` came from: the caller's value (refined on the head wave where the medium is fitted), the
+        head wave's fit with none given, or the head wave's fit replacing a given value it contradicts.
     notes : tuple of str
         Details that do not change any number.
     timing : dict
@@ -126,6 +133,9 @@ class Estimate:
     curves : dict
         For figures (not part of :meth:`to_dict`): ``pristine`` (the model's pristine response on the
         record's samples) and ``model`` (a callable simulating the fitted model there, objects and bottom).
+    warning_codes : tuple of str
+        Machine-readable codes of the warnings that carry one (see :data:`WARNING_CODES`); code tests these,
+        never the warnings' words.
     medium : dict or None
         The fitted medium's block (``medium="fit"``): stiffness scale, damping, exponent, vi, clutter
         level, fitted window and intervals.
@@ -167,6 +177,7 @@ class Estimate:
     timing: dict = field(default_factory=dict, repr=False, compare=False)
     curves: dict = field(default_factory=dict, repr=False, compare=False)
     medium: dict | None = None
+    warning_codes: tuple = ()
 
     def to_dict(self, posterior: bool = False) -> dict:
         """JSON-ready dict of the fields (tuples as lists); the posterior grid only with ``posterior=True``."""
