@@ -25,6 +25,46 @@ FLOOR_HEAD = 3e-5
 CONTRADICT_RATIO, CONTRADICT_RCHI2 = 10.0, 4.0
 
 
+#: Largest median of a pristine record after the head wave, per vᵢ (measured ≤ 3e-4 for n = 2.5–3, vᵢ =
+#: 0.02–0.1, 1000 grains): a record's median beyond a few times it is a baseline the model has no part for.
+PRISTINE_MEDIAN = 3e-4
+
+
+def median_offset(t, v, vi):
+    """A constant offset of the record seen without a model: the median of ``v`` after the head wave, when it
+    exceeds :data:`PRISTINE_MEDIAN`·vᵢ by more than twice (else 0: the medium's own tail could hold it).
+
+    Parameters
+    ----------
+    t, v : ndarray, shape (M,)
+        The record from the impulse (velocity units).
+    vi : float
+        The impulse, or a first guess of it (> 0).
+
+    Returns
+    -------
+    float
+        Velocity units.
+    """
+    late = v[t > HEAD_END]
+    if late.size < 8:
+        return 0.0
+    c = float(np.median(late))
+    return c if abs(c) > 3.0 * PRISTINE_MEDIAN * vi else 0.0
+
+
+def residual_offset(r, t, sigma, floor):
+    """A constant baseline left in the residual ``r`` = record − pristine model (shape (M,)) after the head wave:
+    ``(c, σ_c)``, the median and its standard error (white noise ``sigma`` over the samples, the model's
+    correlated floor ``floor`` in quadrature), with ``c = 0`` when it is within 4 σ_c of zero."""
+    late = r[t > HEAD_END]
+    if late.size < 8:
+        return 0.0, 0.0
+    c = float(np.median(late))
+    sc = math.hypot(1.2533 * sigma / math.sqrt(late.size), floor)
+    return (c if abs(c) > 4.0 * sc else 0.0), sc
+
+
 def fit_vi(base_scene, t, v, vi0, sigma, count=5, iterations=5):
     """Fit vᵢ to the record's head wave for the medium ``base_scene``.
 

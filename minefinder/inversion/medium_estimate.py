@@ -29,6 +29,7 @@ from ..io.signal import as_signal
 from ..tables.model import table_model
 from .clutter import FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
+from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import Z90, MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
@@ -345,10 +346,20 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     """
     sig = as_signal(signal)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
+    # a constant baseline would bias the head wave's fit: removed first (the estimate removes what remains)
+    offset = median_offset(t, v, float(vi) if vi is not None else abs(float(v[0])))
+    v = v - offset
     if fit is None:
         tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
-        fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
-                         table_scene=tab0.base_scene, noise=noise)
+        n_fit = tab0.exponent if (table is not None or exponent is not None) else None
+        fit = fit_medium((t, v), vi, n_fit, table_scene=tab0.base_scene, noise=noise)
+        if offset:
+            # The record's median holds the medium's own tail as well: the fitted medium's pristine response
+            # shows what of it is baseline, and the medium is fitted again without that rest.
+            rest, _ = residual_offset(v - pristine_background(fit, t), t, noise or fit.residual_rms, 0.0)
+            if rest:
+                v, offset = v - rest, offset + rest
+                fit = fit_medium((t, v), vi, fit.exponent, table_scene=tab0.base_scene, noise=noise, start=fit)
     fit = choose_stiffness(fit)
     tab = load_estimate_table(table, fit.exponent)
     est, cl, background = _estimate_in(fit, t, v, tab, noise, false_alarm, threshold_factor)
@@ -358,6 +369,9 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     cl = _clutter_without_objects(cl, est, fit, t, v, tab, false_alarm, threshold_factor)
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
+    if offset:
+        est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
+                                                     "was removed from the record before the medium fit",))
     return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens)
 
 

@@ -103,6 +103,12 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if not vi0 > 0:
         raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
                           "start at the impulse", parameter="signal")
+    # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's
+    # median after the head wave, then as the residual's once the pristine model is known.
+    offset = headwave.median_offset(t, v, vi0)
+    if offset:
+        v = v - offset
+        vi0 = float(vi) if vi is not None else -float(v[0])
     sig_head = float(noise) if noise is not None else robust_sigma(v[t <= headwave.HEAD_END])
     if medium is not None:
         if table is None:
@@ -121,37 +127,49 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
             from ..tables.format import load_default_table
 
             load_default_table(given)            # raises the TableError listing what ships
-    n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
-    warnings += w_head
-    best = min(head, key=lambda k: head[k][2])
-    if head[best][2] > REFUSE_RCHI2:
-        raise RecordError(f"no medium reproduces the record's first time unit (best reduced chi2 {head[best][2]:.3g}"
-                          f" with exponent {best:g}): the record does not start at the impulse, or its medium is "
-                          "not the table's", parameter="signal")
-    if head[n_used][2] > 4.0:
-        warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 {head[n_used][2]:.3g}): "
-                        "the medium may differ from the table's")
-    vi_fit, vi_sig, _ = head[n_used]
-    tab = tabs[n_used]
-    model = table_model(tab)
-    codes = []
-    if vi is None:
-        vi_used, vi_source = vi_fit, "fitted"
-    else:
-        vi_used, vi_source = float(vi), "given"
-        if vi_contradicted(float(vi), vi_fit, vi_sig):
-            warnings.append(vi_warning(float(vi), vi_fit, vi_sig))
-            codes.append("vi_replaced")
-            vi_used, vi_source = vi_fit, "replaced"
-    vi_used = model.check_vi(vi_used)
-    scene0 = media[n_used]
-    rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
-    t_head = time.perf_counter() - clock
+    for _ in range(2):      # again once a baseline the pristine model shows is removed: the head wave sees it too
+        n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
+        head_warnings = list(w_head)
+        best = min(head, key=lambda k: head[k][2])
+        if head[best][2] > REFUSE_RCHI2:
+            raise RecordError(f"no medium reproduces the record's first time unit (best reduced chi2 "
+                              f"{head[best][2]:.3g} with exponent {best:g}): the record does not start at the "
+                              "impulse, or its medium is not the table's", parameter="signal")
+        if head[n_used][2] > 4.0:
+            head_warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 "
+                                 f"{head[n_used][2]:.3g}): the medium may differ from the table's")
+        vi_fit, vi_sig, _ = head[n_used]
+        tab = tabs[n_used]
+        model = table_model(tab)
+        codes = []
+        if vi is None:
+            vi_used, vi_source = vi_fit, "fitted"
+        else:
+            vi_used, vi_source = float(vi), "given"
+            if vi_contradicted(float(vi), vi_fit, vi_sig):
+                head_warnings.append(vi_warning(float(vi), vi_fit, vi_sig))
+                codes.append("vi_replaced")
+                vi_used, vi_source = vi_fit, "replaced"
+        vi_used = model.check_vi(vi_used)
+        scene0 = media[n_used]
+        rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
 
-    # background, noise and the detection threshold
-    pristine = rm.signal([], N_UNBOUNDED)
-    bd = bottom_data(tab)
-    sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
+        # background, noise and the detection threshold
+        pristine = rm.signal([], N_UNBOUNDED)
+        bd = bottom_data(tab)
+        sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
+        rest, offset_sigma = headwave.residual_offset(v - pristine, t, sigma, SC.FLOOR * vi_used)
+        if not rest:
+            break
+        v = v - rest
+        offset += rest
+        if vi is None:
+            vi0 = -float(v[0])
+    warnings += head_warnings
+    t_head = time.perf_counter() - clock
+    if offset:
+        notes.append(f"a constant offset of {offset:.4g} ± {offset_sigma:.2g} ({offset / vi_used:.3g}·vi) was "
+                     "removed from the record")
     floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.FLOOR)
     obank = TemplateBank.objects(model, vi_used, dt)
     bbank = bd.bank(vi_used, dt) if bd is not None else None
@@ -218,7 +236,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                warning_codes=codes, exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
+                warning_codes=codes, offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
                 model_floor=SC.FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
                 fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
