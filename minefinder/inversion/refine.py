@@ -137,6 +137,31 @@ class Refinement:
         return "\n".join(lines)
 
 
+def _apart(echoes, count):
+    """``(kept, merged)``: the echoes (shallowest first) each at least ``count + 1`` grains below the one kept
+    before it, and the depths of those dropped. Two objects closer than that share grains in the model (or
+    would, at the blend's ``floor(d) + 1``); the record cannot tell them from one longer object."""
+    kept, merged = [], []
+    for e in echoes:
+        if kept and float(e.depth) < float(kept[-1].depth) + count + 1:
+            merged.append(float(e.depth))
+        else:
+            kept.append(e)
+    return kept, merged
+
+
+def depth_boxes(depths, count, grains):
+    """Bounds ``(lo, hi)`` (lists of K floats, grains) on the depths of K objects of ``count`` grains starting
+    at ``depths`` (ascending, each ``count + 1`` below the previous): every choice inside the boxes keeps each
+    object, and the integer depth above it that the blend uses, clear of its neighbours and of the wall under
+    grain ``grains``. Neighbours split the gap between them at its middle."""
+    k = len(depths)
+    mid = [0.5 * (depths[j] + depths[j + 1]) for j in range(k - 1)]
+    lo = [1.0] + [m + 0.5 * (count + 1) for m in mid]
+    hi = [m - 0.5 * (count + 1) for m in mid] + [float(grains - count - 1)]
+    return lo, hi
+
+
 def _iv(x, fmt, k=None):
     x = x if k is None or x is None else x[k]
     return "" if x is None else f" [{x[0]:{fmt}}, {x[1]:{fmt}}]"
@@ -292,8 +317,9 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
     sigma = (float(estimate.noise_sigma) / f if noise is None else
              number(noise, "noise", error=EstimateError, minimum=0.0, maximum=1e100, parameter="noise"))
     dt = None if dt is None else number(dt, "dt", error=EstimateError, minimum=1e-6, maximum=1.0, parameter="dt")
-    echoes = sorted(estimate.echoes, key=lambda e: e.depth)
-    k, count = len(echoes), int(echoes[0].count or tab.count)
+    count = int(min(estimate.echoes, key=lambda e: e.depth).count or tab.count)
+    echoes, merged = _apart(sorted(estimate.echoes, key=lambda e: e.depth), count)
+    k = len(echoes)
     grains = int(round(estimate.bottom.depth)) if estimate.bottom is not None else N_UNBOUNDED
     x0 = [q for e in echoes for q in (float(e.depth), math.log(float(e.mass_ratio)))]
     x0 += [math.log(s0), max(g0, 0.0), vi0]
@@ -359,15 +385,17 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
                 np.abs(x - prev) < 0.1 * np.sqrt(np.abs(np.diag(np.linalg.pinv(last["J"].T @ last["J"]))))):
             raise StopIteration
 
-    lb = np.array([1.0, math.log(MASS_BOUNDS[0])] * k + [math.log(S_BOUNDS[0]), 0.0, 0.5 * vi0])
-    ub = np.array([float(grains - count - 1), math.log(MASS_BOUNDS[1])] * k + [math.log(S_BOUNDS[1]), np.inf,
-                                                                              2.0 * vi0])
+    d_lo, d_hi = depth_boxes([float(e.depth) for e in echoes], count, grains)
+    lb = np.array([q for j in range(k) for q in (d_lo[j], math.log(MASS_BOUNDS[0]))]
+                  + [math.log(S_BOUNDS[0]), 0.0, 0.5 * vi0])
+    ub = np.array([q for j in range(k) for q in (d_hi[j], math.log(MASS_BOUNDS[1]))]
+                  + [math.log(S_BOUNDS[1]), np.inf, 2.0 * vi0])
     x0 = np.clip(np.array(x0), lb, ub)
     try:
         res = least_squares(resid, x0, jac=jac, bounds=(lb, ub), x_scale=scale, method="trf", ftol=1e-6,
                             xtol=1e-8, gtol=1e-8, max_nfev=max_evaluations, callback=settled)
-    except SceneError as exc:
-        raise EstimateError(f"the refinement left the modelled media: {exc}", parameter="estimate") from exc
+    except SceneError as exc:       # the depth boxes keep the objects apart: a medium the scene refuses
+        raise EstimateError(f"the refinement left the modelled media: {exc}") from exc
     x, J = res.x, res.jac
     r, F = resid(x), J.T @ J
     rh, re_ = r[head[sel]], r[win[sel]]
@@ -378,6 +406,8 @@ def refine(signal, estimate: Estimate, medium_fit: MediumFit | None = None, *, n
     iscale = math.sqrt(max(1.0, worst))
     rms = float(np.sqrt(np.mean((re_ / sw[win[sel]]) ** 2))) / float(x[-1])
     notes = ["settled: the last step moved every parameter by < 0.1 σ" if res.status == -2 else str(res.message)]
+    notes += [f"the object at {d:.1f} lies within one object's length of the one above it: refined as one object"
+              for d in merged]
     converged = bool(res.status > 0 or res.status == -2)
     dn, cov = 1.0 / np.sqrt(np.maximum(np.diag(F), 1e-300)), None
     if not converged:

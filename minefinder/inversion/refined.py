@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from ..base.errors import EstimateError
 from ..tables.model import table_model
 from .refine import Refinement, refine_record
 from .sequential import NEARBY_RESIDUAL
@@ -73,5 +74,8 @@ def refine_if_unexplained(result: RecordEstimate, *, noise: float | None = None)
     refinement explains the record; ``result`` unchanged otherwise (``noise``: σ in the record's units)."""
     if not unexplained_near_objects(result) or result.t is None:
         return result
-    ref = refine_record(result, noise=noise)
+    try:
+        ref = refine_record(result, noise=noise)
+    except EstimateError:        # a record the refinement cannot model: the first reading stays, with its warning
+        return result
     return adopt(result, ref) if explains(ref, len(result.estimate.echoes)) else result

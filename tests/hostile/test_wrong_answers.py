@@ -41,3 +41,41 @@ def test_a_vi_the_head_wave_agrees_with_stays_given_and_none_is_fitted(vi_record
     assert given.vi_source == "given" and "vi_replaced" not in given.warning_codes
     fitted = estimate(vi_record, None, medium="table")
     assert fitted.vi_source == "fitted" and not fitted.warning_codes
+
+
+@pytest.mark.parametrize("medium", ["fit", "table"])
+def test_a_dc_offset_does_not_hide_an_echo(medium):
+    """A constant offset of 1 % of vᵢ (no trigger, no pre-trigger samples) beside an echo of 0.14·vᵢ: the
+    baseline is part of the record's model, estimated and removed."""
+    t, v = _record([(300, 0.5)], vi=0.1, duration=20.0)
+    est = estimate((t, v + 1e-3), None, medium=medium)
+    assert len(est.echoes) == 1, est.summary()
+    e = est.echoes[0]
+    assert abs(e.depth - 300) < 0.5 and e.depth_interval[0] <= 300 <= e.depth_interval[1], est.summary()
+    assert e.reflector == "light" and abs(est.vi - 0.1) < 1e-4
+
+
+def test_depth_boxes_keep_objects_and_their_blends_apart():
+    from minefinder.inversion.refine import depth_boxes
+
+    lo, hi = depth_boxes([100.0, 106.0, 140.5], 5, 1000)
+    assert lo[0] == 1.0 and hi[-1] == 1000 - 5 - 1
+    for j in range(2):
+        # the deepest choice of one object, blended up to floor(d) + 1, still ends above the next one's box
+        assert np.floor(hi[j]) + 1 + 5 <= np.floor(lo[j + 1])
+    assert all(a <= d <= b for a, d, b in zip(lo, [100.0, 106.0, 140.5], hi))
+
+
+def test_refining_objects_closer_than_their_length_neither_overlaps_nor_names_a_missing_flag(vi_record):
+    """Two objects within one object's length (what a long object read as several gives) are refined as one;
+    the old refinement stopped with "the refinement left the modelled media", naming ``--estimate``."""
+    from dataclasses import replace
+
+    from minefinder.inversion.refine import refine
+    from minefinder.tables import load_default_table
+
+    est = estimate(vi_record, 0.1, medium="table")
+    e = est.echoes[0]
+    close = replace(est, echoes=(e, replace(e, depth=e.depth + 3.0)))
+    ref = refine(vi_record, close, table_scene=load_default_table(2.5).base_scene, max_evaluations=2)
+    assert len(ref.depths) == 1 and abs(ref.depths[0] - 157) < 1.0
