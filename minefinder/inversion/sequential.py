@@ -59,7 +59,7 @@ HOST_Z = 1.6449
 #: Smallest |ln m| a fit starts from.
 MIN_LNM = 0.05
 #: Starting masses tried when an echo may be the bottom (a heavy object far outside the table's grid).
-MASS_LADDER = (0.2, 0.5, 2.0, 5.0, 10.0)
+MASS_LADDER = (0.2, 0.5, 2.0, 5.0, 10.0, 30.0, 100.0)
 
 
 #: Reduced chi2 of a first object fit above which it is restarted from neighbouring whole depths.

@@ -32,7 +32,7 @@ H_LNM = 0.02
 #: A mass derivative is reused while ln m has moved less than this since it was simulated.
 REUSE_LNM = 0.05
 #: Mass ratios the fit may reach.
-MASS_BOUNDS = (0.05, 20.0)
+MASS_BOUNDS = (0.05, 1000.0)
 
 
 @dataclass

@@ -79,3 +79,16 @@ def test_refining_objects_closer_than_their_length_neither_overlaps_nor_names_a_
     close = replace(est, echoes=(e, replace(e, depth=e.depth + 3.0)))
     ref = refine(vi_record, close, table_scene=load_default_table(2.5).base_scene, max_evaluations=2)
     assert len(ref.depths) == 1 and abs(ref.depths[0] - 157) < 1.0
+
+
+@pytest.mark.parametrize("medium", ["table", "fit"])
+def test_a_very_heavy_object_is_not_taken_for_the_bottom(medium):
+    """Mass 20 at 500 reflects almost like a wall; the record holds what a wall's echo lacks (the object's
+    own recoil and what it transmits), so the object fits it far better than the bottom does."""
+    t, v = _record([(500, 20.0)], vi=0.05)
+    est = estimate((t, v), 0.05, medium=medium)
+    assert len(est.echoes) == 1, est.summary()
+    e = est.echoes[0]
+    assert e.reflector == "heavy" and e.depth_interval[0] <= 500 <= e.depth_interval[1], est.summary()
+    assert abs(e.depth - 500) < 0.5 and e.mass_ratio_interval[0] <= 20 <= e.mass_ratio_interval[1]
+    assert est.bottom is None or est.bottom.depth > 990, est.summary()
