@@ -11,6 +11,7 @@ length itself is then fitted with the simulator (:func:`~.simfit.profile_bottom`
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -87,6 +88,53 @@ class BottomData:
     def first_time(self) -> float:
         """Earliest bottom-echo peak time of the grid (any vᵢ)."""
         return float(np.min(self.peak_time))
+
+
+#: The wall's contact coefficient is an unknown of the record's model (a floor, a plate, a softer support):
+#: a bottom's interval spans the readings of walls this many times stiffer and softer than the chain's.
+WALL_STIFFNESS_RANGE = 10.0
+
+
+def wall_stiffness_shifts(rm, objects, N, T, dT_dd, factor=WALL_STIFFNESS_RANGE):
+    """How far a chain of ``N`` grains read with the model's wall could lie from the truth when the wall is
+    ``factor`` times stiffer or softer (grains, ``(stiffer, softer)``: truth = reading − shift).
+
+    The bottom echo of each wall (``objects`` above it, integer depths) is simulated and its leading-peak time
+    compared with the model wall's; a stiffer wall returns earlier, so it is read as a shorter chain.
+
+    Parameters
+    ----------
+    rm : RecordModel
+        The record's model (its base scene's wall is the one read with).
+    objects : list of (float, float)
+        (depth, mass ratio) of the fitted objects.
+    N : int
+        The chain length found.
+    T : float
+        Its echo's arrival (time units): the runs end a time unit after it.
+    dT_dd : callable
+        Round-trip time per grain at a depth (time units per grain).
+
+    Returns
+    -------
+    (float, float)
+    """
+    from .simmodel import N_UNBOUNDED, RecordModel, _lead_time
+
+    cfg = [(int(round(d)), m) for d, m in objects]
+    ch = rm.base_scene.chain
+    a_w = ch.wall_contact_coefficient if ch.wall_contact_coefficient is not None else ch.contact_coefficient
+    dur = float(T) + 1.0
+    times = []
+    for f in (1.0, factor, 1.0 / factor):
+        # the stiffer wall's contact rings faster: its model resolves its own stable step
+        model = rm if f == 1.0 else RecordModel(replace(rm.base_scene, chain=replace(ch, wall_contact_coefficient=a_w * f)),
+                                                rm.vi, rm.t, count=rm.count, contact_ratios=rm.contact_ratios,
+                                                dt=rm.dt if f < 1.0 else None)
+        e = model.fine_signal(cfg, N, dur) - model.fine_signal(cfg, N_UNBOUNDED, dur)
+        times.append(_lead_time(e, model.fine))
+    per_grain = float(dT_dd(N))
+    return ((times[1] - times[0]) / per_grain, (times[2] - times[0]) / per_grain)
 
 
 _LOADED: dict = {}

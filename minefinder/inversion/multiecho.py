@@ -25,7 +25,7 @@ from ..tables.model import table_model
 from . import headwave
 from . import scan as SC
 from . import sequential as S
-from .bottom import bottom_data
+from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, robust_sigma, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
@@ -204,8 +204,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if bottom is not None:
         w = SC.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
         sel_b = (t >= bottom["T"] - 0.6) & (t <= min(bottom["T"] + 1.5, t[-1]))
-        Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
-        bottom.update(N=Nb, depth=depth, sigma=sig)
+        Nb, depth, sig, c2_b = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
+        bottom.update(N=Nb, depth=depth, sigma=sig, rchi2=min(c2_b.values()) / max(int(sel_b.sum()) - 1, 1))
     echoes = []
     for e in _echoes(ctx, fits, zs, warnings, N):
         if e["host_like"]:          # indistinguishable from a host grain: the fit absorbed a neighbour's tail
@@ -226,12 +226,24 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     b_out = None
     if bottom is not None:
         hw = max(Z90 * bottom["sigma"], 0.5)
+        # the wall's stiffness is an unknown: the interval spans the readings of walls within its range
+        stiff, soft = wall_stiffness_shifts(rm, objects, N, bottom["T"], ctx["dT_dd"])
+        lo_b = bottom["depth"] - hw - max(stiff, soft, 0.0)
+        hi_b = bottom["depth"] + hw - min(stiff, soft, 0.0)
+        if bottom["rchi2"] > MISFIT_RCHI2:
+            # A wall alone does not explain its echo: an object on or just above the wall (its echo inside the
+            # wall's) shifts it by up to an object's length, and the record cannot tell them apart.
+            lo_b, hi_b = min(lo_b, bottom["depth"] - rm.count), max(hi_b, bottom["depth"] + rm.count)
+            warnings.append(f"the bottom's echo is not explained by a wall alone (reduced chi2 "
+                            f"{bottom['rchi2']:.3g}): the bottom and any object just above it could not be "
+                            f"separated; its interval spans ±{rm.count} grains")
+            codes.append("bottom_unresolved")
         mult = ()
         if 2.0 * bottom["T"] - MULTIPLE_SPAN < t[-1]:
             cfg_b = [(int(round(d)), m) for d, m in objects]
             e_b = rm.fine_signal(cfg_b, N, t[-1]) - rm.fine_signal(cfg_b, N_UNBOUNDED, t[-1])
             mult = multiple_times(e_b, rm.fine, float(bottom["T"]), float(t[-1]))
-        b_out = dict(depth=float(bottom["depth"]), depth_interval=(bottom["depth"] - hw, bottom["depth"] + hw),
+        b_out = dict(depth=float(bottom["depth"]), depth_interval=(float(lo_b), float(hi_b)),
                      arrival_time=float(bottom["T"]), multiples=mult)
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))

@@ -10,6 +10,8 @@ import numpy as np
 #: Codes of the warnings that carry one (``Estimate.warning_codes``), with what each says.
 WARNING_CODES = {
     "vi_replaced": "a given vi is contradicted by the head wave beyond its uncertainty; the fitted one was used",
+    "bottom_unresolved": "a wall alone does not explain the bottom's echo: the bottom and objects just above it "
+                         "could not be separated",
 }
 
 

@@ -92,3 +92,27 @@ def test_a_very_heavy_object_is_not_taken_for_the_bottom(medium):
     assert e.reflector == "heavy" and e.depth_interval[0] <= 500 <= e.depth_interval[1], est.summary()
     assert abs(e.depth - 500) < 0.5 and e.mass_ratio_interval[0] <= 20 <= e.mass_ratio_interval[1]
     assert est.bottom is None or est.bottom.depth > 990, est.summary()
+
+
+@pytest.mark.parametrize("case", [pytest.param("light 993", marks=pytest.mark.slow),
+                                  pytest.param("heavy 996", marks=pytest.mark.slow), "wall x10", "wall x0.1"])
+def test_the_bottom_is_covered_or_said_to_be_unresolved(case):
+    """Objects on or just above the wall of a 1000-grain chain, and walls ten times stiffer or softer than the
+    grains (the wall's stiffness is an unknown of the model): the bottom's interval covers the truth, and an
+    object reported is right within its interval, unless the estimate says it could not separate them."""
+    kind, what = case.split()
+    chain, objects = {}, []
+    if kind == "wall":
+        chain["wall_contact_coefficient"] = 5657.0 * float(what[1:])
+    else:
+        objects = [(int(what), 0.5 if kind == "light" else 2.0)]
+    t, v = _record(objects, vi=0.05, **chain)
+    est = estimate((t, v), 0.05, medium="table")
+    assert est.bottom is not None, est.summary()
+    lo, hi = est.bottom.depth_interval
+    assert lo <= 1000 <= hi, est.summary()
+    unresolved = "bottom_unresolved" in est.warning_codes
+    for e in est.echoes:
+        covered = any(e.depth_interval[0] <= d <= e.depth_interval[1] for d, _ in objects)
+        assert covered or unresolved, est.summary()
+    assert not objects or est.echoes or unresolved, est.summary()
