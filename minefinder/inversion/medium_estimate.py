@@ -3,6 +3,8 @@ in it, detect in the medium's clutter and carry the medium's uncertainty into th
 
 :func:`estimate_in_medium` is :func:`~minefinder.inversion.estimate` with ``medium="fit"``:
 
+0. a constant baseline seen in the record's median (:func:`~.headwave.median_offset`) is removed, and what
+   the fitted medium's pristine response shows of it too, before the medium is fitted again;
 1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ); a
    disordered medium whose head-wave s the table's stiffness explains as well (Bayes factor,
    :func:`~minefinder.inversion.medium_select.choose_stiffness`) is read with the table's stiffness;
@@ -51,12 +53,15 @@ class MediumEstimate:
     clutter : ClutterResult
     ensemble : DisorderEnsemble or None
         A disordered medium's ensemble (when an object was detected).
+    offset : float
+        The constant baseline removed from the record before the medium fit (velocity units of the record).
     """
 
     estimate: Estimate
     medium: MediumFit
     clutter: ClutterResult
     ensemble: DisorderEnsemble | None = None
+    offset: float = 0.0
 
     def result(self) -> Estimate:
         """The estimate with the ``medium`` block attached (what ``estimate(..., medium="fit")`` returns)."""
@@ -372,7 +377,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     if offset:
         est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
                                                      "was removed from the record before the medium fit",))
-    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens)
+    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens, offset)
 
 
 def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
@@ -451,12 +456,13 @@ def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None
     (Estimate, RecordMapping, ndarray, ndarray)
         The estimate with its ``medium`` block; the mapping composed with the fitted medium's similarity
         (its factors times :attr:`MediumFit.time_factor`, so results convert back to the record's units); and
-        the record mapped onto the table's medium (what the estimate's times and velocities refer to).
+        the record mapped onto the table's medium, its baseline removed (what the estimate's times and
+        velocities refer to).
     """
     res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm)
     f = res.medium.time_factor
     composed = replace(mapping, time_factor=mapping.time_factor * f, velocity_factor=mapping.velocity_factor * f)
-    return res.result(), composed, np.asarray(t, float) * f, np.asarray(v, float) * f
+    return res.result(), composed, np.asarray(t, float) * f, (np.asarray(v, float) - res.offset) * f
 
 
 _DEPTH_FIELDS = ("depth", "depth_interval", "depth_m", "depth_m_interval", "arrival_time", "arrival_time_sigma",

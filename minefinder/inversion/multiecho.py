@@ -3,11 +3,16 @@
 1. **Record checks.** ``vᵢ`` defaults to ``−v(0)``, refined on the simulated head wave
    (:mod:`.headwave`); a given ``vᵢ`` the head wave contradicts is warned about and replaced; a record that
    no medium's head wave reproduces (it does not start at the impulse, or is of another medium) is refused.
+   A constant baseline (a sensor's DC offset) is part of the model: the record's median after the head wave
+   when it exceeds what a pristine tail holds, then the residual's median once the pristine model is known
+   (:func:`~.headwave.median_offset`, :func:`~.headwave.residual_offset`), removed with a note.
 2. **Exponent** (when not given): the shipped medium whose head wave fits best; a given one that fits
    clearly worse is replaced, with a warning naming both.
 3. **Model**: ``simulate(medium + objects, N, vᵢ)`` (:mod:`.simmodel`), fractional depths by time-aligned
    blending; ``medium`` is the hook for a fitted medium.
-4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed.
+4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed; its interval spans the
+   readings of walls :data:`~.bottom.WALL_STIFFNESS_RANGE` times stiffer and softer (the wall's stiffness is
+   an unknown), and an object's length when a wall alone does not explain its echo (a warning).
 5. **Joint refit** of all objects on the whole record when their echoes overlap (otherwise the sequential
    fits stand), intervals from the Jacobian with the noise + model-floor covariance, scaled by
    ``max(1, χ²/ν)``, with the parameter floors :data:`DEPTH_FLOOR` and :data:`LNM_FLOOR` in quadrature.

@@ -116,3 +116,16 @@ def test_the_bottom_is_covered_or_said_to_be_unresolved(case):
         covered = any(e.depth_interval[0] <= d <= e.depth_interval[1] for d, _ in objects)
         assert covered or unresolved, est.summary()
     assert not objects or est.echoes or unresolved, est.summary()
+
+
+@pytest.mark.slow
+def test_a_long_object_under_a_given_exponent_3_is_read_without_an_error():
+    """n = 3, a 40-grain object (the table's objects have 5): the estimate in the fitted medium, with the
+    refinement it calls for, ends with an answer, not with an overlap error naming a flag that does not exist;
+    what it reports about the object is within its interval or doubted."""
+    from minefinder.inversion import estimate_record
+
+    t, v = _record([(400, 0.5)], vi=0.1, exponent=3.0, count=40)
+    est = estimate_record((t, v), 0.1, exponent=3.0, medium_model="fit").estimate
+    assert est.echoes, est.summary()
+    assert all(e.depth_interval[0] <= 439 and e.depth_interval[1] >= 400 for e in est.echoes) or est.warnings
