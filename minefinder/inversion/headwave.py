@@ -25,9 +25,11 @@ FLOOR_HEAD = 3e-5
 CONTRADICT_RATIO, CONTRADICT_RCHI2 = 10.0, 4.0
 
 
-#: Largest median of a pristine record after the head wave, per vᵢ (measured ≤ 3e-4 for n = 2.5–3, vᵢ =
-#: 0.02–0.1, 1000 grains): a record's median beyond a few times it is a baseline the model has no part for.
-PRISTINE_MEDIAN = 3e-4
+#: Largest median after the head wave, per vᵢ, of a record with no baseline: the medium's own tail and the
+#: echoes, multiples and codas of what it holds (measured ≤ 3e-4 on pristine 30-unit records, n = 2.5–3,
+#: vᵢ = 0.02–0.1; ≤ 1.1e-3 on 26 records of single objects at depths 30–945 recorded for 5–35 time units, the
+#: shallow objects' short records the largest): a median beyond three times it is a baseline.
+PRISTINE_MEDIAN = 1.1e-3
 
 
 def median_offset(t, v, vi):

@@ -4,7 +4,7 @@
    (:mod:`.headwave`); a given ``vᵢ`` the head wave contradicts is warned about and replaced; a record that
    no medium's head wave reproduces (it does not start at the impulse, or is of another medium) is refused.
    A constant baseline (a sensor's DC offset) is part of the model: the record's median after the head wave
-   when it exceeds what a pristine tail holds, then the residual's median once the pristine model is known
+   when it exceeds what a pristine tail holds, refined by the residual's median once the pristine model is known
    (:func:`~.headwave.median_offset`, :func:`~.headwave.residual_offset`), removed with a note.
 2. **Exponent** (when not given): the shipped medium whose head wave fits best; a given one that fits
    clearly worse is replaced, with a warning naming both.
@@ -109,7 +109,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
                           "start at the impulse", parameter="signal")
     # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's
-    # median after the head wave, then as the residual's once the pristine model is known.
+    # median after the head wave, then refined as the residual's once the pristine model is known.
     offset = headwave.median_offset(t, v, vi0)
     if offset:
         v = v - offset
@@ -164,7 +164,10 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         bd = bottom_data(tab)
         sigma = float(noise) if noise is not None else _noise(v - pristine, t, bd)
         rest, offset_sigma = headwave.residual_offset(v - pristine, t, sigma, SC.FLOOR * vi_used)
-        if not rest:
+        # Only a record whose own median shows a baseline is corrected further: where echoes, their multiples
+        # and codas fill much of a short record (a shallow object), the residual's median is theirs, not a
+        # baseline's (a noiseless n = 3 record, object at 53, gave 1.2e-4·vi).
+        if not (rest and offset):
             break
         v = v - rest
         offset += rest
