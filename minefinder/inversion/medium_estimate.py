@@ -3,6 +3,8 @@ in it, detect in the medium's clutter and carry the medium's uncertainty into th
 
 :func:`estimate_in_medium` is :func:`~minefinder.inversion.estimate` with ``medium="fit"``:
 
+0. a constant baseline seen in the record's median (:func:`~.headwave.median_offset`) is removed, and what
+   the fitted medium's pristine response shows of it too, before the medium is fitted again;
 1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ); a
    disordered medium whose head-wave s the table's stiffness explains as well (Bayes factor,
    :func:`~minefinder.inversion.medium_select.choose_stiffness`) is read with the table's stiffness;
@@ -31,9 +33,11 @@ from ..physics.equilibrium import chain_travel_time
 from ..tables.model import table_model
 from .clutter import CLUTTER_FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .detection import FALSE_ALARM
+from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
+from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage
 from .simmodel import map_pairwise
 
@@ -51,12 +55,15 @@ class MediumEstimate:
     clutter : ClutterResult
     ensemble : DisorderEnsemble or None
         A disordered medium's ensemble (when an object was detected).
+    offset : float
+        The constant baseline removed from the record before the medium fit (velocity units of the record).
     """
 
     estimate: Estimate
     medium: MediumFit
     clutter: ClutterResult
     ensemble: DisorderEnsemble | None = None
+    offset: float = 0.0
 
     def result(self) -> Estimate:
         """The estimate with the ``medium`` block attached (what ``estimate(..., medium="fit")`` returns)."""
@@ -346,10 +353,20 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     report_stage(progress, 0)
     sig = as_signal(signal)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
+    # a constant baseline would bias the head wave's fit: removed first (the estimate removes what remains)
+    offset = median_offset(t, v, float(vi) if vi is not None else abs(float(v[0])))
+    v = v - offset
     if fit is None:
         tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
-        fit = fit_medium((t, v), vi, tab0.exponent if (table is not None or exponent is not None) else None,
-                         table_scene=tab0.base_scene, noise=noise)
+        n_fit = tab0.exponent if (table is not None or exponent is not None) else None
+        fit = fit_medium((t, v), vi, n_fit, table_scene=tab0.base_scene, noise=noise)
+        if offset:
+            # The record's median holds the medium's own tail as well: the fitted medium's pristine response
+            # shows what of it is baseline, and the medium is fitted again without that rest.
+            rest, _ = residual_offset(v - pristine_background(fit, t), t, noise or fit.residual_rms, 0.0)
+            if rest:
+                v, offset = v - rest, offset + rest
+                fit = fit_medium((t, v), vi, fit.exponent, table_scene=tab0.base_scene, noise=noise, start=fit)
     fit = choose_stiffness(fit)
     report_stage(progress, 1)
     tab = load_estimate_table(table, fit.exponent)
@@ -360,7 +377,23 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     cl = _clutter_without_objects(cl, est, fit, t, v, tab, false_alarm, threshold_factor)
     fit = replace(fit, clutter_level=cl.clutter_level)
     ens = disorder_ensemble(fit, size=ensemble) if (fit.disordered and est.detected and ensemble) else None
-    return MediumEstimate(apply_medium(est, fit, cl, tab, ens), fit, cl, ens)
+    if offset:
+        est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
+                                                     "was removed from the record before the medium fit",))
+    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens, offset)
+
+
+def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
+    """``est`` with ``vi_source`` saying where the fitted medium's vᵢ came from: "fitted" (none given),
+    "given" (the head wave's fit agrees with it) or "replaced" (with a warning: the head wave contradicts it
+    beyond its uncertainty). ``vi`` and ``fit.vi`` are in the record's units."""
+    if vi is None:
+        return replace(est, vi_source="fitted")
+    if not vi_contradicted(float(vi), fit.vi, fit.sigma_vi):
+        return replace(est, vi_source="given")
+    return replace(est, vi_source="replaced", warnings=tuple(est.warnings) + (vi_warning(float(vi), fit.vi,
+                                                                                         fit.sigma_vi),),
+                   warning_codes=tuple(est.warning_codes) + ("vi_replaced",))
 
 
 def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):
@@ -427,13 +460,14 @@ def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None
     (Estimate, RecordMapping, ndarray, ndarray)
         The estimate with its ``medium`` block; the mapping composed with the fitted medium's similarity
         (its factors times :attr:`MediumFit.time_factor`, so results convert back to the record's units); and
-        the record mapped onto the table's medium (what the estimate's times and velocities refer to).
+        the record mapped onto the table's medium, its baseline removed (what the estimate's times and
+        velocities refer to).
     """
     res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
                              progress=progress)
     f = res.medium.time_factor
     composed = replace(mapping, time_factor=mapping.time_factor * f, velocity_factor=mapping.velocity_factor * f)
-    return res.result(), composed, np.asarray(t, float) * f, np.asarray(v, float) * f
+    return res.result(), composed, np.asarray(t, float) * f, (np.asarray(v, float) - res.offset) * f
 
 
 _DEPTH_FIELDS = ("depth", "depth_interval", "depth_m", "depth_m_interval", "arrival_time", "arrival_time_sigma",

@@ -3,11 +3,16 @@
 1. **Record checks.** ``vᵢ`` defaults to ``−v(0)``, refined on the simulated head wave
    (:mod:`.headwave`); a given ``vᵢ`` the head wave contradicts is warned about and replaced; a record that
    no medium's head wave reproduces (it does not start at the impulse, or is of another medium) is refused.
+   A constant baseline (a sensor's DC offset) is part of the model: the record's median after the head wave
+   when it exceeds what a pristine tail holds, refined by the residual's median once the pristine model is known
+   (:func:`~.headwave.median_offset`, :func:`~.headwave.residual_offset`), removed with a note.
 2. **Exponent** (when not given): the shipped medium whose head wave fits best; a given one that fits
    clearly worse is replaced, with a warning naming both.
 3. **Model**: ``simulate(medium + objects, N, vᵢ)`` (:mod:`.simmodel`), fractional depths by time-aligned
    blending; ``medium`` is the hook for a fitted medium.
-4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed.
+4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed; its interval spans the
+   readings of walls :data:`~.bottom.WALL_STIFFNESS_RANGE` times stiffer and softer (the wall's stiffness is
+   an unknown), and an object's length when a wall alone does not explain its echo (a warning).
 5. **Joint refit** of all objects on the whole record when their echoes overlap (otherwise the sequential
    fits stand), intervals from the Jacobian with the noise + model-floor covariance, scaled by
    ``max(1, χ²/ν)``, with the parameter floors :data:`DEPTH_FLOOR` and :data:`LNM_FLOOR` in quadrature.
@@ -29,7 +34,7 @@ from ..tables.model import table_model
 from . import headwave
 from . import scan as SC
 from . import sequential as S
-from .bottom import bottom_data
+from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
@@ -106,6 +111,12 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if not vi0 > 0:
         raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
                           "start at the impulse", parameter="signal")
+    # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's
+    # median after the head wave, then refined as the residual's once the pristine model is known.
+    offset = headwave.median_offset(t, v, vi0)
+    if offset:
+        v = v - offset
+        vi0 = float(vi) if vi is not None else -float(v[0])
     sig_head = float(noise) if noise is not None else robust_sigma(v[t <= headwave.HEAD_END])
     if medium is not None:
         if table is None:
@@ -124,36 +135,52 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
             from ..tables.format import load_default_table
 
             load_default_table(given)            # raises the TableError listing what ships
-    n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
-    warnings += w_head
-    best = min(head, key=lambda k: head[k][2])
-    if head[best][2] > REFUSE_RCHI2:
-        raise RecordError(f"no medium reproduces the record's first time unit (best reduced chi2 {head[best][2]:.3g}"
-                          f" with exponent {best:g}): the record does not start at the impulse, or its medium is "
-                          "not the table's", parameter="signal")
-    if head[n_used][2] > 4.0:
-        warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 {head[n_used][2]:.3g}): "
-                        "the medium may differ from the table's")
-    vi_fit, vi_sig, _ = head[n_used]
-    tab = tabs[n_used]
-    model = table_model(tab)
-    if vi is None:
-        vi_used, vi_source = vi_fit, "head-wave fit"
-    else:
-        vi_used, vi_source = float(vi), "given"
-        if abs(float(vi) - vi_fit) > 4.0 * math.hypot(vi_sig, VI_TOL * vi_fit):
-            warnings.append(f"the given vi = {float(vi):g} is contradicted by the record's head wave: vi = "
-                            f"{vi_fit:.6g} ± {vi_sig:.2g} (from the head wave) was used")
-            vi_used, vi_source = vi_fit, "head-wave fit (given vi contradicted)"
-    vi_used = model.check_vi(vi_used)
-    scene0 = media[n_used]
-    rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
-    t_head = time.perf_counter() - clock
+    for _ in range(2):      # again once a baseline the pristine model shows is removed: the head wave sees it too
+        n_used, head, w_head = headwave.choose_medium(media, t, v, vi0, sig_head, given)
+        head_warnings = list(w_head)
+        best = min(head, key=lambda k: head[k][2])
+        if head[best][2] > REFUSE_RCHI2:
+            raise RecordError(f"no medium reproduces the record's first time unit (best reduced chi2 "
+                              f"{head[best][2]:.3g} with exponent {best:g}): the record does not start at the "
+                              "impulse, or its medium is not the table's", parameter="signal")
+        if head[n_used][2] > 4.0:
+            head_warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 "
+                                 f"{head[n_used][2]:.3g}): the medium may differ from the table's")
+        vi_fit, vi_sig, _ = head[n_used]
+        tab = tabs[n_used]
+        model = table_model(tab)
+        codes = []
+        if vi is None:
+            vi_used, vi_source = vi_fit, "fitted"
+        else:
+            vi_used, vi_source = float(vi), "given"
+            if vi_contradicted(float(vi), vi_fit, vi_sig):
+                head_warnings.append(vi_warning(float(vi), vi_fit, vi_sig))
+                codes.append("vi_replaced")
+                vi_used, vi_source = vi_fit, "replaced"
+        vi_used = model.check_vi(vi_used)
+        scene0 = media[n_used]
+        rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
 
-    # background, noise and the detection threshold
-    pristine = rm.signal([], N_UNBOUNDED)
-    bd = bottom_data(tab)
-    sigma = float(noise) if noise is not None else block_noise(v - pristine)
+        # background, noise and the detection threshold
+        pristine = rm.signal([], N_UNBOUNDED)
+        bd = bottom_data(tab)
+        sigma = float(noise) if noise is not None else block_noise(v - pristine)
+        rest, offset_sigma = headwave.residual_offset(v - pristine, t, sigma, SC.MODEL_FLOOR * vi_used)
+        # Only a record whose own median shows a baseline is corrected further: where echoes, their multiples
+        # and codas fill much of a short record (a shallow object), the residual's median is theirs, not a
+        # baseline's (a noiseless n = 3 record, object at 53, gave 1.2e-4·vi).
+        if not (rest and offset):
+            break
+        v = v - rest
+        offset += rest
+        if vi is None:
+            vi0 = -float(v[0])
+    warnings += head_warnings
+    t_head = time.perf_counter() - clock
+    if offset:
+        notes.append(f"a constant offset of {offset:.4g} ± {offset_sigma:.2g} ({offset / vi_used:.3g}·vi) was "
+                     "removed from the record")
     floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.MODEL_FLOOR)
     obank = TemplateBank.objects(model, vi_used, dt)
     bbank = bd.bank(vi_used, dt) if bd is not None else None
@@ -188,8 +215,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if bottom is not None:
         w = SC.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
         sel_b = (t >= bottom["T"] - 0.6) & (t <= min(bottom["T"] + 1.5, t[-1]))
-        Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
-        bottom.update(N=Nb, depth=depth, sigma=sig)
+        Nb, depth, sig, c2_b = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
+        bottom.update(N=Nb, depth=depth, sigma=sig, rchi2=min(c2_b.values()) / max(int(sel_b.sum()) - 1, 1))
     echoes = []
     for e in _echoes(ctx, fits, zs, warnings, N):
         if e["host_like"]:          # indistinguishable from a host grain: the fit absorbed a neighbour's tail
@@ -210,22 +237,47 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     b_out = None
     if bottom is not None:
         hw = max(Z90 * bottom["sigma"], 0.5)
+        # the wall's stiffness is an unknown: the interval spans the readings of walls within its range
+        stiff, soft = wall_stiffness_shifts(rm, objects, N, bottom["T"], ctx["dT_dd"])
+        lo_b = bottom["depth"] - hw - max(stiff, soft, 0.0)
+        hi_b = bottom["depth"] + hw - min(stiff, soft, 0.0)
+        if bottom["rchi2"] > MISFIT_RCHI2:
+            # A wall alone does not explain its echo: an object on or just above the wall (its echo inside the
+            # wall's) shifts it by up to an object's length, and the record cannot tell them apart.
+            lo_b, hi_b = min(lo_b, bottom["depth"] - rm.count), max(hi_b, bottom["depth"] + rm.count)
+            warnings.append(f"the bottom's echo is not explained by a wall alone (reduced chi2 "
+                            f"{bottom['rchi2']:.3g}): the bottom and any object just above it could not be "
+                            f"separated; its interval spans ±{rm.count} grains")
+            codes.append("bottom_unresolved")
         mult = ()
         if 2.0 * bottom["T"] - MULTIPLE_SPAN < t[-1]:
             cfg_b = [(int(round(d)), m) for d, m in objects]
             e_b = rm.fine_signal(cfg_b, N, t[-1]) - rm.fine_signal(cfg_b, N_UNBOUNDED, t[-1])
             mult = multiple_times(e_b, rm.fine, float(bottom["T"]), float(t[-1]))
-        b_out = dict(depth=float(bottom["depth"]), depth_interval=(bottom["depth"] - hw, bottom["depth"] + hw),
+        b_out = dict(depth=float(bottom["depth"]), depth_interval=(float(lo_b), float(hi_b)),
                      arrival_time=float(bottom["T"]), multiples=mult)
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                exponent=float(n_used), vi=vi_used, vi_source=vi_source, noise_sigma=sigma,
-                model_floor=SC.MODEL_FLOOR * vi_used, detection_statistic=max([abs(z) for _, z in zs], default=z_first),
+                warning_codes=codes, offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
+                noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,
+                detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
                 fits=fits, N=N, head_rchi2={k: h[2] for k, h in head.items()},
                 timing=dict(total=time.perf_counter() - clock, head=t_head, sequential=t_seq, sims=rm.n_sims,
                             sim_time=rm.sim_time))
+
+
+def vi_contradicted(given: float, fitted: float, sigma: float) -> bool:
+    """Whether a given vᵢ lies beyond 4 standard errors of the head wave's (``sigma``, with the relative
+    tolerance :data:`VI_TOL` of the model in quadrature)."""
+    return abs(given - fitted) > 4.0 * math.hypot(sigma, VI_TOL * fitted)
+
+
+def vi_warning(given: float, fitted: float, sigma: float) -> str:
+    """The warning of a given vᵢ the head wave contradicts (velocity units of the record)."""
+    return (f"the given vi = {given:g} is contradicted by the record's head wave: vi = {fitted:.6g} ± {sigma:.2g} "
+            "(from the head wave) was used")
 
 
 def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
