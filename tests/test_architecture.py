@@ -609,3 +609,36 @@ def test_plotting_never_runs_an_estimate_or_a_simulation():
            "def f(r):\n    inversion.estimate(r)\n    pristine_twin(r)\n")
     assert _computing_uses(bad) == ["estimate:1", "minefinder.forward.simulate:2", "estimate:4",
                                     "pristine_twin:5"]
+
+
+def _reads_warning_words(tree: ast.AST) -> list[int]:
+    """Lines where code tests the words of a warning or note (``"…" in w for w in est.warnings``)."""
+    found = []
+    for node in ast.walk(tree):
+        if not isinstance(node, (ast.ListComp, ast.SetComp, ast.GeneratorExp, ast.DictComp)):
+            continue
+        for gen in node.generators:
+            source = ast.unparse(gen.iter)
+            if not ("warnings" in source or "notes" in source) or not isinstance(gen.target, ast.Name):
+                continue
+            name = gen.target.id
+            parts = list(gen.ifs) + ([node.elt] if hasattr(node, "elt") else [])
+            for part in parts:
+                for cmp in ast.walk(part):
+                    if isinstance(cmp, ast.Compare) and any(isinstance(op, (ast.In, ast.NotIn)) for op in cmp.ops) \
+                            and any(isinstance(c, ast.Name) and c.id == name for c in cmp.comparators):
+                        found.append(cmp.lineno)
+    return found
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_reads_a_warnings_words(path):
+    """Code acts on a warning's code (``inversion.result.warning_code``), never on its words."""
+    lines = _reads_warning_words(ast.parse(path.read_text(encoding="utf-8")))
+    assert not lines, f"{path.relative_to(PACKAGE)} reads warning text at lines {lines}"
+
+
+def test_the_warning_word_checker_sees_a_violation():
+    assert _reads_warning_words(ast.parse('x = any("differs" in w for w in est.warnings)')) == [1]
+    assert _reads_warning_words(ast.parse('x = [w for w in res["warnings"] if "table" not in w]')) == [1]
+    assert not _reads_warning_words(ast.parse('x = [w for w in est.warnings if warning_code(w) == "a"]'))

@@ -14,7 +14,7 @@ from ..base.errors import EstimateError
 from ..base.validate import number, positive, probability
 from ..io.signal import as_signal
 from ..tables.model import table_model
-from .result import BottomEstimate, EchoEstimate, Estimate
+from .result import BottomEstimate, EchoEstimate, Estimate, warning_code
 
 #: Fewest samples of a record that can be searched.
 MIN_SAMPLES = 8
@@ -83,7 +83,7 @@ def _to_estimate(res) -> Estimate:
     grid = np.linspace(d - 5 * sd, d + 5 * sd, 201)
     pdf = np.exp(-0.5 * ((grid - d) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
     A = e.peak_velocity
-    mismatch = [w for w in res["warnings"] if "differs from the table" in w]
+    mismatch = [w for w in res["warnings"] if warning_code(w) == "model_mismatch"]
     message = mismatch[0] if mismatch else ("" if raw["converged"] else "the fit had not fully converged")
     return Estimate(
         detected=True, depth=d, depth_interval=(lo, hi), depth_m=e.depth_m,

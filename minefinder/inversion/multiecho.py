@@ -38,6 +38,7 @@ from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
+from .result import CodedWarning, warning_code
 
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
@@ -259,7 +260,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                warning_codes=codes, offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
+                warning_codes=list(dict.fromkeys(codes + [warning_code(w) for w in warnings if warning_code(w)])),
+                offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
                 noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,
                 detection_statistic=max([abs(z) for _, z in zs], default=z_first),
                 detection_threshold=z_th, false_alarm=false_alarm, model=model, record_model=rm,
@@ -370,8 +372,9 @@ def _echoes(ctx, fits, zs, warnings, N):
         rchi2 = fr.chi2 / nu
         scale = math.sqrt(max(1.0, rchi2))
         if rchi2 > MISFIT_RCHI2:
-            warnings.append(f"the record differs from the table's model near t = {min(fr.arrivals.values()):.2f} "
-                            f"(reduced chi2 {rchi2:.3g}): intervals were widened by {scale:.2g}")
+            warnings.append(CodedWarning(f"the record differs from the table's model near t = "
+                                         f"{min(fr.arrivals.values()):.2f} (reduced chi2 {rchi2:.3g}): intervals were "
+                                         f"widened by {scale:.2g}", "model_mismatch"))
         if not fr.converged:
             warnings.append("the fit of the object(s) at " + ", ".join(f"{fr.objects[j][0]:.1f}" for j in fr.free)
                             + " had not fully converged")

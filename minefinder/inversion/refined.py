@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from ..base.errors import EstimateError
 from ..tables.model import table_model
 from .refine import Refinement, refine_record
-from .sequential import NEARBY_RESIDUAL
+from .result import warning_code
 
 if TYPE_CHECKING:                       # annotations only: medium.py imports this module when it runs
     from .medium import RecordEstimate
@@ -29,7 +29,7 @@ EXPLAINED_RCHI2 = 3.0
 def unexplained_near_objects(result: RecordEstimate) -> bool:
     """Whether ``result`` found objects and a significant residual remains beside one of them."""
     est = result.estimate
-    return bool(est.echoes) and any(NEARBY_RESIDUAL in w for w in est.warnings)
+    return bool(est.echoes) and any(warning_code(w) == "residual_near_object" for w in est.warnings)
 
 
 def explains(ref: Refinement | None, n_objects: int) -> bool:
@@ -62,7 +62,7 @@ def adopt(result: RecordEstimate, ref: Refinement) -> RecordEstimate:
                   depth_m_interval=tuple(float(model.depth_in_metres(x)) for x in first.depth_interval),
                   mass_ratio=first.mass_ratio, mass_ratio_interval=first.mass_ratio_interval,
                   reflector=first.reflector, polarity=1 if first.mass_ratio > 1 else -1,
-                  warnings=tuple(w for w in est.warnings if NEARBY_RESIDUAL not in w),
+                  warnings=tuple(w for w in est.warnings if warning_code(w) != "residual_near_object"),
                   notes=tuple(est.notes) + (note,), posterior_depth=None, posterior_pdf=None)
     record = result.mapping.from_table(new.to_dict())
     record["refinement"] = ref.to_dict()

@@ -23,7 +23,32 @@ WARNING_CODES = {
     "vi_replaced": "a given vi is contradicted by the head wave beyond its uncertainty; the fitted one was used",
     "bottom_unresolved": "a wall alone does not explain the bottom's echo: the bottom and objects just above it "
                          "could not be separated",
+    "residual_near_object": "a significant echo remains next to an object already fitted (objects closer than "
+                            "their echoes' length are reported as one)",
+    "model_mismatch": "the record differs from the table's model near an echo: its intervals were widened",
 }
+
+
+class CodedWarning(str):
+    """A warning's words (for people) with the code in :data:`WARNING_CODES` that code acts on instead.
+
+    A ``str``, so it prints, joins and serialises as the words; ``code`` survives copies and pickling.
+    """
+
+    def __new__(cls, message: str, code: str):
+        if code not in WARNING_CODES:
+            raise ValueError(f"unknown warning code {code!r}")
+        self = super().__new__(cls, message)
+        self.code = code
+        return self
+
+    def __reduce__(self):
+        return (CodedWarning, (str(self), self.code))
+
+
+def warning_code(warning) -> str | None:
+    """The code of a warning (a :class:`CodedWarning`), or None for one without."""
+    return getattr(warning, "code", None)
 
 
 @dataclass(frozen=True)

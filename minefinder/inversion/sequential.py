@@ -37,6 +37,7 @@ __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "we
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
 from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
+from .result import CodedWarning
 
 #: Object-bank amplitude / the wall's above which the bottom hypothesis is also tried.
 WALL_TRY = 0.3
@@ -270,8 +271,9 @@ def detect_all(ctx, warnings, notes):
         if best is None:
             masks.append((T - 0.3, T + 0.3))
             if abs(z) > 2 * ctx["z_th"]:
-                warnings.append(f"a significant echo at t = {T:.3f} (z = {z:.1f}) {NEARBY_RESIDUAL}: objects "
-                                "closer than their echoes' length are reported as one")
+                warnings.append(CodedWarning(f"a significant echo at t = {T:.3f} (z = {z:.1f}) {NEARBY_RESIDUAL}: "
+                                             "objects closer than their echoes' length are reported as one",
+                                             "residual_near_object"))
             else:
                 notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) points at an object already fitted; masked")
             continue
