@@ -144,34 +144,22 @@ def test_no_flat_modules_but_the_package_entry_and_shims():
     assert not extra, f"move these flat modules into their layer's folder: {extra}"
 
 
-def _type_checking_lines(tree: ast.AST) -> set[int]:
-    """Line numbers inside ``if TYPE_CHECKING:`` blocks (imports there never run)."""
-    lines = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", None)) == "TYPE_CHECKING":
-            for child in node.body:
-                lines.update(range(child.lineno, child.end_lineno + 1))
-    return lines
-
-
 def _module_names() -> dict[str, Path]:
     return {".".join(_dotted(p)): p for p in _modules()}
 
 
 def _runtime_imports(path: Path, modules: dict[str, Path]) -> set[str]:
-    """Every minefinder module that running ``path`` may import, at module level or inside a function.
+    """Every minefinder module that running ``path`` may import, at module level or inside a function, and
+    those it names for type checkers (``if TYPE_CHECKING:``): a circle there is a circle of the design too.
 
     ``from P import name`` is module ``P.name`` when that is a module, else ``P``; importing a module also runs the
     ``__init__`` of each package above it, except the importer's own packages (already running).
     """
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    skip = _type_checking_lines(tree)
     here = _dotted(path)
     package = here if path.name == "__init__.py" else here[:-1]
     found = set()
     for node in ast.walk(tree):
-        if getattr(node, "lineno", None) in skip:
-            continue
         targets = []
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]

@@ -7,26 +7,24 @@ information on the medium that the head wave lacks, so the record is then refine
 and the echoes (:func:`~minefinder.inversion.refine.refine_record`), and the refined depths, masses and
 intervals replace the first reading only when the refinement converged and explains the echoes' window.
 Otherwise the first reading stays, with its warning.
+
+Each ``result`` here is a :class:`~.medium.RecordEstimate` (not imported: :mod:`.medium` imports this module).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
 from ..base.errors import EstimateError
 from ..tables.model import table_model
 from .refine import Refinement, refine_record
 from .result import warning_code
 
-if TYPE_CHECKING:                       # annotations only: medium.py imports this module when it runs
-    from .medium import RecordEstimate
-
 #: Largest reduced χ² in the echoes' window for a refinement to count as explaining the record.
 EXPLAINED_RCHI2 = 3.0
 
 
-def unexplained_near_objects(result: RecordEstimate) -> bool:
+def unexplained_near_objects(result) -> bool:
     """Whether ``result`` found objects and a significant residual remains beside one of them."""
     est = result.estimate
     return bool(est.echoes) and any(warning_code(w) == "residual_near_object" for w in est.warnings)
@@ -38,7 +36,7 @@ def explains(ref: Refinement | None, n_objects: int) -> bool:
             and len(ref.depths) == n_objects and ref.rchi2_echoes <= EXPLAINED_RCHI2)
 
 
-def adopt(result: RecordEstimate, ref: Refinement) -> RecordEstimate:
+def adopt(result, ref: Refinement):
     """``result`` with every object's depth, mass and their intervals taken from ``ref``.
 
     The residual warnings the refinement explains become a note; the refinement is kept in
@@ -69,7 +67,7 @@ def adopt(result: RecordEstimate, ref: Refinement) -> RecordEstimate:
     return replace(result, estimate=new, record=record, refinement=ref)
 
 
-def refine_if_unexplained(result: RecordEstimate, *, noise: float | None = None) -> RecordEstimate:
+def refine_if_unexplained(result, *, noise: float | None = None):
     """:func:`adopt` the refinement of ``result`` when a residual beside an object calls for it and the
     refinement explains the record; ``result`` unchanged otherwise (``noise``: σ in the record's units)."""
     if not unexplained_near_objects(result) or result.t is None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import io
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,8 +18,6 @@ from ..base.atomic import atomic_path
 from .checks import UNITS_COMMENT, BadSamples, check_name, check_samples, fail, printable, quote, resolve_units
 from ..base.errors import SignalError
 
-if TYPE_CHECKING:
-    from .signal import Signal
 
 _CSV_CHUNK_ROWS = 4096
 #: Suffixes of the SI column names: ``t_s`` (seconds) and ``v_m_per_s``, ``v60_m_per_s`` (metres per second).
@@ -173,7 +170,7 @@ def _parse_header(name: str, header: str, lineno: int) -> tuple[list[str], str |
     return names, header_units
 
 
-def header_names(signal: Signal) -> list[str]:
+def header_names(signal) -> list[str]:
     """The CSV header names of `signal`: ``t,v,...`` in program units, ``t_s,v_m_per_s,...`` in SI."""
     if signal.units != "si":
         return list(signal.columns)
@@ -228,7 +225,7 @@ def header_comment_lines(header_comment: str | None) -> list[str]:
     return lines
 
 
-def csv_chunks(signal: Signal) -> Iterator[str]:
+def csv_chunks(signal) -> Iterator[str]:
     """Yield the CSV data rows in blocks of text.
 
     Each value is written as ``repr(float)``, the shortest decimal string that parses back to the same
@@ -242,7 +239,7 @@ def csv_chunks(signal: Signal) -> Iterator[str]:
         yield (row * block.shape[0]) % tuple(block.ravel().tolist())
 
 
-def write_csv(target: Path, signal: Signal, comment_lines: list[str]) -> None:
+def write_csv(target: Path, signal, comment_lines: list[str]) -> None:
     """Write the header line first, then `comment_lines` as ``#`` lines, then the data rows."""
     head = [",".join(header_names(signal)) + "\n"]
     head += [("#" + (" " + line if line else "")) + "\n" for line in comment_lines]

@@ -8,7 +8,6 @@ from __future__ import annotations
 import io
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.lib import format as _npy_format
@@ -18,8 +17,6 @@ from ..base.errors import SignalError
 from ..base.limits import MAX_SIGNAL_ARRAY_BYTES, members_bytes, npz_members, size_text
 from .checks import as_column, BadSamples, check_name, check_samples, exc_text, fail, quote, resolve_units
 
-if TYPE_CHECKING:
-    from .signal import Signal
 
 ZIP_MAGIC = b"PK\x03\x04"
 EMPTY_ZIP_MAGIC = b"PK\x05\x06"
@@ -91,7 +88,7 @@ def read_npz(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
     return columns, resolved_units
 
 
-def write_npz(target: Path, signal: Signal, header_comment: str | None) -> None:
+def write_npz(target: Path, signal, header_comment: str | None) -> None:
     arrays: dict[str, np.ndarray] = dict(signal.columns)
     arrays["units"] = np.array(signal.units)
     if header_comment is not None:
