@@ -12,8 +12,9 @@ import re
 import sys
 from pathlib import Path
 
+from readme_block import update_block
+
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
 PACKAGE = ROOT / "minefinder"
 START, END = "<!-- architecture:start -->", "<!-- architecture:end -->"
 #: Folders in the order of their layers (base lowest); a folder missing here is listed last.
@@ -53,20 +54,7 @@ def tree() -> str:
 
 
 def main() -> int:
-    text = README.read_text(encoding="utf-8")
-    if START not in text or END not in text:
-        print(f"{README}: markers {START} / {END} not found", file=sys.stderr)
-        return 2
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    new = head + tree() + tail
-    if "--check" in sys.argv:
-        if new != text:
-            print("README.md's module tree is out of date: run python docs/update_architecture.py", file=sys.stderr)
-            return 1
-        return 0
-    README.write_text(new, encoding="utf-8")
-    return 0
+    return update_block(START, END, tree(), "module tree", "update_architecture.py", "--check" in sys.argv)
 
 
 if __name__ == "__main__":

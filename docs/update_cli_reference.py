@@ -9,9 +9,9 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from readme_block import update_block
+
 START, END = "<!-- cli-reference:start -->", "<!-- cli-reference:end -->"
 
 
@@ -53,21 +53,7 @@ def reference() -> str:
 
 
 def main() -> int:
-    text = README.read_text(encoding="utf-8")
-    if START not in text or END not in text:
-        print(f"{README}: markers {START} / {END} not found", file=sys.stderr)
-        return 2
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    new = head + reference() + tail
-    if "--check" in sys.argv:
-        if new != text:
-            print("README.md's CLI reference is out of date: run python docs/update_cli_reference.py",
-                  file=sys.stderr)
-            return 1
-        return 0
-    README.write_text(new, encoding="utf-8")
-    return 0
+    return update_block(START, END, reference(), "CLI reference", "update_cli_reference.py", "--check" in sys.argv)
 
 
 if __name__ == "__main__":
