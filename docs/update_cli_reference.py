@@ -36,18 +36,37 @@ def command_paths() -> list[list[str]]:
     return [[]] + out
 
 
-def help_text(args: list[str]) -> str:
+#: Prints each command's ``--help`` (one per line of argument lists on stdin), separated by a NUL line, in one
+#: process: the same text as one process per command, without paying the import once per command.
+_HELPS = """
+import contextlib, io, json, sys
+from minefinder.cli import run
+for line in sys.stdin:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        run(json.loads(line) + ["--help"])
+    sys.stdout.write(out.getvalue().rstrip() + "\\n\\0\\n")
+"""
+
+
+def help_texts(paths: list[list[str]]) -> list[str]:
+    """The ``--help`` output of each command in ``paths`` (a terminal of 100 columns, no colour)."""
+    import json
+
     env = dict(os.environ, COLUMNS="100", TERM="dumb", NO_COLOR="1")
-    code = "import sys; from minefinder.cli import run; sys.exit(run(sys.argv[1:]))"
-    res = subprocess.run([sys.executable, "-c", code, *args, "--help"], capture_output=True, text=True, env=env,
-                         check=True)
-    return res.stdout.rstrip()
+    res = subprocess.run([sys.executable, "-c", _HELPS], input="".join(json.dumps(a) + "\n" for a in paths),
+                         capture_output=True, text=True, env=env, check=True)
+    texts = res.stdout.split("\n\0\n")[:-1]
+    if len(texts) != len(paths):
+        raise RuntimeError(f"expected {len(paths)} help texts, got {len(texts)}: {res.stderr[-500:]}")
+    return texts
 
 
 def reference() -> str:
     parts = [START, ""]
-    for args in command_paths():
-        parts += [f"### `{' '.join(['minefinder', *args])}`", "", "```", help_text(args), "```", ""]
+    paths = command_paths()
+    for args, text in zip(paths, help_texts(paths)):
+        parts += [f"### `{' '.join(['minefinder', *args])}`", "", "```", text, "```", ""]
     parts.append(END)
     return "\n".join(parts)
 
