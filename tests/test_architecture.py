@@ -630,3 +630,13 @@ def test_the_warning_word_checker_sees_a_violation():
     assert _reads_warning_words(ast.parse('x = any("differs" in w for w in est.warnings)')) == [1]
     assert _reads_warning_words(ast.parse('x = [w for w in res["warnings"] if "table" not in w]')) == [1]
     assert not _reads_warning_words(ast.parse('x = [w for w in est.warnings if warning_code(w) == "a"]'))
+
+
+def test_every_package_folder_is_installed():
+    """pyproject.toml lists every subpackage (a folder missing there is absent from an installed minefinder)."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {".".join(_dotted(p.parent / "__init__.py")) for p in PACKAGE.rglob("__init__.py")
+               if "__pycache__" not in p.parts}
+    assert folders - listed == set(), f"add to [tool.setuptools] packages: {sorted(folders - listed)}"
