@@ -45,29 +45,32 @@ def _dotted(path: Path) -> list[str]:
     return parts[:-1] if parts[-1] == "__init__" else parts
 
 
-def _imported_units(path: Path) -> set[tuple[str, int]]:
-    """``(unit, line)`` of every minefinder module that ``path`` imports (absolute or relative)."""
+def _resolved_imports(path: Path):
+    """``(line, module, names)`` of every import statement in ``path``, anywhere in it: the absolute dotted
+    module and the names taken from it (none for ``import module``)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     here = _dotted(path)
     package = here if path.name == "__init__.py" else here[:-1]
-    out = set()
     for node in ast.walk(tree):
-        targets = []
         if isinstance(node, ast.Import):
-            targets = [a.name.split(".") for a in node.names]
+            for a in node.names:
+                yield node.lineno, a.name, ()
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[: len(package) - (node.level - 1)]
-                mod = base + (node.module.split(".") if node.module else [])
-                if node.module:
-                    targets = [mod]
-                else:
-                    targets = [mod + [a.name] for a in node.names]
-            elif node.module:
-                targets = [node.module.split(".") + [a.name] for a in node.names]
-        for t in targets:
+                mod = ".".join(base + (node.module.split(".") if node.module else []))
+            else:
+                mod = node.module or ""
+            yield node.lineno, mod, tuple(a.name for a in node.names)
+
+
+def _imported_units(path: Path) -> set[tuple[str, int]]:
+    """``(unit, line)`` of every minefinder module that ``path`` imports (absolute or relative)."""
+    out = set()
+    for line, mod, names in _resolved_imports(path):
+        for t in ([mod.split(".") + [n] for n in names] or [mod.split(".")]):
             if t and t[0] == "minefinder" and len(t) > 1 and t[1] in UNITS:
-                out.add((t[1], node.lineno))
+                out.add((t[1], line))
     return out
 
 
@@ -155,22 +158,12 @@ def _runtime_imports(path: Path, modules: dict[str, Path]) -> set[str]:
     ``from P import name`` is module ``P.name`` when that is a module, else ``P``; importing a module also runs the
     ``__init__`` of each package above it, except the importer's own packages (already running).
     """
-    tree = ast.parse(path.read_text(encoding="utf-8"))
     here = _dotted(path)
     package = here if path.name == "__init__.py" else here[:-1]
+    own = {".".join(package[:i]) for i in range(1, len(package) + 1)}
     found = set()
-    for node in ast.walk(tree):
-        targets = []
-        if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package[: len(package) - (node.level - 1)]
-                mod = ".".join(base + (node.module.split(".") if node.module else []))
-            else:
-                mod = node.module or ""
-            targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names]
-        own = {".".join(package[:i]) for i in range(1, len(package) + 1)}
+    for _, mod, names in _resolved_imports(path):
+        targets = [f"{mod}.{n}" if f"{mod}.{n}" in modules else mod for n in names] or [mod]
         for target in targets:
             if not target.startswith("minefinder"):
                 continue
