@@ -38,7 +38,7 @@ from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
 from .multiecho import vi_contradicted, vi_warning
-from .result import Estimate, report_stage
+from .result import Estimate, report_stage, warning_codes
 from .simmodel import map_pairwise
 
 
@@ -391,9 +391,9 @@ def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
         return replace(est, vi_source="fitted")
     if not vi_contradicted(float(vi), fit.vi, fit.sigma_vi):
         return replace(est, vi_source="given")
-    return replace(est, vi_source="replaced", warnings=tuple(est.warnings) + (vi_warning(float(vi), fit.vi,
-                                                                                         fit.sigma_vi),),
-                   warning_codes=tuple(est.warning_codes) + ("vi_replaced",))
+    warnings = tuple(est.warnings) + (vi_warning(float(vi), fit.vi, fit.sigma_vi),)
+    return replace(est, vi_source="replaced", warnings=warnings,
+                   warning_codes=tuple(dict.fromkeys(est.warning_codes + warning_codes(warnings))))
 
 
 def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):

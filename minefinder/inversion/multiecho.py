@@ -38,7 +38,7 @@ from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
-from .result import CodedWarning, warning_code
+from .result import CodedWarning, warning_codes
 
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
@@ -150,14 +150,12 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         vi_fit, vi_sig, _ = head[n_used]
         tab = tabs[n_used]
         model = table_model(tab)
-        codes = []
         if vi is None:
             vi_used, vi_source = vi_fit, "fitted"
         else:
             vi_used, vi_source = float(vi), "given"
             if vi_contradicted(float(vi), vi_fit, vi_sig):
                 head_warnings.append(vi_warning(float(vi), vi_fit, vi_sig))
-                codes.append("vi_replaced")
                 vi_used, vi_source = vi_fit, "replaced"
         vi_used = model.check_vi(vi_used)
         scene0 = media[n_used]
@@ -246,10 +244,10 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
             # A wall alone does not explain its echo: an object on or just above the wall (its echo inside the
             # wall's) shifts it by up to an object's length, and the record cannot tell them apart.
             lo_b, hi_b = min(lo_b, bottom["depth"] - rm.count), max(hi_b, bottom["depth"] + rm.count)
-            warnings.append(f"the bottom's echo is not explained by a wall alone (reduced chi2 "
-                            f"{bottom['rchi2']:.3g}): the bottom and any object just above it could not be "
-                            f"separated; its interval spans ±{rm.count} grains")
-            codes.append("bottom_unresolved")
+            warnings.append(CodedWarning(f"the bottom's echo is not explained by a wall alone (reduced chi2 "
+                                         f"{bottom['rchi2']:.3g}): the bottom and any object just above it could "
+                                         f"not be separated; its interval spans ±{rm.count} grains",
+                                         "bottom_unresolved"))
         mult = ()
         if 2.0 * bottom["T"] - MULTIPLE_SPAN < t[-1]:
             cfg_b = [(int(round(d)), m) for d, m in objects]
@@ -260,7 +258,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                warning_codes=list(dict.fromkeys(codes + [warning_code(w) for w in warnings if warning_code(w)])),
+                warning_codes=warning_codes(warnings),
                 offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
                 noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,
                 detection_statistic=max([abs(z) for _, z in zs], default=z_first),
@@ -276,10 +274,10 @@ def vi_contradicted(given: float, fitted: float, sigma: float) -> bool:
     return abs(given - fitted) > 4.0 * math.hypot(sigma, VI_TOL * fitted)
 
 
-def vi_warning(given: float, fitted: float, sigma: float) -> str:
+def vi_warning(given: float, fitted: float, sigma: float) -> CodedWarning:
     """The warning of a given vᵢ the head wave contradicts (velocity units of the record)."""
-    return (f"the given vi = {given:g} is contradicted by the record's head wave: vi = {fitted:.6g} ± {sigma:.2g} "
-            "(from the head wave) was used")
+    return CodedWarning(f"the given vi = {given:g} is contradicted by the record's head wave: vi = {fitted:.6g} ± "
+                        f"{sigma:.2g} (from the head wave) was used", "vi_replaced")
 
 
 def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):

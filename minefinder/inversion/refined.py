@@ -55,12 +55,13 @@ def adopt(result, ref: Refinement):
     note = (f"the fitted medium left a significant echo beside an object; depths and masses come from the joint "
             f"refinement of the objects and the medium on the waveform (reduced chi2 {ref.rchi2_echoes:.2f} in "
             f"the echoes' window, stiffness scale {ref.stiffness_scale:.5f})")
+    kept = tuple(w for w in est.warnings if warning_code(w) != "residual_near_object")   # explained now
     new = replace(est, echoes=tuple(echoes), depth=first.depth, depth_interval=first.depth_interval,
                   depth_m=first.depth_m,
                   depth_m_interval=tuple(float(model.depth_in_metres(x)) for x in first.depth_interval),
                   mass_ratio=first.mass_ratio, mass_ratio_interval=first.mass_ratio_interval,
                   reflector=first.reflector, polarity=1 if first.mass_ratio > 1 else -1,
-                  warnings=tuple(w for w in est.warnings if warning_code(w) != "residual_near_object"),
+                  warnings=kept, warning_codes=tuple(c for c in est.warning_codes if c != "residual_near_object"),
                   notes=tuple(est.notes) + (note,), posterior_depth=None, posterior_pdf=None)
     record = result.mapping.from_table(new.to_dict())
     record["refinement"] = ref.to_dict()

@@ -51,6 +51,11 @@ def warning_code(warning) -> str | None:
     return getattr(warning, "code", None)
 
 
+def warning_codes(warnings) -> tuple:
+    """The codes of ``warnings`` that carry one, each once, in order (``Estimate.warning_codes``)."""
+    return tuple(dict.fromkeys(c for c in map(warning_code, warnings) if c))
+
+
 @dataclass(frozen=True)
 class EchoEstimate:
     """One buried object found in a record (table units). Intervals are 90 %.
