@@ -3,9 +3,12 @@
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "steel_ptfe_si.py"
 
 
+@pytest.mark.slow   # 12 s on an idle 2-core machine (a 1000-grain SI simulation and two estimates)
 def test_steel_ptfe_si_quick(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("steel_ptfe_si", EXAMPLE)
     mod = importlib.util.module_from_spec(spec)

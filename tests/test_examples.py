@@ -1,4 +1,6 @@
-"""Every example runs end to end in its --quick mode (into a temporary directory) and writes what it promises."""
+"""Every example runs end to end in its --quick mode (into a temporary directory) and writes what it promises.
+
+The two heaviest (custom_medium, lab_record) and the SI steel example run under ``-m slow``."""
 
 import contextlib
 import importlib.util
@@ -103,6 +105,7 @@ def test_python_api(tmp_path, shipped):
     assert "truth 437:" in stdout and "echo detected" in stdout
 
 
+@pytest.mark.slow   # 10 s on an idle 2-core machine: the default suite keeps the other examples
 def test_custom_medium(tmp_path, shipped, monkeypatch):
     out = tmp_path / "cm"
     stdout = run_example_main("custom_medium.py", "--out", out, cwd=tmp_path, monkeypatch=monkeypatch)
@@ -118,6 +121,7 @@ def test_custom_medium(tmp_path, shipped, monkeypatch):
     assert spec.base_scene.chain.grains == 400 and spec.base_scene.chain.top_load == 20.0
 
 
+@pytest.mark.slow   # 10 s on an idle 2-core machine: the default suite keeps the other examples
 def test_lab_record_wav_to_depth(tmp_path, shipped, monkeypatch):
     out = tmp_path / "lab"
     stdout = run_example_main("lab_record.py", "--out", out, cwd=tmp_path, monkeypatch=monkeypatch)

@@ -271,6 +271,7 @@ def test_a_dashpot_consistent_with_none_is_modelled_as_none(tab):
     assert real.damped and real.scene().chain.damping == GAMMA_5
 
 
+@pytest.mark.slow   # 8 s idle: a fine-step 1000-grain simulation, then a fitted-medium estimate
 def test_a_weak_fit_on_a_strong_echos_shoulder_is_not_an_object():
     """1 % mass spread and an unmodelled dashpot: the echo's shape differs from the ordered model's and the
     inversion fitted two near-host "objects" (0.969, 0.978) 18 and 12 grains above the real one (0.67)."""
