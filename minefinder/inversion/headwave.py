@@ -137,10 +137,21 @@ def choose_medium(media, t, v, vi0, sigma, given=None):
     best = min(head, key=lambda k: head[k][2])
     warnings = []
     chosen = best if given is None else given
-    if given is not None and given != best and head[given][2] > CONTRADICT_RCHI2 \
-            and head[given][2] > CONTRADICT_RATIO * head[best][2]:
-        warnings.append(f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
-                        f"{head[given][2]:.3g}, against {head[best][2]:.3g} for {best:g}): exponent {best:g} "
-                        "was used")
+    if given is not None and given != best and exponent_contradicted(head[given][2], head[best][2]):
+        warnings.append(exponent_warning(given, head[given][2], best, head[best][2]))
         chosen = best
     return chosen, head, warnings
+
+
+def exponent_contradicted(rchi2_given: float, rchi2_best: float) -> bool:
+    """Whether a given contact exponent is contradicted by the head wave: its reduced χ² is beyond what noise
+    allows (:data:`CONTRADICT_RCHI2`) and another exponent's is :data:`CONTRADICT_RATIO` times smaller.
+
+    The one rule for a given exponent, whichever medium the record is read in (the table's or a fitted one)."""
+    return rchi2_given > CONTRADICT_RCHI2 and rchi2_given > CONTRADICT_RATIO * rchi2_best
+
+
+def exponent_warning(given: float, rchi2_given: float, best: float, rchi2_best: float) -> str:
+    """The words of the warning that a given exponent was replaced by the one the head wave fits."""
+    return (f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
+            f"{rchi2_given:.3g}, against {rchi2_best:.3g} for {best:g}): exponent {best:g} was used")

@@ -36,7 +36,7 @@ from .detection import FALSE_ALARM
 from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
-from .medium_select import choose_stiffness
+from .medium_select import choose_exponent, choose_stiffness
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage, warning_codes
 from .simmodel import map_pairwise
@@ -351,6 +351,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     MediumEstimate
     """
     report_stage(progress, 0)
+    exponent_replaced = None
     sig = as_signal(signal)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
     # a constant baseline would bias the head wave's fit: removed first (the estimate removes what remains)
@@ -360,6 +361,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
         n_fit = tab0.exponent if (table is not None or exponent is not None) else None
         fit = fit_medium((t, v), vi, n_fit, table_scene=tab0.base_scene, noise=noise)
+        if exponent is not None and table is None:
+            fit, exponent_replaced = choose_exponent(fit, t, v, vi, noise)
         if offset:
             # The record's median holds the medium's own tail as well: the fitted medium's pristine response
             # shows what of it is baseline, and the medium is fitted again without that rest.
@@ -380,6 +383,10 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     if offset:
         est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
                                                      "was removed from the record before the medium fit",))
+    if exponent_replaced is not None:
+        warnings = tuple(est.warnings) + (exponent_replaced,)
+        est = replace(est, warnings=warnings,
+                      warning_codes=tuple(dict.fromkeys(est.warning_codes + warning_codes(warnings))))
     return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens, offset)
 
 

@@ -1,4 +1,5 @@
-"""Which stiffness a disordered record is read with: its head wave's, or the table's medium's.
+"""Which medium a record is read with: the exponent a given one or the head wave sets
+(:func:`choose_exponent`), and for a disordered record the stiffness, its head wave's or the table's.
 
 A disordered chain's head wave is set by its top few grains, whose own masses and contacts pull the fitted
 stiffness scale ``ŝ`` off the bulk's by about the spread (``σ_ln s``, correlation-inflated; an ensemble of
@@ -25,7 +26,11 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from .medium_fit import Z90, MediumFit
+from ..echo.noise import block_noise
+from .headwave import CONTRADICT_RCHI2, exponent_contradicted, exponent_warning
+from .known_medium import load_estimate_table
+from .medium_fit import EXPONENTS, MODEL_ERROR, Z90, MediumFit, fit_medium
+from .result import CodedWarning
 
 #: Prior width of ``ln s`` for a medium the user did not describe (a × 0.6 to × 1.6 within ±1σ).
 PRIOR_LOG_S = 0.5
@@ -78,3 +83,42 @@ def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
             f"top grains of a disordered medium) is consistent with the table's medium (Bayes factor "
             f"{odds:.3g}): read with the table's stiffness; the depth intervals carry the stiffness's spread")
     return replace(chosen, message="; ".join(m for m in (fit.message, note) if m))
+
+
+def choose_exponent(fit: MediumFit, t, v, vi, noise):
+    """``(fit, warning)``: the given exponent's head-wave fit, or the shipped exponent's that contradicts it.
+
+    Parameters
+    ----------
+    fit : MediumFit
+        The head-wave fit in the given exponent's medium.
+    t, v : ndarray, shape (M,)
+        The record (the table's program units), its baseline removed.
+    vi, noise : float or None
+        The given vᵢ and noise σ (velocity units), as :func:`~.medium_fit.fit_medium` takes them.
+
+    Every other shipped exponent's medium is fitted to the same head wave; reduced χ² take as the noise the
+    largest of the best fit's own residual, the given noise and the record's white noise
+    (:func:`~minefinder.echo.noise.block_noise`), plus the model error, and the one rule of
+    :func:`~.headwave.exponent_contradicted` decides, as it does in the table's medium. A given exponent whose
+    head wave fits within that noise cannot be contradicted, so no other medium is fitted then. ``warning`` is a
+    :class:`~.result.CodedWarning` (``exponent_replaced``) or None.
+    """
+    white = max(float(noise or 0.0), block_noise(v))
+    floor2 = (MODEL_ERROR * fit.vi) ** 2
+    if fit.residual_rms ** 2 / (white ** 2 + floor2) <= CONTRADICT_RCHI2:
+        return fit, None          # within the noise: no other fit can make the given one's χ² larger
+    fits = {fit.exponent: fit}
+    for n in EXPONENTS:
+        if n not in fits:
+            fits[n] = fit_medium((t, v), vi, n, table_scene=load_estimate_table(None, n).base_scene, noise=noise)
+    best = min(fits.values(), key=lambda f: f.residual_rms)
+    if best is fit:
+        return fit, None
+    var = max(best.residual_rms, white) ** 2 + (MODEL_ERROR * best.vi) ** 2
+    rchi2_given, rchi2_best = fit.residual_rms ** 2 / var, best.residual_rms ** 2 / var
+    if not exponent_contradicted(rchi2_given, rchi2_best):
+        return fit, None
+    words = exponent_warning(fit.exponent, rchi2_given, best.exponent, rchi2_best)
+    return best, CodedWarning(words, "exponent_replaced")
+

@@ -25,6 +25,7 @@ WARNING_CODES = {
                          "could not be separated",
     "residual_near_object": "a significant echo remains next to an object already fitted (objects closer than "
                             "their echoes' length are reported as one)",
+    "exponent_replaced": "a given contact exponent is contradicted by the head wave; the exponent it fits was used",
     "model_mismatch": "the record differs from the table's model near an echo: its intervals were widened",
 }
 
