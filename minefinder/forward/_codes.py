@@ -22,3 +22,9 @@ MODE_GENERAL = 5
 
 #: Layout of the integer state vector that lets a run be advanced in chunks.
 IS_STEP, IS_WFRONT, IS_WCONE, IS_NEXT_SAMPLE, IS_GRAIN_STEPS, IS_NEXT_SNAP, IS_LEN = 0, 1, 2, 3, 4, 5, 6
+
+#: Contact damping laws (the ``law`` argument of :func:`minefinder.forward._kernels.advance`), by
+#: ``chain.damping_law``.
+LAW_DASHPOT = 0
+LAW_VISCOELASTIC = 1
+DAMPING_LAW_CODE = {"dashpot": LAW_DASHPOT, "viscoelastic": LAW_VISCOELASTIC}

@@ -17,10 +17,12 @@ State and conventions (0-based grains ``k = 0 .. N-1``, grain 0 on top):
   ``df[k] = F(overlap) - f0[k]``, so a grain at rest feels exactly zero force (gravity and any top load are
   carried by ``f0`` and never enter the hot loop) and weak impulses are not lost to round-off.
 * The acceleration of grain k is ``(df[k] - df[k-1]) * invm[k]`` with ``df[-1] = 0``.
-* The contact dashpot (``gamma > 0``) is linear in the velocities for given positions. Every method treats
-  it by Strang splitting: half a step of the dashpot, the conservative step, half a step of the dashpot,
-  each dashpot half solved by the implicit midpoint rule (a tridiagonal solve). That is second order in dt
-  and can never add energy, whatever ``gamma * dt / m``; ``df`` holds the conservative forces only.
+* The contact damping (``gamma > 0``: the linear dashpot ``γ·dδ/dt``, or the viscoelastic ``η·√δ·dδ/dt`` of
+  Kuwabara & Kono 1987 and Brilliantov et al. 1996, its total force clamped >= 0) is linear in the velocities
+  for given positions (the clamp aside). Every method treats
+  it by Strang splitting: half a step of damping, the conservative step, half a step of damping, each half
+  solved by the implicit midpoint rule (a tridiagonal solve). That is second order in dt and can never add
+  energy, whatever ``gamma * dt / m``; ``df`` holds the conservative forces only.
 
 Exponent modes (``mode``, see :data:`~minefinder.forward._codes.EXPONENT_MODES`): 0: p = 3/2 (Hertz,
 ``d*sqrt(d)``), 1: p = 2, 2: p = 5/2, 3: p = 3, 4: p = 1, 5: any other p (``d**p``, several times slower).
@@ -31,15 +33,14 @@ is off so results do not depend on vector width, which keeps the active window b
 from __future__ import annotations
 
 import threading
-import time
 import warnings
 
 import numba
 import numpy as np
 
-from ._codes import (IS_GRAIN_STEPS, IS_NEXT_SAMPLE, IS_NEXT_SNAP, IS_STEP, IS_WCONE, IS_WFRONT, METHOD_GEAR,
-                     METHOD_SRKN, METHOD_VERLET)
-from ._jitcache import JIT_ENABLED, KernelCacheWarning, cache_note
+from ._codes import (IS_GRAIN_STEPS, IS_NEXT_SAMPLE, IS_NEXT_SNAP, IS_STEP, IS_WCONE, IS_WFRONT, LAW_DASHPOT,
+                     METHOD_GEAR, METHOD_SRKN, METHOD_VERLET)
+from ._jitcache import KernelCacheWarning, cache_note, compile_once, dispatcher_cache_is_warm
 
 #: Why the kernels are not cached on disk, or None when they are (see :mod:`minefinder.forward._jitcache`).
 CACHE_NOTE = cache_note()
@@ -189,28 +190,51 @@ def _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, kick, drift):
 
 
 @_jit
-def _damp(u, v, invm, d0, c, gamma, w, tau, diag, rhs):
-    """Advance the velocities of grains ``0..w-1`` by ``tau`` under the contact dashpots alone.
+def _viscous_coefficient(u, v, d0, c, mode, p, eta, k):
+    """``η·√δ_k`` of contact ``k`` (0 when open), reduced so the total force ``c·δ**p + g·dδ/dt`` stays >= 0."""
+    d = d0[k] + (u[k + 1] - u[k])
+    if c[k] <= 0.0 or d <= 0.0:
+        return 0.0
+    sd = np.sqrt(d)
+    g = eta * sd
+    rate = v[k + 1] - v[k]
+    if rate < 0.0:
+        elastic = c[k] * (d * sd) if mode == 0 else c[k] * d**p
+        if g * -rate > elastic:
+            g = elastic / -rate
+    return g
 
-    For fixed positions the dashpots are linear: ``m_k dv_k/dt = g_k (v_{k+1} - v_k) - g_{k-1} (v_k - v_{k-1})``
-    with ``g_k = gamma`` on closed contacts, 0 on open ones; grain ``w`` (outside the window, or the wall) keeps
-    its velocity. The implicit midpoint rule makes it a tridiagonal system, diagonally dominant, solved by the
-    Thomas algorithm (``diag``, ``rhs``: scratch of length >= w); second order, and the kinetic energy
-    never grows. The sub- and super-diagonal entries of row k are ``-s_k g_{k-1}`` and ``-s_k g_k`` with
-    ``s_k = tau/2 · invm[k]``.
+
+@_jit
+def _damp(law, u, v, invm, d0, c, mode, p, gamma, w, tau, scratch):
+    """Advance the velocities of grains ``0..w-1`` by ``tau`` under the contact damping alone.
+
+    For fixed positions the damping is linear: ``m_k dv_k/dt = g_k (v_{k+1} - v_k) - g_{k-1} (v_k - v_{k-1})``,
+    ``g_k = gamma`` on closed contacts (dashpot) or ``η·√δ_k`` (viscoelastic, η = ``gamma``; clamped as in
+    :func:`_viscous_coefficient` with the velocities at the start), 0 on open ones; grain ``w`` (outside the
+    window, or the wall) keeps its velocity. The implicit midpoint rule makes it a tridiagonal system, diagonally
+    dominant, solved by the Thomas algorithm (``scratch``: shape (3, >= w): diagonal, right-hand side, g);
+    second order, and the kinetic energy never grows. Row k's sub- and super-diagonal are ``-s_k g_{k-1}`` and
+    ``-s_k g_k`` with ``s_k = tau/2 · invm[k]``.
     """
     if w == 0:
         return
+    diag, rhs, gs = scratch[0], scratch[1], scratch[2]
+    for k in range(w):
+        if law == LAW_DASHPOT:
+            gs[k] = gamma if (c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0) else 0.0
+        else:
+            gs[k] = _viscous_coefficient(u, v, d0, c, mode, p, gamma, k)
     half = 0.5 * tau
     g_above = 0.0
     s_prev_g = 0.0
     # forward elimination; diag[k] holds the eliminated diagonal, rhs[k] the eliminated right-hand side
     for k in range(w):
-        g = gamma if (c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0) else 0.0
+        g = gs[k]
         s = half * invm[k]
         r = v[k] + s * (g * (v[k + 1] - v[k]) - g_above * (v[k] - (v[k - 1] if k > 0 else 0.0)))
         if k == w - 1:
-            r += s * g * v[w]          # the implicit half of the dashpot to the fixed grain below
+            r += s * g * v[w]          # the implicit half of the damping to the fixed grain below
         b = 1.0 + s * (g_above + g)
         if k > 0:
             # row k's sub-diagonal -s·g_above times the previous row's super-diagonal over its pivot
@@ -225,20 +249,24 @@ def _damp(u, v, invm, d0, c, gamma, w, tau, diag, rhs):
     x = rhs[w - 1] / diag[w - 1]
     v[w - 1] = x
     for k in range(w - 2, -1, -1):
-        g = gamma if (c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0) else 0.0
-        x = (rhs[k] + half * invm[k] * g * x) / diag[k]
+        x = (rhs[k] + half * invm[k] * gs[k] * x) / diag[k]
         v[k] = x
 
 
 @_jit
-def _dashpot_accel(u, v, invm, d0, c, gamma, k):
-    """Acceleration of grain ``k`` from the dashpots of its two contacts."""
+def _damping_accel(law, u, v, invm, d0, c, mode, p, gamma, k):
+    """Acceleration of grain ``k`` from the damping of its two contacts."""
     below = 0.0
-    if c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0:
-        below = gamma * (v[k + 1] - v[k])
     above = 0.0
-    if k > 0 and c[k - 1] > 0.0 and d0[k - 1] + (u[k] - u[k - 1]) > 0.0:
-        above = gamma * (v[k] - v[k - 1])
+    if law == LAW_DASHPOT:
+        if c[k] > 0.0 and d0[k] + (u[k + 1] - u[k]) > 0.0:
+            below = gamma * (v[k + 1] - v[k])
+        if k > 0 and c[k - 1] > 0.0 and d0[k - 1] + (u[k] - u[k - 1]) > 0.0:
+            above = gamma * (v[k] - v[k - 1])
+    else:
+        below = _viscous_coefficient(u, v, d0, c, mode, p, gamma, k) * (v[k + 1] - v[k])
+        if k > 0:
+            above = _viscous_coefficient(u, v, d0, c, mode, p, gamma, k - 1) * (v[k] - v[k - 1])
     return (below - above) * invm[k]
 
 
@@ -269,7 +297,7 @@ def _front_reached(u, v, w, guard):
 
 
 @_jit
-def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_steps_total, steps_now,
+def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, law, dt, n_steps_total, steps_now,
             wmax, guard, chunk, cone_time, t_end, sensors, sample_dt, traces, sens_prev, snap_stride,
             snaps_u, snaps_v, track_peaks, peak_v, peak_t, peak_locked, peak_aux, istate):
     """Advance a chain by up to ``steps_now`` steps; resumable (all state is in the arrays).
@@ -288,8 +316,9 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
         Inverse masses, static overlaps, force coefficients ``n*a`` and static forces.
     mode, p : int, float
         Exponent mode and force exponent ``p = n - 1``.
-    gamma : float
-        Contact dashpot coefficient; 0 skips the damping pass entirely.
+    gamma, law : float, int
+        Contact damping coefficient (γ of the dashpot, η of the viscoelastic law) and its law
+        (:data:`~minefinder.forward._codes.DAMPING_LAW_CODE`); γ = 0 skips the damping pass entirely.
     dt : float
         Time step.
     n_steps_total, steps_now : int
@@ -335,7 +364,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
     drifts = SRKN_DRIFTS * dt
     c0, c1, c3 = GEAR_C[0], GEAR_C[1], GEAR_C[3]
     half_dt2 = 0.5 * dt * dt
-    scratch = np.empty((2, n if gamma > 0.0 else 0))   # the dashpot's tridiagonal solve
+    scratch = np.empty((3, n if gamma > 0.0 else 0))   # the damping's tridiagonal solve
     while step < last:
         t0 = step * dt
         # Active window: grow while the front nears its edge; shrink once grains can no longer matter.
@@ -352,10 +381,10 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
             else:
                 a0 = g2[k] / half_dt2 if method == METHOD_GEAR else _accel(df, invm, k)
                 if gamma > 0.0:
-                    a0 += _dashpot_accel(u, v, invm, d0, c, gamma, k)
+                    a0 += _damping_accel(law, u, v, invm, d0, c, mode, p, gamma, k)
                 sens_prev[1, s] = a0
         if gamma > 0.0:
-            _damp(u, v, invm, d0, c, gamma, w, 0.5 * dt, scratch[0], scratch[1])
+            _damp(law, u, v, invm, d0, c, mode, p, gamma, w, 0.5 * dt, scratch)
         if method == METHOD_SRKN:
             for i in range(6):
                 _kick_drift_force(u, v, df, invm, d0, c, f0, mode, p, w, kicks[i], drifts[i])
@@ -380,7 +409,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                 g2[k] += corr
                 g3[k] += c3 * corr
         if gamma > 0.0:
-            _damp(u, v, invm, d0, c, gamma, w, 0.5 * dt, scratch[0], scratch[1])
+            _damp(law, u, v, invm, d0, c, mode, p, gamma, w, 0.5 * dt, scratch)
         grain_steps += w
         step += 1
         t1 = step * dt
@@ -404,7 +433,7 @@ def advance(method, u, v, g2, g3, df, invm, d0, c, f0, mode, p, gamma, dt, n_ste
                     else:
                         a1 = g2[k] / half_dt2 if method == METHOD_GEAR else _accel(df, invm, k)
                         if gamma > 0.0:
-                            a1 += _dashpot_accel(u, v, invm, d0, c, gamma, k)
+                            a1 += _damping_accel(law, u, v, invm, d0, c, mode, p, gamma, k)
                     traces[jsample, s] = (h00 * sens_prev[0, s] + h10 * dt * sens_prev[1, s]
                                           + h01 * v[k] + h11 * dt * a1)
             jsample += 1
@@ -448,30 +477,16 @@ _f1, _f2, _i1 = numba.float64[::1], numba.float64[:, ::1], numba.int64[::1]
 #: passes exactly these types, so a process loads one overload and never compiles a second.
 ADVANCE_SIGNATURE = numba.int64(
     numba.int64, _f1, _f1, _f1, _f1, _f1, _f1, _f1, _f1, _f1, numba.int64, numba.float64, numba.float64,
-    numba.float64, numba.int64, numba.int64, numba.int64, numba.int64, numba.int64, _f1, numba.float64, _i1,
-    numba.float64, _f2, _f2, numba.int64, _f2, _f2, numba.boolean, _f1, _f1, numba.boolean[::1], _f2, _i1)
+    numba.int64, numba.float64, numba.int64, numba.int64, numba.int64, numba.int64, numba.int64, _f1,
+    numba.float64, _i1, numba.float64, _f2, _f2, numba.int64, _f2, _f2, numba.boolean, _f1, _f1, numba.boolean[::1], _f2, _i1)
 _ENTRY = advance     # the dispatcher itself, whatever a caller's namespace later calls ``advance``
 _PREPARE_LOCK = threading.Lock()
 
 
 def cache_is_warm() -> bool | None:
-    """Whether :func:`prepare` will load :func:`advance` from numba's disk cache (True) or compile it (False).
-
-    Reads numba's cache index for :func:`advance` without loading anything; True also when the kernel is
-    already in this process or the JIT is disabled (nothing compiles), False when there is no disk cache
-    (:data:`CACHE_NOTE`). None when it cannot tell (a numba without the cache layout this reads).
-    """
-    if not JIT_ENABLED or _ENTRY.overloads:
-        return True
-    if CACHE_NOTE is not None:
-        return False
-    try:
-        cache = _ENTRY._cache
-        index = cache._cache_file._load_index()
-        key = cache._index_key(ADVANCE_SIGNATURE.args, _ENTRY.targetctx.codegen())
-    except Exception:                  # numba internals differ: unknown, not an error
-        return None
-    return key in index
+    """Whether :func:`prepare` will load :func:`advance` from numba's disk cache (True) or compile it (False);
+    None when it cannot tell (:func:`~minefinder.forward._jitcache.dispatcher_cache_is_warm`)."""
+    return dispatcher_cache_is_warm(_ENTRY, ADVANCE_SIGNATURE.args, CACHE_NOTE)
 
 
 def prepare() -> float:
@@ -480,14 +495,4 @@ def prepare() -> float:
     Further compilation is disabled afterwards, so an argument of another type raises instead of silently
     compiling a second specialisation. With ``NUMBA_DISABLE_JIT=1`` nothing is compiled (0 s).
     """
-    if not JIT_ENABLED or _ENTRY.overloads:
-        return 0.0
-    # Threads simulating at once (the estimate's worker pool) must not both compile: the second would find
-    # compilation disabled by the first.
-    with _PREPARE_LOCK:
-        if _ENTRY.overloads:
-            return 0.0
-        t0 = time.perf_counter()
-        _ENTRY.compile(ADVANCE_SIGNATURE.args)
-        _ENTRY.disable_compile()
-        return time.perf_counter() - t0
+    return compile_once(_ENTRY, ADVANCE_SIGNATURE.args, _PREPARE_LOCK)

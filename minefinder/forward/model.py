@@ -152,6 +152,14 @@ class ChainModel:
             self.__dict__["_dynamic_stiffness"] = cached     # the dataclass is frozen: no __setattr__
         return cached
 
+    def dynamic_overlap(self) -> float:
+        """The largest overlap any closed contact reaches under its static load plus the impulse's peak force
+        (length): an upper bound, as for :meth:`dynamic_stiffness`."""
+        a = self.contact_coefficients
+        f_imp = eq.impulse_force(self.impulse_velocity, self.grain_mass, float(a.max()), self.exponent)
+        closed = self.force_coefficient > 0
+        return float(eq.static_overlaps(self.loads[closed] + f_imp, self.force_coefficient[closed], self.p).max())
+
     def max_frequency(self) -> float:
         """Bound on the highest angular frequency, at the :meth:`dynamic_stiffness` (time⁻¹)."""
         cached = self.__dict__.get("_max_frequency")

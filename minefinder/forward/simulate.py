@@ -92,7 +92,7 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
         g3[0] = dt**3 / 6.0 * jerk0
         if n > 1:
             g3[1] = -dt**3 / 6.0 * jerk0 * model.masses[0] * invm[1]
-    gamma = float(scene.chain.damping)   # the kernel splits the dashpot off: df holds conservative forces
+    gamma = float(scene.chain.damping)   # the kernel splits the damping off: df holds conservative forces
 
     sensors = np.array([g - 1 for g in scene.sensor.grains], dtype=np.int64)
     traces = np.zeros((n_samples, sensors.size))
@@ -133,7 +133,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
 
     # Exactly the types of the kernel's one signature (_kernels.ADVANCE_SIGNATURE): no second specialisation.
     args = (int(code), u, v, g2, g3, df, _f64(invm), _f64(model.overlaps), _f64(model.force_coefficient),
-            _f64(model.static_force), int(model.mode), float(model.p), gamma, float(dt), int(n_steps))
+            _f64(model.static_force), int(model.mode), float(model.p), gamma,
+            int(C.DAMPING_LAW_CODE[scene.chain.damping_law]), float(dt), int(n_steps))
     tail = (int(n), WINDOW_GUARD, WINDOW_CHUNK, _f64(cone_time), float(duration) if use_cone else math.inf,
             sensors, float(ds), traces, sens_prev, int(snap_stride), snaps_u, snaps_v, bool(leading_peaks), peak_v,
             peak_t, peak_locked, peak_aux, istate)

@@ -175,8 +175,14 @@ def resolve_duration(scene: Scene, model: ChainModel | None = None) -> float:
 
 
 def damping_rate(scene: Scene, model: ChainModel) -> float:
-    """Bound on the contact dashpot's fastest relaxation rate ``4·γ·max(1/m)`` (time⁻¹; 0 without damping)."""
+    """Bound on the contact damping's fastest relaxation rate ``4·γ·max(1/m)`` (time⁻¹; 0 without damping).
+
+    For the viscoelastic law ``γ = η·√δ_max``, with ``δ_max`` the largest overlap under the static load plus the
+    impulse's peak force (:meth:`ChainModel.dynamic_overlap`).
+    """
     gamma = float(scene.chain.damping)
+    if gamma > 0 and scene.chain.damping_law == "viscoelastic":
+        gamma *= math.sqrt(model.dynamic_overlap())
     return 4.0 * gamma * float(np.max(1.0 / model.masses)) if gamma > 0 else 0.0
 
 
@@ -229,7 +235,11 @@ def regime_warnings(scene: Scene, model: ChainModel, method: str) -> list[str]:
     if model.grains == 1:
         out.append("a single grain bounces off the wall (its contact opens): the automatic step was validated "
                    f"on chains{hint}")
-    if scene.chain.damping > 0:
+    if scene.chain.damping > 0 and scene.chain.damping_law == "viscoelastic":
+        out.append("chain.damping_law = \"viscoelastic\": the damping is integrated to second order in dt (first "
+                   "order where the no-attraction clamp acts), and the automatic step's echo-error bound was "
+                   f"validated without damping{hint}")
+    elif scene.chain.damping > 0:
         out.append("chain.damping: the dashpot is integrated to second order in dt, and the automatic step's "
                    f"echo-error bound was validated without damping{hint}")
     return out

@@ -148,7 +148,7 @@ WINDOWS = {
     "magnitude": (1e-100, 1e100),   # any dimensional input or scale (m, a, g, F, L, τ, D) in its own units
     "sample": (1e-7, 1e6),          # sample interval / τ
     "dt": (1e-9, 1e3),              # solver.dt / τ
-    "damping": (0.0, 1e4),          # γ·τ / m
+    "damping": (0.0, 1e4),          # γ·τ / m (viscoelastic: η·√L·τ / m)
     "duration": (0.0, 1e12),        # duration / τ
 }
 
@@ -192,7 +192,10 @@ def check_physics(scene) -> None:
     _window("magnitude", L, f"the static overlap scale L (from {fields})")
     _window("magnitude", tau, f"the time scale τ (from {fields})")
     _window("velocity", _safe(lambda: vi * tau / L), "impulse.velocity over the chain's sound velocity scale L/τ")
-    _window("damping", _safe(lambda: ch.damping * tau / m), "chain.damping·τ/chain.mass")
+    if ch.damping_law == "viscoelastic":     # η·√δ is the dashpot's γ at overlap δ: take δ = L
+        _window("damping", _safe(lambda: ch.damping * math.sqrt(L) * tau / m), "chain.damping·√L·τ/chain.mass")
+    else:
+        _window("damping", _safe(lambda: ch.damping * tau / m), "chain.damping·τ/chain.mass")
     if ch.wall_contact_coefficient is not None:
         _window("ratio", ch.wall_contact_coefficient / a, "chain.wall_contact_coefficient / chain.contact_coefficient")
     for i, imp in enumerate(scene.impurities):

@@ -11,12 +11,19 @@ The TOML schema is a public contract::
     gravity = 1.0                  # 0 allowed (then the chain needs a top load)
     bottom = "wall"                # "wall" (rigid, same contact law) or "free"
     top_load = 0.0                 # optional static force pressing on grain 1
-    damping = 0.0                  # optional contact dashpot coefficient
+    damping = 0.0                  # optional contact damping coefficient (γ, or η of the viscoelastic law)
+    damping_law = "dashpot"        # "dashpot" (γ·dδ/dt) or "viscoelastic" (η·√δ·dδ/dt, total force >= 0)
 
     [[impurity]]                   # zero or more
     depth = 500                    # 1-based index of the shallowest impurity grain
     count = 5
     mass = 0.5
+
+    [[layer]]                      # zero or more, from the top down (minefinder.scene.layers)
+    from = 600                     # 1-based first grain of the layer, down to the next layer or grain N
+    mass = 2.0                     # optional: its grain mass (default the chain's)
+    contact_coefficient = 4000.0   # optional: a of the contacts below its grains (interface: harmonic mean)
+    material = "glass"             # optional, instead of mass and contact_coefficient (chain's diameter)
 
     [impulse]
     velocity = 0.1                 # grain 1 starts moving down at this speed
@@ -45,99 +52,16 @@ from .materials import (apply_materials, check_material_name, check_physics, che
                         refuse_orphan_materials)
 from ..base.toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
 from .build import build_section
-from .disorder import DISTRIBUTIONS, disorder_factors
-from ..base.validate import number, shown
+from .chain import Chain, scene_number as _number
+from .layers import check_layers, layer_tables, layered_contacts, layered_masses, layers_from_tables, rescaled_layers
+from .disorder import disorder_factors
+from ..base.validate import shown
 from ..base.errors import SceneError
 
 #: The integrators the solver has (the one list of their names) and the accepted ``solver.method`` values.
 INTEGRATORS = ("verlet", "gear3", "srkn4")
 METHODS = ("auto", *INTEGRATORS)
 METHOD_ALIASES = {"gear": "gear3", "blanes-moan": "srkn4", "srkn6b": "srkn4", "velocity-verlet": "verlet"}
-
-
-def _number(section, key, value, *, minimum=None, strict_min=False, maximum=None, strict_max=False,
-            integer=False):
-    return number(value, f"{section}.{key}", error=SceneError, minimum=minimum, strict_min=strict_min,
-                  maximum=maximum, strict_max=strict_max, integer=integer)
-
-
-@dataclass(frozen=True)
-class Chain:
-    """The granular column (program units).
-
-    Attributes
-    ----------
-    grains : int
-        Number of grains N (grain 1 on top).
-    diameter : float
-        Grain diameter (length); only converts depths to distances, the dynamics depend on overlaps.
-    mass : float
-        Grain mass.
-    contact_coefficient : float
-        ``a`` in ``V = a·δ**n``.
-    exponent : float
-        ``n`` (>= 2); 2.5 is Hertz.
-    gravity : float
-        Gravitational acceleration (>= 0).
-    bottom : str
-        ``"wall"`` (rigid wall under grain N, same contact law) or ``"free"``.
-    top_load : float
-        Extra static force pressing down on grain 1.
-    damping : float
-        Contact dashpot coefficient (force per overlap rate); 0 is conservative and costs nothing.
-    mass_spread, diameter_spread, distribution, seed : float, float, str, int
-        Relative spreads (>= 0, < 0.5) of grain masses and diameters, drawn per grain from ``seed``
-        ("uniform": ±spread; "normal": σ, truncated at ±2σ); masses follow D³, contact coefficients
-        √R_eff (:mod:`minefinder.scene.disorder`).
-    material, wall_material : str or None
-        Names of the materials the mass and contact coefficients come from. :meth:`Scene.from_dict` (every
-        TOML file) resolves them into those values; a :class:`Scene` built from dataclasses refuses a material
-        whose values its chain does not carry (``Chain(material="ptfe")`` keeps the default mass 1), naming
-        the field. Unknown names are refused here.
-    """
-
-    grains: int = 1000
-    diameter: float = 100.0
-    mass: float = 1.0
-    contact_coefficient: float = 5657.0
-    exponent: float = 2.5
-    gravity: float = 1.0
-    bottom: str = "wall"
-    top_load: float = 0.0
-    damping: float = 0.0
-    wall_contact_coefficient: float | None = None
-    material: str | None = None
-    wall_material: str | None = None
-    mass_spread: float = 0.0
-    diameter_spread: float = 0.0
-    distribution: str = "uniform"
-    seed: int = 0
-
-    def __post_init__(self):
-        object.__setattr__(self, "grains", _number("chain", "grains", self.grains, minimum=1, integer=True))
-        for key in ("mass_spread", "diameter_spread"):
-            object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0, maximum=0.5,
-                                                  strict_max=True))
-        object.__setattr__(self, "seed", _number("chain", "seed", self.seed, minimum=0, integer=True))
-        if self.distribution not in DISTRIBUTIONS:
-            raise SceneError(f'chain.distribution must be "uniform" or "normal", got {shown(self.distribution)}')
-        if self.wall_contact_coefficient is not None:
-            object.__setattr__(self, "wall_contact_coefficient",
-                               _number("chain", "wall_contact_coefficient", self.wall_contact_coefficient,
-                                       minimum=0, strict_min=True))
-        for key in ("material", "wall_material"):
-            check_material_name(getattr(self, key), f"chain.{key}")
-        for key in ("diameter", "mass", "contact_coefficient"):
-            object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0, strict_min=True))
-        object.__setattr__(self, "exponent", _number("chain", "exponent", self.exponent, minimum=2))
-        for key in ("gravity", "top_load", "damping"):
-            object.__setattr__(self, key, _number("chain", key, getattr(self, key), minimum=0))
-        if self.bottom not in ("wall", "free"):
-            raise SceneError(f'chain.bottom must be "wall" or "free", got {shown(self.bottom)}')
-        if self.bottom == "free" and (self.gravity > 0 or self.top_load > 0):
-            raise SceneError('chain.bottom = "free" needs gravity = 0 and top_load = 0 (nothing holds the load)')
-        if self.bottom == "free" and self.grains < 2:
-            raise SceneError('chain.bottom = "free" needs grains >= 2 (one free grain has no contact)')
 
 
 @dataclass(frozen=True)
@@ -254,12 +178,14 @@ class Scene:
     sensor: Sensor = field(default_factory=Sensor)
     solver: Solver = field(default_factory=Solver)
     units: str = "program"
+    layers: tuple = ()           # Layer (minefinder.scene.layers), from the top down
 
     def __post_init__(self):
         if self.units not in UNIT_SYSTEMS:
             raise SceneError(f'units must be "program" or "si", got {shown(self.units)}')
         imps = tuple(self.impurities)
         object.__setattr__(self, "impurities", imps)
+        object.__setattr__(self, "layers", tuple(self.layers))
         n = self.chain.grains
         for i, imp in enumerate(imps):
             if imp.last > n:
@@ -275,12 +201,15 @@ class Scene:
         if self.sensor.duration == "auto" and self.chain.gravity == 0 and self.chain.top_load == 0:
             raise SceneError('sensor.duration = "auto" needs a precompressed chain (gravity or top_load > 0)')
         check_resolved_materials(self)
+        check_layers(self)
         check_physics(self)
 
     # -- derived arrays --------------------------------------------------------------------------------
     def masses(self) -> np.ndarray:
         """Grain masses, shape (N,), grain 1 first (disorder drawn; impurities keep their own mass)."""
         m = np.full(self.chain.grains, self.chain.mass)
+        if self.layers:
+            m = layered_masses(m, self.layers, self.chain.mass)
         if self.chain.mass_spread or self.chain.diameter_spread:
             m = m * disorder_factors(self.chain)[0]
         for imp in self.impurities:
@@ -291,6 +220,8 @@ class Scene:
         """``a`` of every contact, shape (N,): contact k lies below grain k+1 (the last is the wall's)."""
         ch = self.chain
         a = np.full(ch.grains, ch.contact_coefficient)
+        if self.layers:
+            a = layered_contacts(a, self.layers, ch.contact_coefficient)
         if ch.wall_contact_coefficient is not None:
             a[-1] = ch.wall_contact_coefficient
         if ch.mass_spread or ch.diameter_spread:
@@ -354,7 +285,8 @@ class Scene:
         chain = replace(ch, diameter=cv(ch.diameter, "length"), mass=cv(ch.mass, "mass"),
                         contact_coefficient=cv(ch.contact_coefficient, "contact_coefficient"),
                         gravity=cv(ch.gravity, "acceleration"), top_load=cv(ch.top_load, "force"),
-                        damping=cv(ch.damping, "mass") / cv(1.0, "time"),
+                        damping=cv(ch.damping, "mass") / cv(1.0, "time")
+                        / (cv(1.0, "length") ** 0.5 if ch.damping_law == "viscoelastic" else 1.0),
                         wall_contact_coefficient=cv(ch.wall_contact_coefficient, "contact_coefficient"),
                         material=None, wall_material=None)
         # The materials were resolved in the original units; the converted values stand on their own.
@@ -366,8 +298,9 @@ class Scene:
                          duration=self.sensor.duration if self.sensor.duration == "auto"
                          else cv(self.sensor.duration, "time"))
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else cv(self.solver.dt, "time"))
+        layers = rescaled_layers(self.layers, lambda m: cv(m, "mass"), lambda a: cv(a, "contact_coefficient"))
         return replace(self, chain=chain, impurities=imps, impulse=Impulse(cv(self.impulse.velocity, "velocity")),
-                       sensor=sensor, solver=solver, units=units)
+                       sensor=sensor, solver=solver, units=units, layers=layers)
 
     def similar(self, *, mass: float, contact_coefficient: float, gravity: float, units: str = "program",
                 diameter: float | None = None) -> "Scene":
@@ -390,7 +323,8 @@ class Scene:
             return None if x is None else x * r
 
         chain = replace(ch, mass=mass, contact_coefficient=contact_coefficient, gravity=gravity,
-                        diameter=ch.diameter * rd, top_load=ch.top_load * rf, damping=ch.damping * rm / rt,
+                        diameter=ch.diameter * rd, top_load=ch.top_load * rf, damping=ch.damping * rm / rt
+                        / ((dst.length / src.length) ** 0.5 if ch.damping_law == "viscoelastic" else 1.0),
                         wall_contact_coefficient=sc(ch.wall_contact_coefficient, ra), material=None,
                         wall_material=None)
         imps = tuple(replace(i, mass=i.mass * rm, contact_coefficient=sc(i.contact_coefficient, ra),
@@ -401,7 +335,8 @@ class Scene:
                          else self.sensor.duration * rt)
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else self.solver.dt * rt)
         return replace(self, chain=chain, impurities=imps, impulse=Impulse(self.impulse.velocity * rv),
-                       sensor=sensor, solver=solver, units=units)
+                       sensor=sensor, solver=solver, units=units,
+                       layers=rescaled_layers(self.layers, lambda m: m * rm, lambda a: a * ra))
 
     def pristine(self) -> "Scene":
         """The same scene without impurities."""
@@ -427,7 +362,7 @@ class Scene:
         """Build a scene from the parsed TOML mapping; unknown sections or keys are errors."""
         if not isinstance(data, dict):
             raise SceneError("a scene must be a TOML table")
-        known = set(_SECTIONS) | {"impurity", "units"}
+        known = set(_SECTIONS) | {"impurity", "layer", "units"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise SceneError(f"unknown scene section {shown(unknown[0])} (known: {', '.join(sorted(known))})")
@@ -442,11 +377,13 @@ class Scene:
             raise SceneError("impurity must be an array of tables ([[impurity]])")
         if "chain" not in data:
             raise SceneError("a scene must have a [chain] section (at least its grains)")
+        layers = layers_from_tables(data.get("layer"), raw_chain if isinstance(raw_chain, dict) else {}, units,
+                                    Chain.diameter)
         if isinstance(raw_chain, dict) and raw_chain.get("material") is not None:
             raw_chain, raw_imps = apply_materials(raw_chain, raw_imps, units, Chain.diameter)
         else:
             refuse_orphan_materials(raw_chain, raw_imps)
-        kwargs = {"units": units}
+        kwargs = {"units": units, "layers": layers}
         for name, klass in _SECTIONS.items():
             if name == "chain":
                 if "chain" in data:
@@ -472,6 +409,10 @@ class Scene:
         out["sensor"]["grains"] = list(self.sensor.grains)
         if self.impurities:
             out["impurity"] = [dataclass_table(imp) for imp in self.impurities]
+        if self.layers:
+            out["layer"] = layer_tables(self.layers)
+        if self.chain.damping_law == "dashpot":     # the default: a file without the key stays as it was
+            out["chain"].pop("damping_law")
         # Materials were resolved into masses and coefficients when the scene was read: write those, so the
         # output reads back to the same scene (a material beside a mass would be a contradiction).
         for section in [out["chain"], *out.get("impurity", [])]:
@@ -490,6 +431,8 @@ class Scene:
             lines += toml_tables(name, d[name])
         for imp in d.get("impurity", []):
             lines += toml_tables("impurity", imp, array_item=True)
+        for layer in d.get("layer", []):
+            lines += toml_tables("layer", layer, array_item=True)
         return "\n".join(lines)
 
 
