@@ -119,6 +119,13 @@ def layers_from_tables(raw, chain: dict, units: str, default_diameter: float) ->
     return tuple(out)
 
 
+def as_layers(value) -> tuple:
+    """``value`` (a list or tuple of :class:`Layer`) as a tuple; anything else is a :class:`SceneError`."""
+    if not isinstance(value, (list, tuple)):
+        raise SceneError(f"layers must be a list of Layer, got {type(value).__name__}")
+    return tuple(value)
+
+
 def check_layers(scene) -> None:
     """Refuse layers outside the chain, out of order, or whose ``material`` does not give their values.
 

@@ -53,7 +53,8 @@ from .materials import (apply_materials, check_material_name, check_physics, che
 from ..base.toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
 from .build import build_section
 from .chain import Chain, scene_number as _number
-from .layers import check_layers, layer_tables, layered_contacts, layered_masses, layers_from_tables, rescaled_layers
+from .layers import (as_layers, check_layers, layer_tables, layered_contacts, layered_masses, layers_from_tables,
+                     rescaled_layers)
 from .disorder import disorder_factors
 from ..base.validate import shown
 from ..base.errors import SceneError
@@ -185,7 +186,7 @@ class Scene:
             raise SceneError(f'units must be "program" or "si", got {shown(self.units)}')
         imps = tuple(self.impurities)
         object.__setattr__(self, "impurities", imps)
-        object.__setattr__(self, "layers", tuple(self.layers))
+        object.__setattr__(self, "layers", as_layers(self.layers))
         n = self.chain.grains
         for i, imp in enumerate(imps):
             if imp.last > n:
