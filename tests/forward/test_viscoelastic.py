@@ -183,3 +183,17 @@ def test_the_automatic_step_resolves_the_viscous_rate():
     rate = 4 * 400.0 * math.sqrt(model.dynamic_overlap()) / float(model.masses.min())
     assert rate * dt <= 1 + 1e-12
     assert dt < resolve_solver(sc.with_(chain={"damping": 0.0}))[1]        # it binds here
+
+
+@pytest.mark.parametrize("eta", [300.0, pytest.param(3000.0, marks=pytest.mark.slow)])
+def test_heavy_viscous_damping_never_adds_energy(eta):
+    """Stable at any η·√δ·dt/m: at the automatic step and at the undamped chain's (7× and 52× larger)."""
+    from minefinder.forward import resolve_solver
+
+    sc = paper_scene(depth=300, velocity=0.05).with_(chain={"grains": 400, "damping": eta,
+                                                            "damping_law": "viscoelastic"}, sensor={"duration": 4.0})
+    method, dt, _ = resolve_solver(sc)
+    e0 = 0.5 * 0.05**2
+    for step in (dt, resolve_solver(sc.with_(chain={"damping": 0.0}))[1]):
+        e = simulate(sc.with_(solver={"method": method, "dt": step}), snapshots=0.05).energy()
+        assert np.all(np.diff(e) <= 1e-12 * e0) and e[0] <= e0 * (1 + 1e-12)
