@@ -16,6 +16,7 @@ from ..physics import equilibrium as eq
 from ..scene.schema import Scene
 from ..physics.scales import characteristic_scales
 from ._codes import EXPONENT_MODES, MODE_GENERAL
+from .striker import StrikerModel
 
 #: Where the impulse's peak force over the static load on the top contact exceeds this ratio, the impulse
 #: opens contacts at the top. The measured threshold lies between 12.3 (no contact opened) and 22.8 (the
@@ -84,12 +85,15 @@ class ChainModel:
     bottom : {"wall", "free"}
         What lies under the last grain.
     impulse_velocity : float
-        Initial downward speed of grain 0.
+        Initial downward speed of grain 0 (the kick's; 0 with a striker).
     grain_mass : float
         The chain's reference grain mass (impurities aside); bounds the impulse's dynamic force.
     time_scale : float
         Characteristic time ``τ = √(L/g)`` of the chain (:func:`minefinder.physics.units.characteristic_scales`;
         without gravity, ``g`` is the top load per grain mass).
+    striker : StrikerModel or None
+        The striker above grain 0 (None: the source is the kick). The arrays above are the chain's alone; the
+        kernel's column with the striker is :func:`minefinder.forward.striker.kernel_arrays`.
     """
 
     masses: np.ndarray
@@ -106,6 +110,7 @@ class ChainModel:
     impulse_velocity: float
     grain_mass: float
     time_scale: float
+    striker: StrikerModel | None = None
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "ChainModel":
@@ -127,9 +132,11 @@ class ChainModel:
         # The load one grain's weight (or, without gravity, the top load) puts on a contact sets the scales.
         g = ch.gravity if ch.gravity > 0 else ch.top_load / ch.mass
         tau = characteristic_scales(ch.mass, ch.contact_coefficient, n, g).time if g > 0 else math.nan
+        striker = StrikerModel.from_scene(scene)
         return cls(masses=masses, contact_coefficients=a, force_coefficient=coef, loads=loads, overlaps=overlaps,
                    static_force=static_force, stiffness=stiffness, exponent=n, p=p, mode=mode, bottom=ch.bottom,
-                   impulse_velocity=scene.impulse.velocity, grain_mass=ch.mass, time_scale=tau)
+                   impulse_velocity=0.0 if striker else scene.impulse.velocity, grain_mass=ch.mass, time_scale=tau,
+                   striker=striker)
 
     @property
     def grains(self) -> int:
@@ -140,36 +147,58 @@ class ChainModel:
         """Contact stiffness with the impulse's peak force added to every static load, shape (N,), read-only.
 
         An upper bound on the stiffness any contact reaches while the pulse passes (the force bound takes
-        the stiffest contact and the reference grain mass). Computed once per model: the step rule, the run's
-        budget and the light cone all ask for it.
+        the stiffest contact and the reference grain mass; a striker's, :meth:`StrikerModel.peak_force` on the
+        stiffest contact). Computed once per model: the step rule, the run's budget and the light cone all ask
+        for it.
         """
         cached = self.__dict__.get("_dynamic_stiffness")
         if cached is None:
             a = self.contact_coefficients
-            f_imp = eq.impulse_force(self.impulse_velocity, self.grain_mass, float(a.max()), self.exponent)
+            if self.striker is None:
+                f_imp = eq.impulse_force(self.impulse_velocity, self.grain_mass, float(a.max()), self.exponent)
+            else:
+                f_imp = self.striker.peak_force(self.exponent, max(float(a.max()), self.striker.contact_coefficient))
             cached = eq.contact_stiffness(self.loads + f_imp, self.exponent * a, self.p)
             cached.setflags(write=False)
             self.__dict__["_dynamic_stiffness"] = cached     # the dataclass is frozen: no __setattr__
         return cached
 
     def max_frequency(self) -> float:
-        """Bound on the highest angular frequency, at the :meth:`dynamic_stiffness` (time⁻¹)."""
+        """Bound on the highest angular frequency, at the :meth:`dynamic_stiffness` (time⁻¹); with a striker, of
+        the striker's contact too."""
         cached = self.__dict__.get("_max_frequency")
         if cached is None:
             cached = eq.max_frequency(self.dynamic_stiffness(), self.masses, bottom_wall=self.bottom == "wall")
+            if self.striker is not None:
+                cached = max(cached, self.striker.max_frequency(self.exponent, float(self.masses[0]),
+                                                                float(self.dynamic_stiffness()[0])))
             self.__dict__["_max_frequency"] = cached
         return cached
 
+    def source_force(self) -> float:
+        """Peak dynamic force of the source on the top contact: the kick's energy in that contact, or
+        :meth:`StrikerModel.peak_force` (force units)."""
+        if self.striker is not None:
+            return self.striker.peak_force(self.exponent)
+        return eq.impulse_force(self.impulse_velocity, float(self.masses[0]), float(self.contact_coefficients[0]),
+                                self.exponent)
+
     def contacts_open(self) -> bool:
         """Whether the impulse opens the top contacts (its peak force over the top static load above
-        :data:`OPENING_FORCE_RATIO`, or no static load at all)."""
-        f_imp = eq.impulse_force(self.impulse_velocity, float(self.masses[0]), float(self.contact_coefficients[0]),
-                                 self.exponent)
+        :data:`OPENING_FORCE_RATIO`, or no static load at all); always with a striker, whose contact starts at
+        zero overlap, where the force law is least smooth."""
         static = float(self.loads[0])
-        return static <= 0 or f_imp / static > OPENING_FORCE_RATIO
+        return self.striker is not None or static <= 0 or self.source_force() / static > OPENING_FORCE_RATIO
 
     def impulse_frequency(self) -> float:
-        """Angular frequency of the top contact under its static load plus the impulse's peak force (time⁻¹)."""
+        """Angular frequency of the top contact under its static load plus the impulse's peak force (time⁻¹); with a
+        striker, the largest of that (at the striker's peak force) and the striker's collision frequency."""
+        if self.striker is not None:
+            a0 = float(self.contact_coefficients[0])
+            f = float(self.loads[0]) + self.source_force()
+            k = float(eq.contact_stiffness(np.array([f]), self.exponent * a0, self.p)[0])
+            inv_m = 1.0 / self.masses[0] + (1.0 / self.masses[1] if self.grains > 1 else 0.0)
+            return max(math.sqrt(k * inv_m), self.striker.collision_frequency(self.exponent, float(self.masses[0])))
         a0 = float(self.contact_coefficients[0])
         f = float(self.loads[0]) + eq.impulse_force(self.impulse_velocity, float(self.masses[0]), a0, self.exponent)
         k = float(eq.contact_stiffness(np.array([f]), self.exponent * a0, self.p)[0])

@@ -22,7 +22,8 @@ class SimulationResult:
     t : ndarray, shape (M,)
         Sample times (program time units), ``t[j] = j * sample_interval``.
     traces : ndarray, shape (M, S)
-        Velocities (positive upward) of the sensor grains at ``t``.
+        What the sensor reports of each sensor grain at ``t``: velocities (positive upward) for the ideal sensor,
+        else its quantity through its response, delay and gain (:mod:`minefinder.forward.sensor`).
     sensors : tuple of int
         1-based sensor grains, in the column order of ``traces``.
     leading_peak, leading_peak_time : ndarray, shape (N,) or None
@@ -48,6 +49,11 @@ class SimulationResult:
         which the step rule was validated); empty for ordinary scenes.
     dt_limit : float
         The method's stability-limit step for this chain (``dt / dt_limit`` is the step's fraction of it).
+    striker_v : ndarray, shape (M,) or None
+        The striker's velocity at ``t`` (positive upward), when the scene records it (``sensor.record_striker``).
+    snapshot_striker : ndarray, shape (K, 2) or None
+        The striker's displacement from its start and velocity at ``snapshot_times`` (a striker scene with
+        snapshots); the snapshots of the grains leave it out.
     """
 
     scene: Scene
@@ -70,6 +76,8 @@ class SimulationResult:
     compile_seconds: float = 0.0
     warnings: list = field(default_factory=list)
     dt_limit: float = float("nan")
+    striker_v: np.ndarray | None = None
+    snapshot_striker: np.ndarray | None = None
 
     @property
     def v(self) -> np.ndarray:
@@ -77,14 +85,19 @@ class SimulationResult:
         return self.trace(1)
 
     def trace(self, grain: int) -> np.ndarray:
-        """Velocity of 1-based ``grain`` (must be a sensor), shape (M,)."""
+        """The record of 1-based ``grain`` (must be a sensor; its velocity for an ideal sensor), shape (M,)."""
         try:
             return self.traces[:, self.sensors.index(grain)]
         except ValueError:
             raise SceneError(f"grain {grain} was not recorded (sensors: {list(self.sensors)})") from None
 
     def energy(self) -> np.ndarray:
-        """Total energy above the static state at each snapshot, shape (K,); needs snapshots."""
+        """Total energy above the static state at each snapshot, shape (K,); needs snapshots. With a striker, its
+        kinetic, contact and gravitational energy (:meth:`StrikerModel.energy`) is included."""
         if self.snapshot_u is None:
             raise SceneError("energy needs snapshots: simulate(..., snapshots=interval)")
-        return np.array([self.model.energy(u, v) for u, v in zip(self.snapshot_u, self.snapshot_v)])
+        e = np.array([self.model.energy(u, v) for u, v in zip(self.snapshot_u, self.snapshot_v)])
+        if self.snapshot_striker is not None:
+            s, n = self.model.striker, self.model.exponent
+            e += [s.energy(us, vs, float(u[0]), n) for (us, vs), u in zip(self.snapshot_striker, self.snapshot_u)]
+        return e

@@ -11,6 +11,9 @@ It integrates only what the scene calls for:
   reach a sensor by T (bounded by a time of flight with a 25 % faster speed, impulse load included, and a
   margin of 24 grains) are frozen; the surface signal agrees with the full chain to round-off;
 * ``duration = "auto"`` stops once the deepest impurity's echo (or the wall's) has been recorded.
+
+A striker scene integrates two more bodies above grain 1 (:mod:`minefinder.forward.striker`); the record then
+passes through the scene's instrument (:mod:`minefinder.forward.sensor`; an ideal one leaves it untouched).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from ..scene.schema import Scene
 from . import _codes as C
 from . import budget
 from .result import SimulationResult
+from .sensor import apply_sensor
+from .striker import STRIKER_BODIES, kernel_arrays
 from .solver import check_resolvable, regime_warnings, resolve_duration, resolve_solver
 
 #: Width of the at-rest guard band and growth step of the active window (grains).
@@ -41,7 +46,8 @@ CONE_MARGIN_GRAINS = 24
 def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | None = None,
              active_window: bool = True, light_cone: bool = True,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
-    """Integrate ``scene`` from static equilibrium with grain 1 moving down at the impulse velocity.
+    """Integrate ``scene`` from static equilibrium with grain 1 moving down at the impulse velocity (or a striker
+    arriving on grain 1), and pass the record through the scene's sensor.
 
     Parameters
     ----------
@@ -72,19 +78,28 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     check_resolvable(model)
     method, dt, dt_limit = resolve_solver(scene, model)
     duration = resolve_duration(scene, model)
-    n = model.grains
+    striker = model.striker
+    top = 0 if striker is None else STRIKER_BODIES     # kernel index of grain 1
+    n = model.grains + top
     n_steps = max(1, math.ceil(duration / dt - 1e-9))
     ds = scene.sensor.sample_interval
     n_samples = int(math.floor(duration / ds + 1e-9)) + 1
 
     u = np.zeros(n + 1)
     v = np.zeros(n + 1)
-    v[0] = -model.impulse_velocity
     g2 = np.zeros(n + 1)
     g3 = np.zeros(n + 1)
-    invm = 1.0 / model.masses
     df = np.zeros(n)
-    if method == "gear3":
+    if striker is None:
+        v[0] = -model.impulse_velocity
+        invm, d0, coef, f0 = 1.0 / model.masses, model.overlaps, model.force_coefficient, model.static_force
+    else:
+        v[1] = -striker.speed
+        invm, d0, coef, f0 = kernel_arrays(model)
+        df[0] = striker.weight            # the anchor's contact: the striker's weight, exactly, at every position
+        # Gear starts from the true second derivative (the striker's weight); the third is 0 (zero overlap).
+        g2[1] = -0.5 * dt * dt * striker.weight * invm[1]
+    if method == "gear3" and striker is None:
         # Gear carries the third derivative: start it at its true value (the impulse strains the top
         # contact at rate v_i), or the start-up error lowers the method's order.
         k_top = model.stiffness[0]
@@ -94,7 +109,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
             g3[1] = -dt**3 / 6.0 * jerk0 * model.masses[0] * invm[1]
     gamma = float(scene.chain.damping)   # the kernel splits the dashpot off: df holds conservative forces
 
-    sensors = np.array([g - 1 for g in scene.sensor.grains], dtype=np.int64)
+    record_striker = striker is not None and scene.sensor.record_striker
+    sensors = np.array([1] * record_striker + [g - 1 + top for g in scene.sensor.grains], dtype=np.int64)
     traces = np.zeros((n_samples, sensors.size))
     traces[0] = v[sensors]
     sens_prev = np.zeros((2, sensors.size))
@@ -103,9 +119,10 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     cone_time = np.zeros(n)
     if use_cone:
         tt = eq.travel_time(model.dynamic_stiffness(), model.masses, speed_factor=CONE_SPEED_FACTOR)
-        deepest_sensor = int(sensors.max())
-        shifted = np.concatenate((np.zeros(CONE_MARGIN_GRAINS), tt))[:n]
-        cone_time = np.maximum(shifted - tt[deepest_sensor], 0.0)
+        deepest_sensor = int(sensors.max()) - top
+        shifted = np.concatenate((np.zeros(CONE_MARGIN_GRAINS), tt))[:model.grains]
+        # the bodies above grain 1 are never frozen (the window shrinks from the bottom)
+        cone_time = np.concatenate((np.zeros(top), np.maximum(shifted - tt[deepest_sensor], 0.0)))
 
     snap_stride = 0
     snaps_u = np.zeros((0, n))
@@ -120,9 +137,12 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     peak_v = np.zeros(n)
     peak_t = np.zeros(n)
     peak_locked = np.zeros(n, dtype=bool)
-    peak_v[0] = model.impulse_velocity
     peak_aux = np.zeros((3, n))
-    peak_aux[:, 0] = np.nan          # grain 1's peak is the impulse itself, at t = 0: nothing to refine
+    if striker is None:
+        peak_v[0] = model.impulse_velocity
+        peak_aux[:, 0] = np.nan          # grain 1's peak is the impulse itself, at t = 0: nothing to refine
+    else:
+        peak_locked[:top] = True         # the anchor and the striker are no grains: grain 1's peak locks first
 
     istate = np.zeros(C.IS_LEN, dtype=np.int64)
     istate[C.IS_WFRONT] = min(WINDOW_CHUNK, n) if active_window else n
@@ -132,8 +152,8 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     code = C.METHOD_CODE[method]
 
     # Exactly the types of the kernel's one signature (_kernels.ADVANCE_SIGNATURE): no second specialisation.
-    args = (int(code), u, v, g2, g3, df, _f64(invm), _f64(model.overlaps), _f64(model.force_coefficient),
-            _f64(model.static_force), int(model.mode), float(model.p), gamma, float(dt), int(n_steps))
+    args = (int(code), u, v, g2, g3, df, _f64(invm), _f64(d0), _f64(coef), _f64(f0), int(model.mode),
+            float(model.p), gamma, float(dt), int(n_steps))
     tail = (int(n), WINDOW_GUARD, WINDOW_CHUNK, _f64(cone_time), float(duration) if use_cone else math.inf,
             sensors, float(ds), traces, sens_prev, int(snap_stride), snaps_u, snaps_v, bool(leading_peaks), peak_v,
             peak_t, peak_locked, peak_aux, istate)
@@ -150,22 +170,28 @@ def simulate(scene: Scene, *, leading_peaks: bool = False, snapshots: float | No
     if not np.all(np.isfinite(traces)):
         raise SceneError(f"the simulation diverged (non-finite velocities) with method {method}, dt = {dt:g}")
 
+    striker_v = None
+    if record_striker:
+        striker_v, traces = traces[:, 0].copy(), np.ascontiguousarray(traces[:, 1:])
     result = SimulationResult(
-        scene=scene, t=np.arange(n_samples) * ds, traces=traces, sensors=tuple(scene.sensor.grains),
+        scene=scene, t=np.arange(n_samples) * ds, traces=apply_sensor(traces, scene.sensor),
+        sensors=tuple(scene.sensor.grains),
         method=method, dt=dt, n_steps=n_steps, grain_steps=int(istate[C.IS_GRAIN_STEPS]),
         force_evaluations=int(istate[C.IS_GRAIN_STEPS]) * int(C.EVALS_PER_STEP[code]),
         max_window=max_window, wall_time=wall, model=model, compile_seconds=compile_seconds,
-        warnings=regime_warnings(scene, model, method), dt_limit=dt_limit)
+        warnings=regime_warnings(scene, model, method), dt_limit=dt_limit, striker_v=striker_v)
     if leading_peaks:
-        peak_v, peak_t = _refine_peaks(peak_v, peak_t, peak_aux, dt)
+        peak_v, peak_t = _refine_peaks(peak_v[top:], peak_t[top:], peak_aux[:, top:], dt)
         reached = peak_v > 0
         result.leading_peak = np.where(reached, peak_v, np.nan)
         result.leading_peak_time = np.where(reached, peak_t, np.nan)
     if snapshots is not None:
         k_done = int(istate[C.IS_NEXT_SNAP])
         result.snapshot_times = np.arange(k_done) * snap_stride * dt
-        result.snapshot_u = snaps_u[:k_done]
-        result.snapshot_v = snaps_v[:k_done]
+        result.snapshot_u = snaps_u[:k_done, top:]
+        result.snapshot_v = snaps_v[:k_done, top:]
+        if striker is not None:
+            result.snapshot_striker = np.stack((snaps_u[:k_done, 1], snaps_v[:k_done, 1]), axis=1)
     return result
 
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from ..physics import equilibrium as eq
 from ..base.errors import SceneError
 from ..scene.schema import Scene
 from .model import ChainModel
@@ -177,14 +176,17 @@ def resolve_duration(scene: Scene, model: ChainModel | None = None) -> float:
 def damping_rate(scene: Scene, model: ChainModel) -> float:
     """Bound on the contact dashpot's fastest relaxation rate ``4·γ·max(1/m)`` (time⁻¹; 0 without damping)."""
     gamma = float(scene.chain.damping)
-    return 4.0 * gamma * float(np.max(1.0 / model.masses)) if gamma > 0 else 0.0
+    if gamma <= 0:
+        return 0.0
+    inv_m = float(np.max(1.0 / model.masses))
+    return 4.0 * gamma * (inv_m if model.striker is None else max(inv_m, 1.0 / model.striker.mass))
 
 
 
 def force_ratio(model: ChainModel) -> float:
-    """The impulse's peak force over the static load of the top contact (inf without a static load)."""
-    f_imp = eq.impulse_force(model.impulse_velocity, float(model.masses[0]), float(model.contact_coefficients[0]),
-                             model.exponent)
+    """The source's peak force (:meth:`ChainModel.source_force`) over the static load of the top contact (inf
+    without a static load)."""
+    f_imp = model.source_force()
     static = float(model.loads[0])
     return f_imp / static if static > 0 else math.inf
 
@@ -202,11 +204,12 @@ def check_resolvable(model: ChainModel) -> None:
     if r >= MIN_FORCE_RATIO:
         return
     # f_imp grows as vᵢ**(2p/n) (all the impulse's energy in one contact)
-    vi_min = model.impulse_velocity * (MIN_FORCE_RATIO / r) ** (model.exponent / (2.0 * model.p))
-    raise SceneError(f"impulse.velocity = {model.impulse_velocity:.3g} is too weak to simulate: its peak force is "
+    key, vi = ("striker_speed", model.striker.speed) if model.striker else ("velocity", model.impulse_velocity)
+    vi_min = vi * (MIN_FORCE_RATIO / r) ** (model.exponent / (2.0 * model.p))
+    raise SceneError(f"impulse.{key} = {vi:.3g} is too weak to simulate: its peak force is "
                      f"{r:.2g} of the top contact's static load, and below {MIN_FORCE_RATIO:g} the force change is "
                      f"lost to floating-point round-off; the chain responds linearly there, so simulate "
-                     f"impulse.velocity >= {vi_min:.2g} and scale the signal by the ratio of impulses")
+                     f"impulse.{key} >= {vi_min:.2g} and scale the signal by the ratio of impulses")
 
 
 def regime_warnings(scene: Scene, model: ChainModel, method: str) -> list[str]:

@@ -173,7 +173,7 @@ def check_physics(scene) -> None:
     ratios, so program and SI scenes get the same limits. The scales: force F = m·g + top_load, static
     overlap L = (F/(n·a))^(1/(n-1)), time τ = √(m·L/F); unloaded, L = (m·vᵢ²/a)^(1/(n+1)) and τ = L/vᵢ.
     """
-    ch, vi = scene.chain, scene.impulse.velocity
+    ch, vi = scene.chain, scene.impulse.speed
     n, m, a = ch.exponent, ch.mass, ch.contact_coefficient
     _window("exponent", n, "chain.exponent")
     force = _safe(lambda: m * ch.gravity + ch.top_load)
@@ -191,7 +191,13 @@ def check_physics(scene) -> None:
         _window("magnitude", force, "the static force per grain, chain.mass·chain.gravity + chain.top_load,")
     _window("magnitude", L, f"the static overlap scale L (from {fields})")
     _window("magnitude", tau, f"the time scale τ (from {fields})")
-    _window("velocity", _safe(lambda: vi * tau / L), "impulse.velocity over the chain's sound velocity scale L/τ")
+    speed = "impulse.striker_speed" if scene.impulse.has_striker else "impulse.velocity"
+    _window("velocity", _safe(lambda: vi * tau / L), f"{speed} over the chain's sound velocity scale L/τ")
+    if scene.impulse.has_striker:
+        _window("ratio", scene.impulse.striker_mass / m, "impulse.striker_mass / chain.mass")
+        if scene.impulse.striker_contact_coefficient is not None:
+            _window("ratio", scene.impulse.striker_contact_coefficient / a,
+                    "impulse.striker_contact_coefficient / chain.contact_coefficient")
     _window("damping", _safe(lambda: ch.damping * tau / m), "chain.damping·τ/chain.mass")
     if ch.wall_contact_coefficient is not None:
         _window("ratio", ch.wall_contact_coefficient / a, "chain.wall_contact_coefficient / chain.contact_coefficient")

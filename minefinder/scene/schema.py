@@ -19,12 +19,18 @@ The TOML schema is a public contract::
     mass = 0.5
 
     [impulse]
-    velocity = 0.1                 # grain 1 starts moving down at this speed
+    velocity = 0.1                 # grain 1 starts moving down at this speed (the kick), or instead a striker:
+    # striker_mass = 2.0           # a body touching grain 1 at t = 0, moving down at striker_speed, with its
+    # striker_speed = 0.1          # weight; optional striker_contact_coefficient (default: the chain's)
 
     [sensor]
     grains = [1]
     sample_interval = 0.002
     duration = 30.0                # or "auto"
+    quantity = "velocity"          # optional: or "acceleration", "displacement" (positive upward)
+    response = {kind = "butterworth", order = 2, cutoff = 50.0}   # optional low-pass (cutoff: cycles/time)
+    delay = 0.0                    # optional instrument delay (time) and gain; record_striker = true also
+    gain = 1.0                     # records the striker's velocity (minefinder.scene.probe)
 
     [solver]
     method = "auto"                # "verlet", "gear3", "srkn4" (Blanes-Moan, 4th-order symplectic)
@@ -46,6 +52,7 @@ from .materials import (apply_materials, check_material_name, check_physics, che
 from ..base.toml import dataclass_table, read_toml_file, read_toml_text, toml_tables, toml_value
 from .build import build_section
 from .disorder import DISTRIBUTIONS, disorder_factors
+from .probe import Impulse, Sensor, check_impulse_table, check_probe
 from ..base.validate import number, shown
 from ..base.errors import SceneError
 
@@ -173,45 +180,6 @@ class Impurity:
 
 
 @dataclass(frozen=True)
-class Impulse:
-    """Grain 1 starts moving downward at ``velocity`` from static equilibrium."""
-
-    velocity: float = 0.1
-
-    def __post_init__(self):
-        object.__setattr__(self, "velocity",
-                           _number("impulse", "velocity", self.velocity, minimum=0, strict_min=True))
-
-
-@dataclass(frozen=True)
-class Sensor:
-    """Recorded grains (1-based), sample interval and duration (a time or ``"auto"``)."""
-
-    grains: tuple = (1,)
-    sample_interval: float = 0.002
-    duration: float | str = 30.0
-
-    def __post_init__(self):
-        grains = self.grains
-        if isinstance(grains, (int, np.integer)) and not isinstance(grains, bool):
-            grains = (grains,)
-        if not isinstance(grains, (list, tuple)) or len(grains) == 0:
-            raise SceneError(f"sensor.grains must be a non-empty list of grain indices, got {shown(self.grains)}")
-        grains = tuple(_number("sensor", "grains", g, minimum=1, integer=True) for g in grains)
-        if len(set(grains)) != len(grains):
-            raise SceneError(f"sensor.grains has duplicates: {list(grains)}")
-        object.__setattr__(self, "grains", grains)
-        object.__setattr__(self, "sample_interval",
-                           _number("sensor", "sample_interval", self.sample_interval, minimum=0, strict_min=True))
-        if isinstance(self.duration, str):
-            if self.duration != "auto":
-                raise SceneError(f'sensor.duration must be a positive number or "auto", got {shown(self.duration)}')
-        else:
-            object.__setattr__(self, "duration",
-                               _number("sensor", "duration", self.duration, minimum=0, strict_min=True))
-
-
-@dataclass(frozen=True)
 class Solver:
     """Integrator (``auto``, ``verlet``, ``gear3``, ``srkn4``), step (a number or ``"auto"``) and the echo error /
     vᵢ (dimensionless) the automatic srkn4 step may reach (None: the default; :mod:`minefinder.forward.solver`)."""
@@ -276,6 +244,7 @@ class Scene:
             raise SceneError('sensor.duration = "auto" needs a precompressed chain (gravity or top_load > 0)')
         check_resolved_materials(self)
         check_physics(self)
+        check_probe(self)
 
     # -- derived arrays --------------------------------------------------------------------------------
     def masses(self) -> np.ndarray:
@@ -362,12 +331,11 @@ class Scene:
                              contact_coefficient=cv(i.contact_coefficient, "contact_coefficient"),
                              host_contact_coefficient=cv(i.host_contact_coefficient, "contact_coefficient"),
                              diameter=cv(i.diameter, "length"), material=None) for i in self.impurities)
-        sensor = replace(self.sensor, sample_interval=cv(self.sensor.sample_interval, "time"),
-                         duration=self.sensor.duration if self.sensor.duration == "auto"
-                         else cv(self.sensor.duration, "time"))
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else cv(self.solver.dt, "time"))
-        return replace(self, chain=chain, impurities=imps, impulse=Impulse(cv(self.impulse.velocity, "velocity")),
-                       sensor=sensor, solver=solver, units=units)
+        impulse = self.impulse.scaled(lambda x: cv(x, "mass"), lambda x: cv(x, "velocity"),
+                                      lambda x: cv(x, "contact_coefficient"))
+        return replace(self, chain=chain, impurities=imps, impulse=impulse,
+                       sensor=self.sensor.scaled(lambda x: cv(x, "time")), solver=solver, units=units)
 
     def similar(self, *, mass: float, contact_coefficient: float, gravity: float, units: str = "program",
                 diameter: float | None = None) -> "Scene":
@@ -396,12 +364,10 @@ class Scene:
         imps = tuple(replace(i, mass=i.mass * rm, contact_coefficient=sc(i.contact_coefficient, ra),
                              host_contact_coefficient=sc(i.host_contact_coefficient, ra),
                              diameter=sc(i.diameter, rd), material=None) for i in self.impurities)
-        sensor = replace(self.sensor, sample_interval=self.sensor.sample_interval * rt,
-                         duration=self.sensor.duration if self.sensor.duration == "auto"
-                         else self.sensor.duration * rt)
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else self.solver.dt * rt)
-        return replace(self, chain=chain, impurities=imps, impulse=Impulse(self.impulse.velocity * rv),
-                       sensor=sensor, solver=solver, units=units)
+        impulse = self.impulse.scaled(lambda x: x * rm, lambda x: x * rv, lambda x: x * ra)
+        return replace(self, chain=chain, impurities=imps, impulse=impulse,
+                       sensor=self.sensor.scaled(lambda x: x * rt), solver=solver, units=units)
 
     def pristine(self) -> "Scene":
         """The same scene without impurities."""
@@ -447,6 +413,7 @@ class Scene:
         else:
             refuse_orphan_materials(raw_chain, raw_imps)
         kwargs = {"units": units}
+        check_impulse_table(data.get("impulse"))
         for name, klass in _SECTIONS.items():
             if name == "chain":
                 if "chain" in data:
@@ -469,7 +436,7 @@ class Scene:
         """Mapping of the TOML schema (optional fields that are unset are left out)."""
         out = {"units": self.units}
         out.update({name: dataclass_table(getattr(self, name)) for name in _SECTIONS})
-        out["sensor"]["grains"] = list(self.sensor.grains)
+        out.update(impulse=self.impulse.table(), sensor=self.sensor.table())
         if self.impurities:
             out["impurity"] = [dataclass_table(imp) for imp in self.impurities]
         # Materials were resolved into masses and coefficients when the scene was read: write those, so the
