@@ -9,11 +9,12 @@
    Both are of the record's samples, so they are what a user differentiating or integrating the ideal record
    would get, to second order (acceleration) or third (displacement) in the sample interval.
 2. **response** — an analog Butterworth low-pass (:func:`scipy.signal.butter` with ``analog=True``), run
-   exactly on the signal that interpolates the samples linearly (:func:`scipy.signal.lsim`, first-order
-   hold, from rest at t = 0). A digital design (bilinear transform, ``sosfilt``) would warp the response
-   towards the Nyquist frequency and put its phase off the instrument's; the first-order hold keeps the
-   analog amplitude and phase to O((ω·Δt)²). The filter is designed with its cutoff at 1 rad per unit of
-   scaled time and run on times scaled by ``2π·cutoff``, so its coefficients stay of order 1 at any order.
+   exactly on the signal that joins the samples by straight lines (the first-order hold of
+   :func:`scipy.signal.lsim` with ``interp=True``), from rest at t = 0. A digital design (bilinear
+   transform, ``sosfilt``) would warp the response towards the Nyquist frequency; the first-order hold keeps
+   the analog phase and the analog amplitude times ``sinc²(f·Δt)`` (within 1 % up to ω·Δt ≈ 0.35). The
+   filter is designed with its cutoff at 1 rad per unit of scaled time and run on times scaled by
+   ``2π·cutoff``, so its numbers stay of order 1 at any order.
 3. **delay** — the output at t is the input at t - delay, zero before (the instrument at rest): a whole
    number of samples is an exact shift, a fraction is interpolated by a cubic spline of the samples.
 4. **gain** — a factor.
@@ -70,19 +71,31 @@ def apply_sensor(traces: np.ndarray, sensor) -> np.ndarray:
 def butterworth(x: np.ndarray, ds: float, order: int, cutoff: float) -> np.ndarray:
     """An analog Butterworth low-pass of ``x`` (shape (M, S), sampled every ``ds``), from rest at t = 0.
 
-    ``cutoff`` is the -3 dB frequency in cycles per time unit. See the module docstring for the discretisation.
+    ``cutoff`` is the -3 dB frequency in cycles per time unit. The filter runs exactly on the straight lines
+    joining the samples, as :func:`scipy.signal.lsim` with ``interp=True`` does (see the module docstring), but
+    in the filter's modal form: ``H(s) = Σ r_j / (s - p_j)`` over its distinct poles ``p_j`` (cutoff 1 rad per
+    unit of scaled time), each mode a first-order recursion over the samples (:func:`scipy.signal.lfilter`),
+    so the cost is a few passes in compiled code whatever the record's length.
     """
     from scipy import signal
 
-    system = signal.ZerosPolesGain(*signal.butter(order, 1.0, analog=True, output="zpk"))
     m = x.shape[0]
-    if m < 2:
-        return np.zeros_like(x)
-    t = np.arange(m) * (ds * 2.0 * math.pi * cutoff)
-    out = np.empty_like(x)
-    for s in range(x.shape[1]):
-        out[:, s] = np.reshape(signal.lsim(system, x[:, s], t, interp=True)[1], m)
-    return out
+    _, poles, gain = signal.butter(order, 1.0, analog=True, output="zpk")
+    h = ds * 2.0 * math.pi * cutoff                   # the sample interval in scaled time
+    out = np.zeros(x.shape, dtype=complex)
+    powers = np.arange(m)
+    for j, p in enumerate(poles):
+        residue = gain / np.prod([p - q for i, q in enumerate(poles) if i != j])
+        lam = np.exp(p * h)
+        e = np.expm1(p * h)
+        i0 = e / p                                    # ∫ e^{p(h-τ)} dτ over the interval
+        i1 = (e - p * h) / (p * p * h)                # ∫ e^{p(h-τ)} τ/h dτ
+        # q_k = λ q_{k-1} + (i0 - i1) x_{k-1} + i1 x_k; the recursion from x_{-1} = 0 starts at q_0 = i1 x_0,
+        # the filter at rest at t = 0 at q_0 = 0: take that start's free decay away.
+        q = signal.lfilter([i1, i0 - i1], [1.0, -lam], x.astype(complex), axis=0)
+        q -= np.outer(lam**powers, i1 * x[0])
+        out += residue * q
+    return out.real
 
 
 def delayed(x: np.ndarray, ds: float, delay: float) -> np.ndarray:

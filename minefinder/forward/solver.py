@@ -20,6 +20,11 @@ AUTO_SAFETY = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.3}
 #: Where the impulse opens contacts at the top (:meth:`ChainModel.contacts_open`), the Hertz force is only
 #: C¹ there and srkn4's order drops: use this safety instead.
 AUTO_SAFETY_OPENING = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.15}
+#: With a striker, whose contact starts at zero overlap (srkn4's order drops to about 2.5 there): the largest
+#: error of grain 1's record / striker speed against srkn4 at 1/8 of the automatic step, over strikers of mass
+#: 0.25, 1 and 8 at 0.03, 0.1 and 0.5 on a 150-grain chain of the paper's medium, was 4.3e-3 at 0.3 of the
+#: stability limit, 1.4e-3 at 0.15, 3.6e-4 at 0.1 and 9.0e-6 at 0.05 (the kick's opening regime: 8.1e-6 at 0.15).
+AUTO_SAFETY_STRIKER = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.05}
 #: The validated accuracy of srkn4's automatic step, which ``[solver] echo_tolerance`` chooses from: per regime
 #: ("normal"; "opening" where :meth:`ChainModel.contacts_open`), pairs (fraction of the stability limit, the
 #: largest echo error / vᵢ measured at that fraction or any smaller one, rounded up to 2 digits). Measured by
@@ -84,7 +89,7 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     Notes
     -----
     ``dt = "auto"`` is :data:`AUTO_SAFETY` × the limit (:data:`AUTO_SAFETY_OPENING` where the impulse opens
-    contacts); with ``solver.echo_tolerance`` it is instead the largest fraction of :data:`AUTO_ENVELOPE` (in the
+    contacts, :data:`AUTO_SAFETY_STRIKER` with a striker); with ``solver.echo_tolerance`` it is instead the largest fraction of :data:`AUTO_ENVELOPE` (in the
     scene's regime) whose measured echo error is within the tolerance (:func:`tolerance_fraction`), and the
     impulse-resolution bound scales with it, so it sits where it does at the default fraction (on the validation
     chains it never binds). Then, either way, the dashpot bound and the sample-interval rounding.
@@ -93,7 +98,7 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     ------
     SceneError
         If an explicit ``dt`` exceeds the method's stability limit, or ``echo_tolerance`` is below the
-        smallest validated echo error of the scene's regime.
+        smallest validated echo error of the scene's regime or given for a striker scene.
     """
     if model is None:
         model = ChainModel.from_scene(scene)
@@ -101,8 +106,11 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     dt_limit = STABILITY_LIMIT[method] / model.max_frequency()
     if scene.solver.dt == "auto":
         opening = model.contacts_open()
-        safety = (AUTO_SAFETY_OPENING if opening else AUTO_SAFETY)[method]
+        safety = (AUTO_SAFETY_STRIKER if model.striker else AUTO_SAFETY_OPENING if opening else AUTO_SAFETY)[method]
         tol = scene.solver.echo_tolerance
+        if tol is not None and model.striker is not None:
+            raise SceneError("solver.echo_tolerance was validated for the kick only: a striker scene takes the "
+                             "automatic step's own fraction (AUTO_SAFETY_STRIKER) or an explicit solver.dt")
         # Without a tolerance, fraction / safety is exactly 1: the default step is unchanged to the bit.
         fraction = safety if tol is None else tolerance_fraction(tol, "opening" if opening else "normal")
         dt = fraction * dt_limit
