@@ -18,7 +18,7 @@ SceneArg = Annotated[Path, typer.Argument(help="Scene file (TOML).", show_defaul
 def simulate(
     scene_path: SceneArg,
     out: Annotated[str, typer.Option("--out", "-o", metavar="<path>",
-                                     help="Signal CSV to write (t,v[,v<grain>...]).")],
+                                     help="Signal CSV to write (t,v[,v<grain>...][,striker]).")],
     snapshots: Annotated[Optional[str], typer.Option(metavar="<path>",
                                                      help="Also write snapshots of all grains (.npz).")] = None,
     snapshot_interval: Annotated[float, typer.Option(help="Time between snapshots.")] = 0.5,
@@ -36,7 +36,8 @@ def simulate(
                                                         "before anything is allocated).  [default: 8, or a third "
                                                         "of the RAM if less]", show_default=False)] = None,
 ):
-    """Simulate a scene and write the surface signal (velocity of grain 1, positive upward)."""
+    """Simulate a scene and write the surface signal (velocity of grain 1, positive upward, as the scene's sensor
+    reports it; with sensor.record_striker also the striker's velocity, column "striker")."""
     summary = run_simulate(scene_path, out, snapshots=snapshots, snapshot_interval=snapshot_interval,
                            shortcuts=shortcuts, progress=not quiet, units=units.value if units else None,
                            max_memory=gib(max_memory), echo=echo,
@@ -95,6 +96,11 @@ def _run_simulate(scene_path, out, snapshots, snapshot_interval, shortcuts, prog
     from ..io.snapshots import write_snapshots
 
     scene = Scene.from_toml(scene_path)
+    if units and units != scene.units and scene.sensor.quantity != "velocity":
+        from ..base.errors import SceneError
+
+        raise SceneError(f"sensor.quantity = \"{scene.sensor.quantity}\" is written in the scene's own units only "
+                         f"(--units {units} converts velocities)", parameter="units")
     if 1 not in scene.sensor.grains:   # grain 1 is always the `v` column
         scene = scene.with_(sensor={"grains": (1,) + tuple(scene.sensor.grains)})
     t0 = time.perf_counter()
@@ -109,6 +115,8 @@ def _run_simulate(scene_path, out, snapshots, snapshot_interval, shortcuts, prog
         result = run(scene, snapshots=snapshot_interval if snapshots else None, active_window=shortcuts,
                      light_cone=shortcuts, progress=bar)
     extra = {f"v{g}": result.trace(g) for g in result.sensors if g != 1}
+    if result.striker_v is not None:
+        extra["striker"] = result.striker_v
     signal = Signal(result.t, result.v, units=scene.units, extra=extra or None)
     pristine_seconds = 0.0
     found = None
