@@ -130,3 +130,22 @@ def test_si_scene_converts_the_striker():
 def test_too_weak_striker_names_its_speed():
     with pytest.raises(SceneError, match="impulse.striker_speed"):
         simulate(striker_scene(speed=1e-13, grains=20, duration=0.1, sensors=(1,)))
+
+
+def test_kick_scene_runs_none_of_the_striker_or_instrument_code(monkeypatch):
+    """A scene without the new keys never reaches the striker's column or the instrument: its kernel gets the
+    model's own arrays and its record is the kernel's array (the path of the code before them)."""
+    import sys
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a kick scene with an ideal sensor reached striker or instrument code")
+
+    sim_module = sys.modules[simulate.__module__]
+    sensor_module = sys.modules["minefinder.forward.sensor"]
+    monkeypatch.setattr(sim_module, "kernel_arrays", refuse)
+    for name in ("butterworth", "delayed"):
+        monkeypatch.setattr(sensor_module, name, refuse)
+    r = simulate(Scene.from_dict({"chain": {"grains": 50}, "sensor": {"grains": [1, 10], "duration": 0.5}}),
+                 snapshots=0.1, leading_peaks=True)
+    assert r.model.striker is None and r.striker_v is None and r.snapshot_striker is None
+    assert r.trace(1)[0] == -0.1 and r.snapshot_u.shape[1] == 50 and r.leading_peak[0] == 0.1

@@ -60,11 +60,11 @@ def test_scene_without_the_keys_is_unchanged():
 @pytest.mark.parametrize("impulse, field", [
     ({"striker_mass": 2.0}, "impulse.striker_mass needs impulse.striker_speed"),
     ({"striker_speed": 0.1}, "impulse.striker_speed needs impulse.striker_mass"),
-    ({"striker_mass": -1.0, "striker_speed": 0.1}, "impulse.striker_mass"),
-    ({"striker_mass": 1.0, "striker_speed": 0.0}, "impulse.striker_speed"),
-    ({"striker_mass": 1.0, "striker_speed": "fast"}, "impulse.striker_speed"),
+    ({"striker_mass": -1.0, "striker_speed": 0.1}, "impulse.striker_mass must be > 0"),
+    ({"striker_mass": 1.0, "striker_speed": 0.0}, "impulse.striker_speed must be > 0"),
+    ({"striker_mass": 1.0, "striker_speed": "fast"}, "impulse.striker_speed must be a number"),
     ({"striker_contact_coefficient": 10.0}, "impulse.striker_contact_coefficient needs a striker"),
-    ({"striker_mass": 1.0, "striker_speed": 0.1, "striker_contact_coefficient": 0}, "striker_contact_coefficient"),
+    ({"striker_mass": 1.0, "striker_speed": 0.1, "striker_contact_coefficient": 0}, "striker_contact_coefficient must be > 0"),
     ({"velocity": 0.1, "striker_mass": 1.0, "striker_speed": 0.1}, "impulse.velocity and impulse.striker_mass"),
     ({"striker_mass": 1e9, "striker_speed": 0.1}, "impulse.striker_mass / chain.mass"),
     ({"striker_mas": 1.0}, "unknown key impulse.striker_mas"),
@@ -81,7 +81,7 @@ def test_velocity_beside_a_striker_is_refused_in_the_dataclass_too():
 
 
 @pytest.mark.parametrize("sensor, field", [
-    ({"quantity": "force"}, "sensor.quantity"),
+    ({"quantity": "force"}, "sensor.quantity must be one of velocity"),
     ({"response": {"kind": "bessel", "order": 2, "cutoff": 10.0}}, "sensor.response.kind"),
     ({"response": {"order": 0, "cutoff": 10.0}}, "sensor.response.order"),
     ({"response": {"order": 9, "cutoff": 10.0}}, "sensor.response.order"),
@@ -91,9 +91,9 @@ def test_velocity_beside_a_striker_is_refused_in_the_dataclass_too():
     ({"response": {"order": 2, "cutoff": 250.0}}, "below the Nyquist frequency"),
     ({"response": {"order": 2, "cutoff": 10.0, "q": 1}}, "unknown key sensor.response.q"),
     ({"response": "butterworth"}, "sensor.response must be a table"),
-    ({"delay": -0.1}, "sensor.delay"),
-    ({"gain": 0.0}, "sensor.gain"),
-    ({"gain": float("inf")}, "sensor.gain"),
+    ({"delay": -0.1}, "sensor.delay must be >= 0"),
+    ({"gain": 0.0}, "sensor.gain must be > 0"),
+    ({"gain": float("inf")}, "sensor.gain must be finite"),
     ({"record_striker": 1}, "sensor.record_striker must be true or false"),
     ({"record_striker": True}, "sensor.record_striker needs a striker"),
 ])
