@@ -5,6 +5,8 @@
   resolve to;
 * :mod:`~minefinder.forward.result` — :class:`SimulationResult`;
 * :mod:`~minefinder.forward.simulate` — :func:`simulate` and :func:`pristine_twin`;
+* :mod:`~minefinder.forward.striker` — a striker scene's extra bodies in the kernel's column;
+* :mod:`~minefinder.forward.sensor` — the instrument the record passes through (quantity, response, delay, gain);
 * :mod:`~minefinder.forward._kernels` — the numba integrators, imported only when a simulation runs, so
   importing this package loads no numba.
 """

@@ -1,11 +1,13 @@
 """Scene layer: the scene schema (chain, impurities, impulse, sensor, solver), its materials and disorder.
 
 ``from minefinder.scene import Scene, paper_scene`` is the public path; the definitions live in
-:mod:`minefinder.scene.schema`.
+:mod:`minefinder.scene.schema`, the source and the sensor (:class:`Impulse`, :class:`Sensor`,
+:class:`SensorResponse`) in :mod:`minefinder.scene.probe`.
 """
 
+from .probe import SensorResponse
 from .schema import (INTEGRATORS, METHODS, METHOD_ALIASES, UNIT_SYSTEMS, Chain, Impulse, Impurity, Scene, Sensor,
                      Solver, paper_scene)
 
 __all__ = ["INTEGRATORS", "METHODS", "METHOD_ALIASES", "UNIT_SYSTEMS", "Chain", "Impulse", "Impurity", "Scene",
-           "Sensor", "Solver", "paper_scene"]
+           "Sensor", "SensorResponse", "Solver", "paper_scene"]

@@ -149,3 +149,10 @@ def test_kick_scene_runs_none_of_the_striker_or_instrument_code(monkeypatch):
                  snapshots=0.1, leading_peaks=True)
     assert r.model.striker is None and r.striker_v is None and r.snapshot_striker is None
     assert r.trace(1)[0] == -0.1 and r.snapshot_u.shape[1] == 50 and r.leading_peak[0] == 0.1
+
+
+def test_echo_tolerance_is_refused_with_a_striker():
+    """The echo-error envelope was measured for the kick; a striker scene says so instead of borrowing it."""
+    s = striker_scene(grains=20, duration=0.1, sensors=(1,)).with_(solver={"echo_tolerance": 1e-4})
+    with pytest.raises(SceneError, match="echo_tolerance was validated for the kick only"):
+        simulate(s)
