@@ -156,3 +156,15 @@ def test_echo_tolerance_is_refused_with_a_striker():
     s = striker_scene(grains=20, duration=0.1, sensors=(1,)).with_(solver={"echo_tolerance": 1e-4})
     with pytest.raises(SceneError, match="echo_tolerance was validated for the kick only"):
         simulate(s)
+
+
+def test_shortcuts_stay_exact_with_a_striker():
+    """The active window and the light cone skip only grains at rest or out of reach, with the two extra bodies
+    on top as without them: the record of the full chain."""
+    s = Scene.from_dict({"chain": {"grains": 300}, "impurity": [{"depth": 80, "count": 5, "mass": 0.5}],
+                         "impulse": {"striker_mass": 2.0, "striker_speed": 0.1},
+                         "sensor": {"grains": [1, 20], "duration": "auto", "record_striker": True}})
+    fast, full = simulate(s), simulate(s, active_window=False, light_cone=False)
+    assert fast.grain_steps < 0.6 * full.grain_steps
+    assert np.abs(fast.traces - full.traces).max() <= 1e-12 * 0.1      # the light cone: to round-off
+    assert np.abs(fast.striker_v - full.striker_v).max() <= 1e-12 * 0.1
