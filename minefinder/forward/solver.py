@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from ..physics import equilibrium as eq
 from ..base.errors import SceneError
 from ..scene.schema import Scene
 from .model import ChainModel
@@ -21,6 +20,11 @@ AUTO_SAFETY = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.3}
 #: Where the impulse opens contacts at the top (:meth:`ChainModel.contacts_open`), the Hertz force is only
 #: C¹ there and srkn4's order drops: use this safety instead.
 AUTO_SAFETY_OPENING = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.15}
+#: With a striker, whose contact starts at zero overlap (srkn4's order drops to about 2.5 there): the largest
+#: error of grain 1's record / striker speed against srkn4 at 1/8 of the automatic step, over strikers of mass
+#: 0.25, 1 and 8 at 0.03, 0.1 and 0.5 on a 150-grain chain of the paper's medium, was 4.3e-3 at 0.3 of the
+#: stability limit, 1.4e-3 at 0.15, 3.6e-4 at 0.1 and 9.0e-6 at 0.05 (the kick's opening regime: 8.1e-6 at 0.15).
+AUTO_SAFETY_STRIKER = {"verlet": 0.02, "gear3": 0.1, "srkn4": 0.05}
 #: The validated accuracy of srkn4's automatic step, which ``[solver] echo_tolerance`` chooses from: per regime
 #: ("normal"; "opening" where :meth:`ChainModel.contacts_open`), pairs (fraction of the stability limit, the
 #: largest echo error / vᵢ measured at that fraction or any smaller one, rounded up to 2 digits). Measured by
@@ -85,7 +89,7 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     Notes
     -----
     ``dt = "auto"`` is :data:`AUTO_SAFETY` × the limit (:data:`AUTO_SAFETY_OPENING` where the impulse opens
-    contacts); with ``solver.echo_tolerance`` it is instead the largest fraction of :data:`AUTO_ENVELOPE` (in the
+    contacts, :data:`AUTO_SAFETY_STRIKER` with a striker); with ``solver.echo_tolerance`` it is instead the largest fraction of :data:`AUTO_ENVELOPE` (in the
     scene's regime) whose measured echo error is within the tolerance (:func:`tolerance_fraction`), and the
     impulse-resolution bound scales with it, so it sits where it does at the default fraction (on the validation
     chains it never binds). Then, either way, the dashpot bound and the sample-interval rounding.
@@ -94,7 +98,7 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     ------
     SceneError
         If an explicit ``dt`` exceeds the method's stability limit, or ``echo_tolerance`` is below the
-        smallest validated echo error of the scene's regime.
+        smallest validated echo error of the scene's regime or given for a striker scene.
     """
     if model is None:
         model = ChainModel.from_scene(scene)
@@ -102,8 +106,11 @@ def resolve_solver(scene: Scene, model: ChainModel | None = None) -> tuple[str, 
     dt_limit = STABILITY_LIMIT[method] / model.max_frequency()
     if scene.solver.dt == "auto":
         opening = model.contacts_open()
-        safety = (AUTO_SAFETY_OPENING if opening else AUTO_SAFETY)[method]
+        safety = (AUTO_SAFETY_STRIKER if model.striker else AUTO_SAFETY_OPENING if opening else AUTO_SAFETY)[method]
         tol = scene.solver.echo_tolerance
+        if tol is not None and model.striker is not None:
+            raise SceneError("solver.echo_tolerance was validated for the kick only: a striker scene takes the "
+                             "automatic step's own fraction (AUTO_SAFETY_STRIKER) or an explicit solver.dt")
         # Without a tolerance, fraction / safety is exactly 1: the default step is unchanged to the bit.
         fraction = safety if tol is None else tolerance_fraction(tol, "opening" if opening else "normal")
         dt = fraction * dt_limit
@@ -181,16 +188,19 @@ def damping_rate(scene: Scene, model: ChainModel) -> float:
     impulse's peak force (:meth:`ChainModel.dynamic_overlap`).
     """
     gamma = float(scene.chain.damping)
-    if gamma > 0 and scene.chain.damping_law == "viscoelastic":
+    if gamma <= 0:
+        return 0.0
+    if scene.chain.damping_law == "viscoelastic":
         gamma *= math.sqrt(model.dynamic_overlap())
-    return 4.0 * gamma * float(np.max(1.0 / model.masses)) if gamma > 0 else 0.0
+    inv_m = float(np.max(1.0 / model.masses))
+    return 4.0 * gamma * (inv_m if model.striker is None else max(inv_m, 1.0 / model.striker.mass))
 
 
 
 def force_ratio(model: ChainModel) -> float:
-    """The impulse's peak force over the static load of the top contact (inf without a static load)."""
-    f_imp = eq.impulse_force(model.impulse_velocity, float(model.masses[0]), float(model.contact_coefficients[0]),
-                             model.exponent)
+    """The source's peak force (:meth:`ChainModel.source_force`) over the static load of the top contact (inf
+    without a static load)."""
+    f_imp = model.source_force()
     static = float(model.loads[0])
     return f_imp / static if static > 0 else math.inf
 
@@ -208,11 +218,12 @@ def check_resolvable(model: ChainModel) -> None:
     if r >= MIN_FORCE_RATIO:
         return
     # f_imp grows as vᵢ**(2p/n) (all the impulse's energy in one contact)
-    vi_min = model.impulse_velocity * (MIN_FORCE_RATIO / r) ** (model.exponent / (2.0 * model.p))
-    raise SceneError(f"impulse.velocity = {model.impulse_velocity:.3g} is too weak to simulate: its peak force is "
+    key, vi = ("striker_speed", model.striker.speed) if model.striker else ("velocity", model.impulse_velocity)
+    vi_min = vi * (MIN_FORCE_RATIO / r) ** (model.exponent / (2.0 * model.p))
+    raise SceneError(f"impulse.{key} = {vi:.3g} is too weak to simulate: its peak force is "
                      f"{r:.2g} of the top contact's static load, and below {MIN_FORCE_RATIO:g} the force change is "
                      f"lost to floating-point round-off; the chain responds linearly there, so simulate "
-                     f"impulse.velocity >= {vi_min:.2g} and scale the signal by the ratio of impulses")
+                     f"impulse.{key} >= {vi_min:.2g} and scale the signal by the ratio of impulses")
 
 
 def regime_warnings(scene: Scene, model: ChainModel, method: str) -> list[str]:

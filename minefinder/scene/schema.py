@@ -26,12 +26,18 @@ The TOML schema is a public contract::
     material = "glass"             # optional, instead of mass and contact_coefficient (chain's diameter)
 
     [impulse]
-    velocity = 0.1                 # grain 1 starts moving down at this speed
+    velocity = 0.1                 # grain 1 starts moving down at this speed (the kick), or instead a striker:
+    # striker_mass = 2.0           # a body touching grain 1 at t = 0, moving down at striker_speed, with its
+    # striker_speed = 0.1          # weight; optional striker_contact_coefficient (default: the chain's)
 
     [sensor]
     grains = [1]
     sample_interval = 0.002
     duration = 30.0                # or "auto"
+    quantity = "velocity"          # optional: or "acceleration", "displacement" (positive upward)
+    response = {kind = "butterworth", order = 2, cutoff = 50.0}   # optional low-pass (cutoff: cycles/time)
+    delay = 0.0                    # optional instrument delay (time) and gain; record_striker = true also
+    gain = 1.0                     # records the striker's velocity (minefinder.scene.probe)
 
     [solver]
     method = "auto"                # "verlet", "gear3", "srkn4" (Blanes-Moan, 4th-order symplectic)
@@ -56,6 +62,7 @@ from .chain import Chain, scene_number as _number
 from .layers import (as_layers, check_layers, layer_tables, layered_contacts, layered_masses, layers_from_tables,
                      rescaled_layers)
 from .disorder import disorder_factors
+from .probe import Impulse, Sensor, check_impulse_table, check_probe
 from ..base.validate import shown
 from ..base.errors import SceneError
 
@@ -95,45 +102,6 @@ class Impurity:
     def last(self) -> int:
         """1-based index of the deepest impurity grain."""
         return self.depth + self.count - 1
-
-
-@dataclass(frozen=True)
-class Impulse:
-    """Grain 1 starts moving downward at ``velocity`` from static equilibrium."""
-
-    velocity: float = 0.1
-
-    def __post_init__(self):
-        object.__setattr__(self, "velocity",
-                           _number("impulse", "velocity", self.velocity, minimum=0, strict_min=True))
-
-
-@dataclass(frozen=True)
-class Sensor:
-    """Recorded grains (1-based), sample interval and duration (a time or ``"auto"``)."""
-
-    grains: tuple = (1,)
-    sample_interval: float = 0.002
-    duration: float | str = 30.0
-
-    def __post_init__(self):
-        grains = self.grains
-        if isinstance(grains, (int, np.integer)) and not isinstance(grains, bool):
-            grains = (grains,)
-        if not isinstance(grains, (list, tuple)) or len(grains) == 0:
-            raise SceneError(f"sensor.grains must be a non-empty list of grain indices, got {shown(self.grains)}")
-        grains = tuple(_number("sensor", "grains", g, minimum=1, integer=True) for g in grains)
-        if len(set(grains)) != len(grains):
-            raise SceneError(f"sensor.grains has duplicates: {list(grains)}")
-        object.__setattr__(self, "grains", grains)
-        object.__setattr__(self, "sample_interval",
-                           _number("sensor", "sample_interval", self.sample_interval, minimum=0, strict_min=True))
-        if isinstance(self.duration, str):
-            if self.duration != "auto":
-                raise SceneError(f'sensor.duration must be a positive number or "auto", got {shown(self.duration)}')
-        else:
-            object.__setattr__(self, "duration",
-                               _number("sensor", "duration", self.duration, minimum=0, strict_min=True))
 
 
 @dataclass(frozen=True)
@@ -204,6 +172,7 @@ class Scene:
         check_resolved_materials(self)
         check_layers(self)
         check_physics(self)
+        check_probe(self)
 
     # -- derived arrays --------------------------------------------------------------------------------
     def masses(self) -> np.ndarray:
@@ -295,13 +264,13 @@ class Scene:
                              contact_coefficient=cv(i.contact_coefficient, "contact_coefficient"),
                              host_contact_coefficient=cv(i.host_contact_coefficient, "contact_coefficient"),
                              diameter=cv(i.diameter, "length"), material=None) for i in self.impurities)
-        sensor = replace(self.sensor, sample_interval=cv(self.sensor.sample_interval, "time"),
-                         duration=self.sensor.duration if self.sensor.duration == "auto"
-                         else cv(self.sensor.duration, "time"))
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else cv(self.solver.dt, "time"))
         layers = rescaled_layers(self.layers, lambda m: cv(m, "mass"), lambda a: cv(a, "contact_coefficient"))
-        return replace(self, chain=chain, impurities=imps, impulse=Impulse(cv(self.impulse.velocity, "velocity")),
-                       sensor=sensor, solver=solver, units=units, layers=layers)
+        impulse = self.impulse.scaled(lambda x: cv(x, "mass"), lambda x: cv(x, "velocity"),
+                                      lambda x: cv(x, "contact_coefficient"))
+        return replace(self, chain=chain, impurities=imps, impulse=impulse,
+                       sensor=self.sensor.scaled(lambda x: cv(x, "time")), solver=solver, units=units,
+                       layers=layers)
 
     def similar(self, *, mass: float, contact_coefficient: float, gravity: float, units: str = "program",
                 diameter: float | None = None) -> "Scene":
@@ -331,12 +300,10 @@ class Scene:
         imps = tuple(replace(i, mass=i.mass * rm, contact_coefficient=sc(i.contact_coefficient, ra),
                              host_contact_coefficient=sc(i.host_contact_coefficient, ra),
                              diameter=sc(i.diameter, rd), material=None) for i in self.impurities)
-        sensor = replace(self.sensor, sample_interval=self.sensor.sample_interval * rt,
-                         duration=self.sensor.duration if self.sensor.duration == "auto"
-                         else self.sensor.duration * rt)
         solver = replace(self.solver, dt=self.solver.dt if self.solver.dt == "auto" else self.solver.dt * rt)
-        return replace(self, chain=chain, impurities=imps, impulse=Impulse(self.impulse.velocity * rv),
-                       sensor=sensor, solver=solver, units=units,
+        impulse = self.impulse.scaled(lambda x: x * rm, lambda x: x * rv, lambda x: x * ra)
+        return replace(self, chain=chain, impurities=imps, impulse=impulse,
+                       sensor=self.sensor.scaled(lambda x: x * rt), solver=solver, units=units,
                        layers=rescaled_layers(self.layers, lambda m: m * rm, lambda a: a * ra))
 
     def pristine(self) -> "Scene":
@@ -385,6 +352,7 @@ class Scene:
         else:
             refuse_orphan_materials(raw_chain, raw_imps)
         kwargs = {"units": units, "layers": layers}
+        check_impulse_table(data.get("impulse"))
         for name, klass in _SECTIONS.items():
             if name == "chain":
                 if "chain" in data:
@@ -407,7 +375,7 @@ class Scene:
         """Mapping of the TOML schema (optional fields that are unset are left out)."""
         out = {"units": self.units}
         out.update({name: dataclass_table(getattr(self, name)) for name in _SECTIONS})
-        out["sensor"]["grains"] = list(self.sensor.grains)
+        out.update(impulse=self.impulse.table(), sensor=self.sensor.table())
         if self.impurities:
             out["impurity"] = [dataclass_table(imp) for imp in self.impurities]
         if self.layers:
