@@ -21,7 +21,7 @@ import typer
 from .. import __version__
 from ..base.errors import MinefinderError
 from . import bench, calibrate, demo, estimate, plot, simulate, units
-from . import plot_survey, pod, survey
+from . import export, plot_survey, pod, survey
 from ._output import err
 
 app = typer.Typer(
@@ -59,6 +59,7 @@ plot.plot_app.command("survey")(plot_survey.plot_survey)
 app.add_typer(plot.plot_app, name="plot")
 app.command("survey")(survey.survey_command)
 app.command("pod")(pod.pod_command)
+app.add_typer(export.export_app, name="export")
 
 
 def run(argv: list[str] | None = None) -> int:

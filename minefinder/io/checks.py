@@ -1,6 +1,7 @@
 """Validation and one-line messages shared by :class:`~minefinder.io.signal.Signal` and its file formats.
 
-Private to :mod:`minefinder.io.signal`, :mod:`minefinder.io.csv` and :mod:`minefinder.io.npz`.
+Private to :mod:`minefinder.io.signal`, :mod:`minefinder.io.csv`, :mod:`minefinder.io.npz` and
+:mod:`minefinder.io.lammps_record`.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """Records the way lab instruments write them: WAV files and oscilloscope CSV exports.
 
+LAMMPS output (a ``fix print`` file or a text dump, :mod:`minefinder.io.lammps_record`) is read as a record too.
+
 A bench recording differs from a :func:`minefinder.io.signal.read_signal` file in four ways, each handled here:
 
 * **format** — a WAV file (16-, 24- or 32-bit PCM, 8-bit unsigned or 32/64-bit float; time from the sample
@@ -36,6 +38,7 @@ from ..base.limits import MAX_SIGNAL_BYTES, MAX_SIGNAL_SAMPLES, read_regular
 from ..base.validate import number
 from ..base.errors import SignalError
 from ..echo.noise import mad_sigma, robust_sigma
+from .lammps_record import is_lammps_output, read_lammps
 from .signal import Signal
 from .wav import read_wav
 
@@ -70,7 +73,7 @@ class RecordInfo:
     ----------
     path : str
         The file read.
-    kind : {"wav", "csv"}
+    kind : {"wav", "csv", "lammps"}
         Its format.
     encoding : str
         How the values were stored, e.g. ``"16-bit PCM"``, ``"32-bit float"``, ``"CSV volts"``.
@@ -194,7 +197,11 @@ def read_record(path: str | os.PathLike[str], *, time_column: str | int | None =
     if p.suffix.lower() == ".wav":
         t, raw, meta = _read_wav(p, name, value_column, units)
     else:
-        t, raw, meta = _read_scope_csv(p, name, time_column, value_column, units)
+        content = read_regular(p, MAX_SIGNAL_BYTES, "record", SignalError)
+        if is_lammps_output(content, p.suffix):
+            t, raw, meta = _read_lammps(content, name, units)
+        else:
+            t, raw, meta = _read_scope_csv(content, name, time_column, value_column, units)
     t, regular = _uniform_times(t, name)
     with np.errstate(over="ignore"):    # an overflow is refused by name just below
         v = raw * gain
@@ -240,8 +247,15 @@ def _read_wav(p: Path, name: str, channel: str | None, units: str):
                            value_column=f"channel {k}", notes=header.notes)
 
 
-def _decode(p: Path, name: str) -> str:
-    raw = read_regular(p, MAX_SIGNAL_BYTES, "record", SignalError)
+def _read_lammps(content: bytes, name: str, units: str):
+    """A LAMMPS fix print or dump file (:mod:`minefinder.io.lammps_record`): grain 1's vz and its times."""
+    columns, _ = read_lammps(content, name, units)
+    kind = "dump" if content.lstrip(b"\xef\xbb\xbf").lstrip().startswith(b"ITEM:") else "fix print"
+    return columns["t"], columns["v"], dict(kind="lammps", encoding=f"LAMMPS {kind} vz of grain 1",
+                                            sample_rate=float("nan"), time_column="time", value_column="vz1")
+
+
+def _decode(raw: bytes, name: str) -> str:
     if b"\x00" in raw[:65536]:
         raise SignalError(f"record {name}: binary file; expected a CSV export or a .wav file")
     lines = max(raw.count(b"\n"), raw.count(b"\r"))
@@ -284,9 +298,9 @@ def _unit_of(text: str | None) -> str | None:
     return u if (u in _TIME_UNITS or u in _VALUE_UNITS) else None
 
 
-def _read_scope_csv(p: Path, name: str, time_column: str | int | None, value_column: str | int | None,
+def _read_scope_csv(content: bytes, name: str, time_column: str | int | None, value_column: str | int | None,
                     units: str):
-    text = _decode(p, name)
+    text = _decode(content, name)
     # First pass: the row count (bounded before anything is stored per row) and the last rows, whose
     # field count decides the delimiter.
     count, tail = 0, deque(maxlen=20)

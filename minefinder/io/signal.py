@@ -32,7 +32,8 @@ Units: ``"program"`` means the simulator's program units (:data:`minefinder.phys
 means seconds and metres per second.  A signal carries the label; :meth:`Signal.converted` rescales.
 
 The CSV and NPZ details live in :mod:`minefinder.io.csv` and :mod:`minefinder.io.npz`, the
-checks shared by the container and both formats in :mod:`minefinder.io.checks`.
+checks shared by the container and both formats in :mod:`minefinder.io.checks`. LAMMPS output (a ``fix print``
+file or a text dump) is read as a signal too (:mod:`minefinder.io.lammps_record`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ import numpy as np
 from .checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_column, check_magnitudes, check_name,
                      check_program_interval, check_samples, check_units, fail, printable, quote)
 from .csv import header_comment_lines, read_csv, write_csv
+from .lammps_record import is_lammps_output, read_lammps
 from .npz import EMPTY_ZIP_MAGIC, ZIP_MAGIC, read_npz, write_npz
 from ..base.limits import MAX_SIGNAL_BYTES, read_regular
 from ..base.errors import SignalError
@@ -215,8 +217,9 @@ def as_signal(obj: Any) -> Signal:
 def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Signal:
     """Read a surface signal from a CSV or NPZ file.
 
-    The format is NPZ if the name ends with ``.npz`` (any case) or the content is a zip archive,
-    otherwise CSV (see the module docstring for both layouts).
+    The format is NPZ if the name ends with ``.npz`` (any case) or the content is a zip archive, LAMMPS output
+    if :func:`~minefinder.io.lammps_record.is_lammps_output` recognises it (a ``fix print`` file or a text dump
+    with grain 1's ``vz``, :mod:`minefinder.io.lammps_record`), otherwise CSV (see the module docstring).
 
     Parameters
     ----------
@@ -256,7 +259,8 @@ def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Si
     if not raw:
         raise fail(name, "file is empty")
     is_npz = raw.startswith((ZIP_MAGIC, EMPTY_ZIP_MAGIC)) or p.suffix.lower() == ".npz"
-    columns, file_units = (read_npz if is_npz else read_csv)(raw, name, units)
+    reader = read_npz if is_npz else read_lammps if is_lammps_output(raw, p.suffix) else read_csv
+    columns, file_units = reader(raw, name, units)
     extra = {k: c for k, c in columns.items() if k not in ("t", "v")}
     return Signal(columns["t"], columns["v"], extra, file_units)
 
