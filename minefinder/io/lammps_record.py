@@ -79,7 +79,11 @@ def read_lammps(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.
     except UnicodeDecodeError as exc:
         raise fail(name, f"not UTF-8 text (undecodable byte at offset {exc.start}); expected LAMMPS text "
                          "output") from None
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    if text.strip() and not text.endswith("\n"):
+        # LAMMPS ends every line it prints: a last line without its end was cut, maybe inside a number
+        raise fail(name, f"the last line (line {text.count(chr(10)) + 1}) has no line end: a truncated file")
+    lines = text.split("\n")
     if len(lines) > 64 * MAX_SIGNAL_SAMPLES:
         raise fail(name, f"{len(lines)} lines: more than a record of {MAX_SIGNAL_SAMPLES} samples can hold")
     first = next((line.strip() for line in lines if line.strip()), "")

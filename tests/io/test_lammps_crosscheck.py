@@ -1,0 +1,105 @@
+"""Cross-check against LAMMPS (slow; needs the ``lammps`` extra): the exported deck runs unchanged, and its surface
+record agrees with minefinder's within 1 % of the echo's amplitude over the echo window, at a converged step.
+
+Run: ``pip install '.[lammps]'`` then ``pytest -m slow tests/io/test_lammps_crosscheck.py``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from minefinder.base.errors import SceneError
+from minefinder.forward.model import ChainModel
+from minefinder.forward.simulate import pristine_twin, simulate
+from minefinder.io import read_signal
+from minefinder.io.lammps_deck import DECK_NAME, lammps_deck
+from minefinder.scene.schema import Scene
+from tests.hostile.harness import run_inproc
+
+pytestmark = pytest.mark.slow
+
+DEPTH = 150
+SCENE = {"chain": {"grains": 300}, "impurity": [{"depth": DEPTH, "count": 5, "mass": 0.5}],
+         "impulse": {"velocity": 0.1}, "sensor": {"sample_interval": 0.002, "duration": "auto"}}
+#: The agreement asked for: the largest difference over the echo window, relative to the echo's amplitude.
+TOLERANCE = 0.01
+#: The echo window opens this fraction of the linear round trip to the object before it (the onset is later).
+WINDOW_LEAD = 0.9
+
+
+def _lammps():
+    """A LAMMPS instance of the ``lammps`` module, or a skip that says why there is none."""
+    try:
+        import lammps
+    except ImportError:
+        pytest.skip("the lammps Python module is absent: pip install '.[lammps]'")
+    args = ["-nocite", "-log", "none", "-screen", "none"]
+    try:
+        return lammps.lammps(cmdargs=args)
+    except OSError as first:
+        # The wheel's library links the MPI runtime of the mpich wheel, which lands outside the loader's path.
+        found = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmpi.so.[0-9]*")))
+        if not found:
+            pytest.skip(f"the lammps module cannot load its library ({first}); install its MPI runtime: "
+                        "pip install 'lammps[mpi]'")
+        ctypes.CDLL(found[0], mode=ctypes.RTLD_GLOBAL)
+        return lammps.lammps(cmdargs=args)
+
+
+def _scene(law: str) -> Scene:
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in SCENE.items()}
+    if law == "dashpot":
+        data["chain"]["damping"] = 0.5
+    elif law == "viscoelastic":
+        data["chain"].update(damping=1.0, damping_law="viscoelastic")
+    try:
+        return Scene.from_dict(data)
+    except SceneError as exc:
+        pytest.skip(f"this scene schema has no chain.damping_law yet ({exc})")
+
+
+def _run_deck(deck_path, record_path):
+    lmp = _lammps()
+    lmp.command(f"variable record index {record_path}")     # the deck's own line then keeps this value
+    lmp.file(str(deck_path))
+    lmp.close()
+    return read_signal(record_path)
+
+
+@pytest.fixture(scope="module")
+def lammps_available():
+    _lammps().close()
+
+
+@pytest.mark.parametrize("law", ["elastic", "dashpot", "viscoelastic"])
+def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
+    scene = _scene(law)
+    (tmp_path / "scene.toml").write_text(scene.to_toml())
+    r = run_inproc(["export", "lammps", "scene.toml", "-o", "deck"], tmp_path)
+    assert r.rc == 0, r.describe()
+    lmp_record = _run_deck(tmp_path / "deck" / DECK_NAME, tmp_path / "record.txt")
+
+    fine = simulate(scene)
+    reference = simulate(scene.with_(solver={"dt": fine.dt / 4}))   # converged: 4x below the automatic step
+    echo = reference.v - pristine_twin(reference).v
+    assert lmp_record.units == "program" and len(lmp_record) == len(reference.t)
+    np.testing.assert_allclose(lmp_record.t, reference.t, rtol=0, atol=1e-12)
+    window = reference.t >= WINDOW_LEAD * 2.0 * ChainModel.from_scene(scene).travel_time()[DEPTH - 1]
+    amplitude = float(np.max(np.abs(echo[window])))
+    mismatch = float(np.max(np.abs(lmp_record.v - reference.v)[window])) / amplitude
+
+    # the step is converged: halving it changes the LAMMPS record by less than the tolerance too
+    half = lammps_deck(scene, dt=lammps_deck(scene).dt / 2)
+    half.write(tmp_path / "half")
+    lmp_half = _run_deck(tmp_path / "half" / DECK_NAME, tmp_path / "record-half.txt")
+    mismatch_half = float(np.max(np.abs(lmp_half.v - reference.v)[window])) / amplitude
+    print(f"\n{law}: echo amplitude {amplitude:.4g}, LAMMPS - minefinder over the echo window: "
+          f"{100 * mismatch:.3g} % (dt = {lammps_deck(scene).dt:g}), {100 * mismatch_half:.3g} % at dt / 2")
+    assert mismatch < TOLERANCE
+    assert mismatch_half < TOLERANCE
