@@ -33,7 +33,10 @@ The mapping (every constant follows from the scene; nothing is fitted)
   ``fix addforce`` on grain 1), so no settling run is needed: at rest every net force is zero to round-off.
 * **Impulse.** Grain 1 starts at ``vz = -impulse.velocity`` (down). A striker (``impulse.striker_mass``,
   ``striker_speed``) is instead one more atom, number N + 1, touching grain 1 at zero overlap from above and
-  moving down at the striker's speed, with the chain's contact coefficient; grain 1 then starts at rest.
+  moving down at the striker's speed, with ``impulse.striker_contact_coefficient`` (default: the chain's), the
+  chain's damping and its own weight (``fix gravity`` acts on every atom); grain 1 then starts at rest.
+* **Sensor.** The record is grain 1's velocity itself: a sensor response, delay or gain of the scene is for the
+  record to be passed through afterwards, not part of the deck.
 * **Step and record.** LAMMPS integrates with velocity Verlet (``fix nve/sphere``); the step is
   :data:`VERLET_FRACTION` of Verlet's stability limit ``2/ω_max`` (the scene's fastest linear frequency under
   the impulse, :meth:`ChainModel.max_frequency`), shortened to divide the sample interval. The run is as long
@@ -253,7 +256,7 @@ def lammps_deck(scene: Scene, *, dt: float | None = None) -> LammpsDeck:
     if striker is not None:
         striker_type = n_types = n_types + 1
         r_s = 0.5 * ch.diameter
-        pairs[(types[0], striker_type)] = constants(ch.contact_coefficient, masses[0], striker[0], radii[0], r_s)
+        pairs[(types[0], striker_type)] = constants(striker[2], masses[0], striker[0], radii[0], r_s)
 
     z = _heights(radii, model.overlaps, ch.bottom)
     sensors = [1] + [g for g in scene.sensor.grains if g != 1]
@@ -267,14 +270,15 @@ def lammps_deck(scene: Scene, *, dt: float | None = None) -> LammpsDeck:
 
 
 def _striker(scene: Scene):
-    """``(mass, speed)`` of the scene's striker, or None (a kick of grain 1)."""
+    """``(mass, speed, contact coefficient)`` of the scene's striker, or None (a kick of grain 1)."""
     mass = getattr(scene.impulse, "striker_mass", None)
     speed = getattr(scene.impulse, "striker_speed", None)
     if mass is None and speed is None:
         return None
     if mass is None or speed is None:
         raise SceneError("impulse.striker_mass and impulse.striker_speed go together")
-    return float(mass), float(speed)
+    a = getattr(scene.impulse, "striker_contact_coefficient", None)
+    return float(mass), float(speed), float(scene.chain.contact_coefficient if a is None else a)
 
 
 def _diameters(scene: Scene) -> np.ndarray:

@@ -103,3 +103,76 @@ def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
           f"{100 * mismatch:.3g} % (dt = {lammps_deck(scene).dt:g}), {100 * mismatch_half:.3g} % at dt / 2")
     assert mismatch < TOLERANCE
     assert mismatch_half < TOLERANCE
+
+
+def _independent_record(scene, law, striker, t):
+    """Grain 1's velocity by scipy's DOP853 on minefinder's contact law written out here: ``n·a·δ^(3/2)`` plus
+    the damping (viscoelastic ``η·δ^½·dδ/dt`` with the total clipped at 0), gravity, the wall; displacements ``u``
+    from the static overlaps (positive up); a striker is one more body above grain 1 at zero overlap."""
+    from scipy.integrate import solve_ivp
+
+    model = ChainModel.from_scene(scene)
+    ch = scene.chain
+    m, a, d0 = model.masses, model.contact_coefficients, model.overlaps
+    w0 = np.zeros(m.size)
+    if striker is not None:
+        m, a, d0 = np.append(striker[0], m), np.append(striker[2], a), np.append(0.0, d0)
+        w0 = np.append(-striker[1], w0)
+    else:
+        w0[0] = -scene.impulse.velocity
+    n, eta = ch.exponent, ch.damping
+    weight = np.zeros(m.size)
+    if striker is not None:
+        weight[0] = striker[0] * ch.gravity      # the chain's weight is carried by its static overlaps
+
+    def rhs(_, y):
+        u, w = y[: m.size], y[m.size:]
+        below_u, below_w = np.append(u[1:], 0.0), np.append(w[1:], 0.0)
+        delta = d0 + below_u - u
+        rate = below_w - w
+        closed = delta > 0
+        dc = np.where(closed, delta, 0.0)
+        f = n * a * dc ** (n - 1.0)
+        if law == "viscoelastic":
+            f = np.maximum(f + eta * np.sqrt(dc) * rate, 0.0)
+        f = np.where(closed, f, 0.0)
+        static = n * a * d0 ** (n - 1.0)
+        change = f - static                       # the static forces balance gravity exactly
+        acc = (change - np.append(0.0, change[:-1])) / m - weight / m
+        return np.concatenate((w, acc))
+
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), np.concatenate((np.zeros(m.size), w0)), method="DOP853",
+                    t_eval=t, rtol=1e-11, atol=1e-14)
+    assert sol.success, sol.message
+    return sol.y[m.size + (striker is not None)]
+
+
+@pytest.mark.parametrize("case", ["viscoelastic", "striker", "viscoelastic-striker"])
+def test_deck_damping_and_striker_agree_with_an_independent_integration(tmp_path, case, lammps_available):
+    """The viscoelastic law and the striker are set on the scene by hand (their schema fields come separately):
+    the deck's LAMMPS record matches an independent integration of the same law within 0.1 % of the source speed."""
+    scene = Scene.from_dict({"chain": {"grains": 40, "damping": 20.0 if "viscoelastic" in case else 0.0},
+                             "impurity": [{"depth": 20, "count": 3, "mass": 0.5}], "impulse": {"velocity": 0.1},
+                             "sensor": {"sample_interval": 0.002, "duration": 2.0}})
+    law = "viscoelastic" if "viscoelastic" in case else "dashpot"
+    object.__setattr__(scene.chain, "damping_law", law)
+    striker = None
+    if "striker" in case:
+        striker = (3.0, 0.1, 4000.0)
+        for key, value in zip(("striker_mass", "striker_speed", "striker_contact_coefficient"), striker):
+            object.__setattr__(scene.impulse, key, value)
+    deck = lammps_deck(scene)
+    deck.write(tmp_path / "deck")
+    record = _run_deck(tmp_path / "deck" / DECK_NAME, tmp_path / "record.txt")
+    expected = _independent_record(scene, law, striker, record.t)
+    speed = 0.1
+    mismatch = float(np.max(np.abs(record.v - expected))) / speed
+    elastic = None
+    if law == "viscoelastic":      # the damping matters: the record differs from the elastic chain's
+        object.__setattr__(scene.chain, "damping_law", "dashpot")
+        elastic = _independent_record(scene.with_(chain={"damping": 0.0}), "dashpot", striker, record.t)
+        loss = float(np.max(np.abs(elastic - expected))) / speed
+        assert loss > 20 * mismatch
+    print(f"\n{case}: LAMMPS - independent integration: {100 * mismatch:.3g} % of the source speed"
+          + ("" if elastic is None else f" (the damping itself changes the record by {100 * loss:.3g} %)"))
+    assert mismatch < 1e-3
