@@ -103,6 +103,12 @@ def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
           f"{100 * mismatch:.3g} % (dt = {lammps_deck(scene).dt:g}), {100 * mismatch_half:.3g} % at dt / 2")
     assert mismatch < TOLERANCE
     assert mismatch_half < TOLERANCE
+    if law == "elastic":      # estimate reads the LAMMPS record as it reads minefinder's: the object is found
+        from minefinder.inversion import estimate_record
+
+        est = estimate_record(read_signal(tmp_path / "record.txt"), 0.1).estimate
+        assert est.detected and est.depth_interval[0] - 1 <= DEPTH <= est.depth_interval[1] + 1
+        assert abs(est.depth - DEPTH) <= 1
 
 
 def _independent_record(scene, law, striker, t):
