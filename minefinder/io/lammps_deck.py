@@ -39,7 +39,8 @@ The mapping (every constant follows from the scene; nothing is fitted)
   record to be passed through afterwards, not part of the deck.
 * **Step and record.** LAMMPS integrates with velocity Verlet (``fix nve/sphere``); the step is
   :data:`VERLET_FRACTION` of Verlet's stability limit ``2/ω_max`` (the scene's fastest linear frequency under
-  the impulse, :meth:`ChainModel.max_frequency`), shortened to divide the sample interval. The run is as long
+  the impulse, :meth:`ChainModel.max_frequency`, or a striker's contact under the striker's energy if that is
+  faster), shortened to divide the sample interval. The run is as long
   as the scene's record (its duration, ``"auto"`` resolved as :func:`minefinder.forward.solver.resolve_duration`
   does); ``fix print`` writes ``step time vz1 [vzK ...]`` every sample interval, from step 0 on, at full
   precision. ``vz`` is positive upward, minefinder's sign: the record needs no flip.
@@ -59,6 +60,7 @@ from ..base.atomic import atomic_paths, check_output_folder
 from ..base.errors import OutputError, SceneError
 from ..base.validate import number, shown
 from ..forward.model import ChainModel
+from ..physics import equilibrium as eq
 from ..forward.solver import STABILITY_LIMIT, resolve_duration
 from ..scene.schema import Scene
 
@@ -230,7 +232,7 @@ def lammps_deck(scene: Scene, *, dt: float | None = None) -> LammpsDeck:
                          f'"viscoelastic")')
     striker = _striker(scene)
     model = ChainModel.from_scene(scene)
-    step, every, steps = _step(scene, model, dt)
+    step, every, steps = _step(scene, model, dt, striker)
 
     masses = model.masses
     radii = 0.5 * _diameters(scene)
@@ -290,9 +292,18 @@ def _diameters(scene: Scene) -> np.ndarray:
     return d
 
 
-def _step(scene: Scene, model: ChainModel, dt: float | None) -> tuple[float, int, int]:
-    """LAMMPS timestep, steps per sample and the run's steps (the scene's record: its samples at step ends)."""
-    limit = STABILITY_LIMIT["verlet"] / model.max_frequency()
+def _step(scene: Scene, model: ChainModel, dt: float | None, striker) -> tuple[float, int, int]:
+    """LAMMPS timestep, steps per sample and the run's steps (the scene's record: its samples at step ends).
+
+    A striker's contact joins the fastest frequency: its stiffness under all the striker's kinetic energy."""
+    omega = model.max_frequency()
+    if striker is not None:
+        mass, speed, a = striker
+        n = scene.chain.exponent
+        force = eq.impulse_force(speed, mass, a, n) + float(model.loads[0])
+        k = float(eq.contact_stiffness(np.array([force]), n * a, n - 1.0)[0])
+        omega = max(omega, math.sqrt(2.0 * k * (1.0 / mass + 1.0 / float(model.masses[0]))))
+    limit = STABILITY_LIMIT["verlet"] / omega
     if dt is None:
         dt = VERLET_FRACTION * limit
     else:

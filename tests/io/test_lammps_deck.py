@@ -171,6 +171,9 @@ def test_striker_is_one_more_atom_touching_grain_one():
     assert f"set type {deck.types} mass 2.5" in deck.text
     k, _ = dict(((i, j), (k, eta)) for i, j, k, eta in deck.pair_constants)[(1, deck.types)]
     assert k == pytest.approx(2.5 * scene.chain.contact_coefficient / math.sqrt(25.0), rel=1e-15)
+    object.__setattr__(scene.impulse, "striker_mass", 1000.0)   # a heavy fast striker: a stiffer top contact
+    object.__setattr__(scene.impulse, "striker_speed", 5.0)
+    assert lammps_deck(scene).dt < deck.dt
     object.__setattr__(scene.impulse, "striker_contact_coefficient", 1000.0)
     k, _ = dict(((i, j), (k, eta)) for i, j, k, eta in lammps_deck(scene).pair_constants)[(1, deck.types)]
     assert k == pytest.approx(2.5 * 1000.0 / math.sqrt(25.0), rel=1e-15)
