@@ -57,11 +57,12 @@ def _scene(law: str) -> Scene:
     if law == "dashpot":
         data["chain"]["damping"] = 0.5
     elif law == "viscoelastic":
-        data["chain"].update(damping=1.0, damping_law="viscoelastic")
+        data["chain"].update(damping=5.0, damping_law="viscoelastic")
     try:
-        return Scene.from_dict(data)
+        scene = Scene.from_dict(data)
     except SceneError as exc:
         pytest.skip(f"this scene schema has no chain.damping_law yet ({exc})")
+    return scene.converted("si") if law == "elastic-si" else scene
 
 
 def _run_deck(deck_path, record_path):
@@ -77,7 +78,7 @@ def lammps_available():
     _lammps().close()
 
 
-@pytest.mark.parametrize("law", ["elastic", "dashpot", "viscoelastic"])
+@pytest.mark.parametrize("law", ["elastic", "elastic-si", "dashpot", "viscoelastic"])
 def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
     scene = _scene(law)
     (tmp_path / "scene.toml").write_text(scene.to_toml())
@@ -88,8 +89,8 @@ def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
     fine = simulate(scene)
     reference = simulate(scene.with_(solver={"dt": fine.dt / 4}))   # converged: 4x below the automatic step
     echo = reference.v - pristine_twin(reference).v
-    assert lmp_record.units == "program" and len(lmp_record) == len(reference.t)
-    np.testing.assert_allclose(lmp_record.t, reference.t, rtol=0, atol=1e-12)
+    assert lmp_record.units == scene.units and len(lmp_record) == len(reference.t)
+    np.testing.assert_allclose(lmp_record.t, reference.t, rtol=1e-12, atol=0)
     window = reference.t >= WINDOW_LEAD * 2.0 * ChainModel.from_scene(scene).travel_time()[DEPTH - 1]
     amplitude = float(np.max(np.abs(echo[window])))
     mismatch = float(np.max(np.abs(lmp_record.v - reference.v)[window])) / amplitude
