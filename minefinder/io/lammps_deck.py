@@ -57,8 +57,10 @@ import numpy as np
 
 from .. import __version__
 from ..base.atomic import atomic_paths, check_output_folder
-from ..base.errors import OutputError, SceneError
+from ..base.errors import LimitError, OutputError, SceneError
+from ..base.limits import size_text
 from ..base.validate import number, shown
+from ..forward.budget import BYTES_PER_GRAIN, current_limits
 from ..forward.model import ChainModel
 from ..physics import equilibrium as eq
 from ..forward.solver import STABILITY_LIMIT, resolve_duration
@@ -77,6 +79,9 @@ MAX_TYPES = 100
 #: The step as a fraction of velocity Verlet's stability limit ``2/ω_max``: the surface record then agrees with
 #: minefinder's converged one to well within 1 % of an echo's amplitude (tests/io/test_lammps_crosscheck.py).
 VERLET_FRACTION = 0.02
+#: Bytes per grain of making a deck: the model's arrays, and the script's line as a string, in the list of lines
+#: and in the joined text.
+DECK_BYTES_PER_GRAIN = BYTES_PER_GRAIN + 320
 #: The exponent of LAMMPS's Hertz normal force (``F ∝ δ^(3/2)``) as minefinder's potential exponent ``n``.
 HERTZ_EXPONENT = 2.5
 #: The record's title line; :mod:`minefinder.io.lammps_record` recognises it and reads the units from it.
@@ -221,11 +226,18 @@ def lammps_deck(scene: Scene, *, dt: float | None = None) -> LammpsDeck:
         If the scene has no LAMMPS counterpart: an exponent other than 5/2, an unknown damping law, more than
         :data:`MAX_TYPES` distinct grains; or ``dt`` is not a positive number below the stability limit
         (``parameter="dt"``).
+    LimitError
+        If making the deck would take more memory than the limit in force
+        (:func:`minefinder.forward.budget.current_limits`; :data:`DECK_BYTES_PER_GRAIN` per grain).
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a Scene, got {type(scene).__name__}", parameter="scene")
     ch = scene.chain
     hertz_stiffness(1.0, ch.exponent, 1.0)            # refuses another exponent before any arithmetic
+    need, limit = DECK_BYTES_PER_GRAIN * ch.grains, current_limits()[0]
+    if need > limit:
+        raise LimitError(f"the deck of {ch.grains} grains needs about {size_text(need)} to write; limit "
+                         f"{size_text(limit)}")
     law = getattr(ch, "damping_law", "dashpot")
     if law not in ("dashpot", "viscoelastic"):
         raise SceneError(f'chain.damping_law = {shown(law)} has no LAMMPS counterpart (known: "dashpot", '

@@ -9,7 +9,8 @@ import re
 import numpy as np
 import pytest
 
-from minefinder.base.errors import OutputError, SceneError
+from minefinder.base.errors import LimitError, OutputError, SceneError
+from minefinder.forward import budget
 from minefinder.forward.model import ChainModel
 from minefinder.forward.solver import resolve_duration
 from minefinder.io.lammps_deck import (DECK_NAME, MAX_TYPES, VERLET_FRACTION, hertz_stiffness, lammps_deck,
@@ -236,3 +237,11 @@ def test_cli_export_writes_the_deck_and_refuses_in_one_line(tmp_path):
     r = run_inproc(["export", "lammps", "n3.toml", "-o", "deck3"], tmp_path)
     assert r.rc == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("error: chain.exponent = 3")
     assert not (tmp_path / "deck3").exists()
+
+
+def test_a_deck_beyond_the_memory_limit_is_refused_before_it_is_made():
+    huge = Scene(chain=Chain(grains=10**9), sensor=Sensor(duration=1.0))
+    with pytest.raises(LimitError, match="the deck of 1000000000 grains needs about"):
+        lammps_deck(huge)
+    with budget.limits(max_memory=1e4), pytest.raises(LimitError):
+        lammps_deck(_scene())
