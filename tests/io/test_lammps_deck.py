@@ -245,3 +245,14 @@ def test_a_deck_beyond_the_memory_limit_is_refused_before_it_is_made():
         lammps_deck(huge)
     with budget.limits(max_memory=1e4), pytest.raises(LimitError):
         lammps_deck(_scene())
+
+
+def test_cli_export_refuses_dash_and_a_file_as_the_folder(tmp_path):
+    from tests.hostile.harness import run_inproc
+
+    (tmp_path / "scene.toml").write_text(_scene().to_toml())
+    r = run_inproc(["export", "lammps", "scene.toml", "-o", "-"], tmp_path)
+    assert r.rc == 2 and r.stderr.count("\n") == 1 and "'-'" in r.stderr and not (tmp_path / "-").exists()
+    r = run_inproc(["export", "lammps", "scene.toml", "-o", "scene.toml"], tmp_path)
+    assert r.rc == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("error: ")
+    assert (tmp_path / "scene.toml").read_text() == _scene().to_toml()
