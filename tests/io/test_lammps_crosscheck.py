@@ -58,10 +58,12 @@ def _scene(law: str) -> Scene:
         data["chain"]["damping"] = 0.5
     elif law == "viscoelastic":
         data["chain"].update(damping=5.0, damping_law="viscoelastic")
+    elif law == "striker":
+        data["impulse"] = {"striker_mass": 2.0, "striker_speed": 0.1}
     try:
         scene = Scene.from_dict(data)
     except SceneError as exc:
-        pytest.skip(f"this scene schema has no chain.damping_law yet ({exc})")
+        pytest.skip(f"this scene schema has no {'striker' if law == 'striker' else 'chain.damping_law'} yet ({exc})")
     return scene.converted("si") if law == "elastic-si" else scene
 
 
@@ -78,7 +80,7 @@ def lammps_available():
     _lammps().close()
 
 
-@pytest.mark.parametrize("law", ["elastic", "elastic-si", "dashpot", "viscoelastic"])
+@pytest.mark.parametrize("law", ["elastic", "elastic-si", "dashpot", "viscoelastic", "striker"])
 def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
     scene = _scene(law)
     (tmp_path / "scene.toml").write_text(scene.to_toml())
