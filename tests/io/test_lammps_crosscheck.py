@@ -60,10 +60,13 @@ def _scene(law: str) -> Scene:
         data["chain"].update(damping=5.0, damping_law="viscoelastic")
     elif law == "striker":
         data["impulse"] = {"striker_mass": 2.0, "striker_speed": 0.1}
+    elif law == "layer":
+        data["layer"] = [{"from": 100, "mass": 1.5, "contact_coefficient": 9000.0}]
     try:
         scene = Scene.from_dict(data)
     except SceneError as exc:
-        pytest.skip(f"this scene schema has no {'striker' if law == 'striker' else 'chain.damping_law'} yet ({exc})")
+        what = {"striker": "striker", "layer": "[[layer]]"}.get(law, "chain.damping_law")
+        pytest.skip(f"this scene schema has no {what} yet ({exc})")
     return scene.converted("si") if law == "elastic-si" else scene
 
 
@@ -80,7 +83,7 @@ def lammps_available():
     _lammps().close()
 
 
-@pytest.mark.parametrize("law", ["elastic", "elastic-si", "dashpot", "viscoelastic", "striker"])
+@pytest.mark.parametrize("law", ["elastic", "elastic-si", "dashpot", "viscoelastic", "striker", "layer"])
 def test_lammps_record_agrees_with_minefinder(tmp_path, law, lammps_available):
     scene = _scene(law)
     (tmp_path / "scene.toml").write_text(scene.to_toml())
