@@ -397,6 +397,7 @@ def _script(scene, model, types, z, radii, masses, pairs, wall, damping_model, l
            "# Contacts F = n·a·δ^(n-1), n = 5/2: pair granular hertz k_n = n·a/√R_eff (LAMMPS: k_n·√(R_eff·δ)·δ).",
            f"# Damping: {_damping_note(ch, law)}",
            "# The grains start at minefinder's static overlaps: no settling run.",
+           *_sensor_note(scene.sensor),
            f"variable record index {RECORD_NAME}",
            f"units {units}", "dimension 3", "boundary f f fm", "atom_style sphere", "atom_modify map array",
            "comm_modify vel yes", "newton off", "processors 1 1 *",
@@ -436,6 +437,14 @@ def _script(scene, model, types, z, radii, masses, pairs, wall, damping_model, l
             "thermo_style custom step time ke", f"thermo {max(1, steps // 20)}",
             f"run {steps}"]
     return out
+
+
+def _sensor_note(sensor) -> list[str]:
+    """A comment line when the scene's sensor is more than grain 1's velocity (its response is not in the deck)."""
+    plain = (getattr(sensor, "response", None) is None and getattr(sensor, "quantity", "velocity") == "velocity"
+             and not getattr(sensor, "delay", 0.0) and getattr(sensor, "gain", 1.0) == 1.0)
+    return [] if plain else ["# The scene's sensor response (quantity, response, delay, gain) is not applied here: "
+                             "the record is the grains' velocity itself."]
 
 
 def _damping_note(ch, law: str) -> str:

@@ -180,6 +180,14 @@ def test_striker_is_one_more_atom_touching_grain_one():
     assert k == pytest.approx(2.5 * 1000.0 / math.sqrt(25.0), rel=1e-15)
 
 
+def test_a_sensor_response_is_said_to_be_left_out():
+    """Tested with the sensor's fields set by hand (the schema fields come separately)."""
+    scene = _scene()
+    assert "sensor response" not in lammps_deck(scene).text
+    object.__setattr__(scene.sensor, "quantity", "acceleration")
+    assert "# The scene's sensor response" in lammps_deck(scene).text
+
+
 def test_si_scene_is_units_si_and_sensors_become_columns():
     scene = _scene().converted("si").with_(sensor={"grains": (1, 7)})
     deck = lammps_deck(scene)
