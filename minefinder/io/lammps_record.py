@@ -24,6 +24,8 @@ file and, where it applies, the line.
 
 from __future__ import annotations
 
+import io
+import itertools
 import re
 
 import numpy as np
@@ -79,25 +81,37 @@ def read_lammps(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.
     except UnicodeDecodeError as exc:
         raise fail(name, f"not UTF-8 text (undecodable byte at offset {exc.start}); expected LAMMPS text "
                          "output") from None
-    text = text.replace("\r\n", "\n").replace("\r", "\n")
-    if text.strip() and not text.endswith("\n"):
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    if not text.strip():
+        raise fail(name, "file is empty (only whitespace)")
+    if not text.endswith("\n"):
         # LAMMPS ends every line it prints: a last line without its end was cut, maybe inside a number
         raise fail(name, f"the last line (line {text.count(chr(10)) + 1}) has no line end: a truncated file")
-    lines = text.split("\n")
-    if len(lines) > 64 * MAX_SIGNAL_SAMPLES:
-        raise fail(name, f"{len(lines)} lines: more than a record of {MAX_SIGNAL_SAMPLES} samples can hold")
-    first = next((line.strip() for line in lines if line.strip()), "")
-    if not first:
-        raise fail(name, "file is empty (only whitespace)")
-    reader = _read_dump if first.startswith("ITEM:") else _read_print
-    columns, declared, rows = reader(lines, name)
+    lines = text.count("\n")
+    if lines > 64 * MAX_SIGNAL_SAMPLES:
+        raise fail(name, f"{lines} lines: more than a record of {MAX_SIGNAL_SAMPLES} samples can hold")
+    reader = _read_dump if text.lstrip().startswith("ITEM:") else _read_print
+    columns, declared, line_of = reader(text, name)
     resolved = resolve_units(name, declared, units)
     try:
         check_samples(columns)
     except BadSamples as bad:
-        where = "" if bad.row is None else f" at line {rows[bad.row]}"
+        where = "" if bad.row is None else f" at line {line_of(bad.row)}"
         raise fail(name, bad.problem + where) from None
     return columns, resolved
+
+
+def _lines(text: str, start: int = 0, lineno: int = 0):
+    """``(line number, position of the line, stripped line)`` from position ``start``, split lazily (a file's
+    lines are never all held at once)."""
+    pos, size = start, len(text)
+    while pos < size:
+        end = text.find("\n", pos)
+        end = size if end < 0 else end
+        lineno += 1
+        yield lineno, pos, text[pos:end].strip()
+        pos = end + 1
 
 
 def _style(name: str, style: str, where: str) -> list[tuple[str, str]]:
@@ -110,33 +124,39 @@ def _style(name: str, style: str, where: str) -> list[tuple[str, str]]:
                      "units) and si")
 
 
-def _read_print(lines: list[str], name: str):
-    """Columns of a fix print file, its unit declarations and the line number of every data row."""
-    comments, rows, numbers = [], [], []
-    for k, line in enumerate(lines, start=1):
-        s = line.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            if not rows:
-                comments.append((k, s))
-            continue
-        rows.append(k)
-        numbers.append(s)
-    if not rows:
+def _read_print(text: str, name: str):
+    """Columns of a fix print file, its unit declarations and the line number of a data row (a function)."""
+    comments, body, first = [], None, None
+    for lineno, pos, line in _lines(text):
+        if line and not line.startswith("#"):
+            body, first = pos, (lineno, line)
+            break
+        if line:
+            comments.append((lineno, line))
+    if body is None:
         raise fail(name, "no data lines after the title (a fix print file that LAMMPS never printed into)")
-    width = len(numbers[0].split())
-    data = _numbers(numbers, rows, width, name)
+    width = len(first[1].split())
+
+    def line_of(row: int) -> int:
+        data_rows = (k for k, _, line in _lines(text, body, first[0] - 1) if line and not line.startswith("#"))
+        return next(itertools.islice(data_rows, row, None), first[0])
+
+    try:
+        data = np.loadtxt(io.StringIO(text[body:]), dtype=np.float64, comments="#", ndmin=2)
+    except ValueError:
+        raise _bad_line(text, body, first[0] - 1, width, name) from None
+    if data.shape[0] > MAX_SIGNAL_SAMPLES:
+        raise fail(name, f"{data.shape[0]} samples; a record holds at most {MAX_SIGNAL_SAMPLES}")
     declared: list[tuple[str, str]] = []
     names = None
     for k, c in comments:
-        body = c.lstrip("#").strip()
-        match = _UNITS_IN_TITLE.search(body)
-        if match:
+        body_text = c.lstrip("#").strip()
+        match = _UNITS_IN_TITLE.search(body_text)
+        if match and match.group(1).lower() in (*_UNIT_STYLES, *_KNOWN_STYLES):
             declared += _style(name, match.group(1), f"title line {k}")
-        if ":" in body:
-            body = body.split(":", 1)[1]
-        words = body.split(";", 1)[0].split()
+        if ":" in body_text:
+            body_text = body_text.split(":", 1)[1]
+        words = body_text.split(";", 1)[0].split()
         if len(words) == width and not any(_is_number(w) for w in words):
             names = words
     if names is None:
@@ -144,26 +164,22 @@ def _read_print(lines: list[str], name: str):
             raise fail(name, f"{width} unnamed columns: name them in the fix print title (title \"# step time "
                              "vz1\"), or print time and vz1 (2 columns) or step, time and vz1 (3)")
         names = ["time", "vz1"] if width == 2 else ["step", "time", "vz1"]
-    return _columns(names, data, name), declared, rows
+    return _columns(names, data, name), declared, line_of
 
 
-def _numbers(numbers: list[str], rows: list[int], width: int, name: str) -> np.ndarray:
-    """The data lines as an array of shape (n, width), or the first bad line named."""
-    try:
-        data = np.array([s.split() for s in numbers], dtype=np.float64)
-        if data.ndim == 2 and data.shape[1] == width:
-            return data
-    except ValueError:
-        pass
-    for k, s in zip(rows, numbers):
-        fields = s.split()
+def _bad_line(text: str, start: int, lineno: int, width: int, name: str):
+    """The error naming the first data line that is not ``width`` numbers."""
+    for k, _, line in _lines(text, start, lineno):
+        if not line or line.startswith("#"):
+            continue
+        fields = line.split("#", 1)[0].split()
         if len(fields) != width:
-            raise fail(name, f"line {k} has {len(fields)} values, the first data line {width} (a truncated or "
-                             "mixed file)")
+            return fail(name, f"line {k} has {len(fields)} values, the first data line {width} (a truncated or "
+                              "mixed file)")
         bad = next((f for f in fields if not _is_number(f)), None)
         if bad is not None:
-            raise fail(name, f"line {k}: {quote(bad)} is not a number")
-    raise fail(name, "unreadable data lines")  # pragma: no cover - every failure above names its line
+            return fail(name, f"line {k}: {quote(bad)} is not a number")
+    return fail(name, "unreadable data lines")  # pragma: no cover - every failure above names its line
 
 
 def _is_number(text: str) -> bool:
@@ -190,24 +206,19 @@ def _columns(names: list[str], data: np.ndarray, name: str) -> dict[str, np.ndar
     return out
 
 
-def _read_dump(lines: list[str], name: str):
+def _read_dump(text: str, name: str):
     """Atom 1's ``vz`` and the frame times of a text dump, the units its frames declare and each frame's line."""
     times, values, declared, rows = [], [], [], []
-    k, n = 0, len(lines)
+    lines = _lines(text)
     frame: dict = {}
 
-    def value_after(item: str) -> str:
-        nonlocal k
-        while k < n and not lines[k].strip():
-            k += 1
-        if k >= n:
-            raise fail(name, f"the file ends after 'ITEM: {item}' (a truncated dump)")
-        k += 1
-        return lines[k - 1].strip()
+    def value_after(item: str) -> tuple[int, str]:
+        for k, _, line in lines:
+            if line:
+                return k, line
+        raise fail(name, f"the file ends after 'ITEM: {item}' (a truncated dump)")
 
-    while k < n:
-        line = lines[k].strip()
-        k += 1
+    for k, _, line in lines:
         if not line:
             continue
         if not line.startswith("ITEM:"):
@@ -215,59 +226,61 @@ def _read_dump(lines: list[str], name: str):
         item = line[5:].strip()
         head = item.split()[0].upper() if item.split() else ""
         if head == "UNITS":
-            declared += _style(name, value_after(item), f"line {k}")
-        elif head == "TIME":
-            frame["time"] = _dump_number(value_after(item), k + 1, name)
-        elif head == "TIMESTEP":
-            frame["step"] = _dump_number(value_after(item), k + 1, name)
+            declared += _style(name, value_after(item)[1], f"line {k}")
+        elif head in ("TIME", "TIMESTEP"):
+            frame[head] = _dump_number(*value_after(item), name)
         elif head == "NUMBER" and item.upper().startswith("NUMBER OF ATOMS"):
-            frame["atoms"] = int(_dump_number(value_after(item), k + 1, name))
+            frame["atoms"] = int(_dump_number(*value_after(item), name))
         elif head == "BOX":
-            k += 3
-            if k > n:
-                raise fail(name, "the file ends inside 'ITEM: BOX BOUNDS' (a truncated dump)")
+            for _ in range(3):
+                value_after(item)
         elif head == "ATOMS":
             rows.append(k)
-            k = _dump_atoms(lines, k, item.split()[1:], frame, name)
-            if "time" not in frame:
-                raise fail(name, f"the dump frame before line {k} has no 'ITEM: TIME': write the time with "
+            _dump_atoms(lines, k, item.split()[1:], frame, name)
+            if "TIME" not in frame:
+                raise fail(name, f"the dump frame at line {k} has no 'ITEM: TIME': write the time with "
                                  "dump_modify ID time yes")
-            times.append(frame["time"])
+            if len(times) >= MAX_SIGNAL_SAMPLES:
+                raise fail(name, f"more than {MAX_SIGNAL_SAMPLES} frames; a record holds at most that many samples")
+            times.append(frame["TIME"])
             values.append(frame.pop("vz"))
             frame = {}
         else:
             raise fail(name, f"line {k}: unknown dump item {quote(line)}")
     if not times:
         raise fail(name, "no 'ITEM: ATOMS' frame (an empty or truncated dump)")
-    return {"t": np.array(times, dtype=np.float64), "v": np.array(values, dtype=np.float64)}, declared, rows
+    columns = {"t": np.array(times, dtype=np.float64), "v": np.array(values, dtype=np.float64)}
+    return columns, declared, rows.__getitem__
 
 
-def _dump_number(text: str, line: int, name: str) -> float:
+def _dump_number(line: int, text: str, name: str) -> float:
     try:
         return float(text.split()[0])
     except (ValueError, IndexError):
         raise fail(name, f"line {line}: {quote(text)} is not a number") from None
 
 
-def _dump_atoms(lines: list[str], k: int, fields: list[str], frame: dict, name: str) -> int:
-    """Read one frame's atom rows from line index ``k``; store atom 1's vz in ``frame``; the next index."""
+def _dump_atoms(lines, k: int, fields: list[str], frame: dict, name: str) -> None:
+    """Read one frame's atom rows from the line iterator ``lines`` (its header at line ``k``); store atom 1's vz."""
     lowered = [f.lower() for f in fields]
     if "id" not in lowered or "vz" not in lowered:
         raise fail(name, f"line {k}: the dump's atoms have no 'id' and 'vz' columns ({quote(' '.join(fields))})")
     if "atoms" not in frame:
         raise fail(name, f"line {k}: 'ITEM: ATOMS' without 'ITEM: NUMBER OF ATOMS' before it")
     count = frame["atoms"]
-    if count < 1 or k + count > len(lines):
+    i_id, i_vz = lowered.index("id"), lowered.index("vz")
+    seen = 0
+    for j, _, line in lines:
+        row = line.split()
+        if len(row) != len(fields):
+            raise fail(name, f"line {j} has {len(row)} values, the dump's atoms {len(fields)} (a truncated frame)")
+        if row[i_id] == "1":
+            frame["vz"] = _dump_number(j, row[i_vz], name)
+        seen += 1
+        if seen == count:
+            break
+    if seen < count:
         raise fail(name, f"line {k}: the frame announces {count} atoms but the file ends before them (a "
                          "truncated dump)")
-    i_id, i_vz = lowered.index("id"), lowered.index("vz")
-    for j in range(k, k + count):
-        row = lines[j].split()
-        if len(row) != len(fields):
-            raise fail(name, f"line {j + 1} has {len(row)} values, the dump's atoms {len(fields)} (a truncated "
-                             "frame)")
-        if row[i_id] == "1":
-            frame["vz"] = _dump_number(row[i_vz], j + 1, name)
     if "vz" not in frame:
-        raise fail(name, f"the dump frame ending at line {k + count} has no atom 1 (grain 1)")
-    return k + count
+        raise fail(name, f"the dump frame at line {k} has no atom 1 (grain 1)")

@@ -29,7 +29,7 @@ CASES = {
     "four-unnamed-columns": ("# Fix print output for fix p\n" + GOOD.replace("\n", " 1.0\n"), "4 unnamed columns"),
     "one-sample": (TITLE + GOOD.splitlines(True)[0], "only 1 sample"),
     "binary": ("# Fix print output for fix p\n\x00\x01", "binary file"),
-    "dump-truncated-frame": (DUMP[:-6], "a truncated frame"),
+    "dump-truncated-frame": (DUMP[:-6], "the file ends before them (a truncated dump)"),
     "dump-missing-rows": (DUMP + FRAME.format(t=0.04, s=200, v=0.0).rsplit("\n", 3)[0] + "\n", "file ends before them"),
     "dump-cut-after-item": (DUMP + "ITEM: TIME\n", "ends after 'ITEM: TIME"),
     "dump-without-time": (DUMP.replace("ITEM: TIME\n", "ITEM: XTIME\n"), "unknown dump item"),
