@@ -619,10 +619,65 @@ def test_no_module_reads_a_warnings_words(path):
     assert not lines, f"{path.relative_to(PACKAGE)} reads warning text at lines {lines}"
 
 
+#: Tests that may read the words of messages that are not an estimate's and carry no code (``path``: why).
+WORDS_OF_UNCODED = {
+    "forward/test_simulate_numerics.py": "a simulation's regime warnings (SimulationResult.warnings)",
+    "hostile/test_readers.py": "a record reader's notes (RecordInfo.notes)",
+}
+
+
+@pytest.mark.parametrize("path", sorted(p for p in TESTS.rglob("test_*.py") if "__pycache__" not in p.parts),
+                         ids=lambda p: str(p.relative_to(TESTS)))
+def test_no_test_reads_a_warnings_words(path):
+    """Tests assert on a warning's code (``est.warning_codes``, ``warning_code(w)``), never on its words."""
+    if str(path.relative_to(TESTS)) in WORDS_OF_UNCODED:
+        return
+    lines = _reads_warning_words(ast.parse(path.read_text(encoding="utf-8")))
+    assert not lines, f"tests/{path.relative_to(TESTS)} reads warning text at lines {lines}"
+
+
 def test_the_warning_word_checker_sees_a_violation():
     assert _reads_warning_words(ast.parse('x = any("differs" in w for w in est.warnings)')) == [1]
     assert _reads_warning_words(ast.parse('x = [w for w in res["warnings"] if "table" not in w]')) == [1]
     assert not _reads_warning_words(ast.parse('x = [w for w in est.warnings if warning_code(w) == "a"]'))
+    # the forms tests used: a count of matching warnings, a note's words, a helper's filter
+    test = ('def test_x():\n    assert sum("shoulder" in w for w in est.warnings) == 2\n'
+            '    assert any("3 grains" in n for n in est.notes)\n'
+            'def doubts(est):\n    return [w for w in est.warnings if not any(p in w for p in NOT_DOUBT)]\n')
+    assert sorted(_reads_warning_words(ast.parse(test))) == [2, 3, 5]
+    assert not _reads_warning_words(ast.parse('assert "vi_replaced" in est.warning_codes'))
+
+
+def _uncoded_warnings(tree: ast.AST) -> list[int]:
+    """Lines where words alone (a string, an f-string, a sum of them) are added to a list of warnings: a
+    warning is a ``CodedWarning(words, code)``."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "append" \
+                and "warnings" in ast.unparse(node.func.value) and node.args:
+            arg = node.args[0]
+            words = [n for n in ast.walk(arg) if isinstance(n, ast.JoinedStr)
+                     or (isinstance(n, ast.Constant) and isinstance(n.value, str))]
+            if words and not (isinstance(arg, ast.Call) and ast.unparse(arg.func).endswith("CodedWarning")):
+                found.append(node.lineno)
+    return found
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_every_warning_is_created_with_a_code(path):
+    if _unit(path) == "forward":         # a simulation's regime warnings are not an estimate's
+        return
+    lines = _uncoded_warnings(ast.parse(path.read_text(encoding="utf-8")))
+    assert not lines, f"{path.relative_to(PACKAGE)} adds a warning without a code at lines {lines}"
+
+
+def test_the_uncoded_warning_checker_sees_a_violation():
+    bad = ('warnings.append(f"the fit at {d} failed")\nhead_warnings.append("plain " + words)\n'
+           'ctx.warnings.append(("no bottom " "data"))\n')
+    assert _uncoded_warnings(ast.parse(bad)) == [1, 2, 3]
+    good = ('warnings.append(CodedWarning(f"the fit at {d} failed", "fit_singular"))\nwarnings.append(reason)\n'
+            'notes.append("words")\n')
+    assert not _uncoded_warnings(ast.parse(good))
 
 
 def test_every_package_folder_is_installed():

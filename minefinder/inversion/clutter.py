@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass, field
 import numpy as np
 
+from .codes import CodedWarning
 from .detection import threshold as _threshold
 
 #: Decimated sample interval of the clutter analysis (table time units).
@@ -344,9 +345,9 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     dt_rec = float(np.median(np.diff(t[sel]))) if np.count_nonzero(sel) > 1 else dtd
     if math.isfinite(hidden) and hidden > 10 * floor and ctime > CORRELATED * max(dtd, dt_rec):
         deep = f"; a mass-0.5 object below grain {hidden_depth:.0f} would be hidden" if hidden_depth else ""
-        warning = (f"echoes weaker than {hidden:.2g}·vi are hidden by the medium's own scattering{deep} "
-                   f"(clutter {c * 10.0 ** q / vi:.2g}·vi at t = 10, growing as t^{q:.2f}, correlation time "
-                   f"{ctime:.3g})")
+        warning = CodedWarning(f"echoes weaker than {hidden:.2g}·vi are hidden by the medium's own scattering"
+                               f"{deep} (clutter {c * 10.0 ** q / vi:.2g}·vi at t = 10, growing as t^{q:.2f}, "
+                               f"correlation time {ctime:.3g})", "clutter_floor")
     return ClutterResult(detected=bool(detected), z=abs(z), threshold=z_th, arrival_time=T, level_coef=c,
                          level_exponent=q, corr_time=ctime, hidden_level=float(hidden), hidden_depth=hidden_depth,
                          warning=warning, ar=ar, vi=vi, profile_depth=np.array(sorted(profile), float),

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .codes import CodedWarning
 from .scan import FLOOR_HEAD
 from .simmodel import RecordModel
 
@@ -131,7 +132,7 @@ def choose_medium(media, t, v, vi0, sigma, given=None):
         Exponent used.
     head : dict
         Exponent → (vi, sigma_vi, rchi2).
-    warnings : list of str
+    warnings : list of CodedWarning
     """
     head = {k: fit_vi(sc, t, v, vi0, sigma) for k, sc in media.items()}
     best = min(head, key=lambda k: head[k][2])
@@ -139,8 +140,8 @@ def choose_medium(media, t, v, vi0, sigma, given=None):
     chosen = best if given is None else given
     if given is not None and given != best and head[given][2] > CONTRADICT_RCHI2 \
             and head[given][2] > CONTRADICT_RATIO * head[best][2]:
-        warnings.append(f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
-                        f"{head[given][2]:.3g}, against {head[best][2]:.3g} for {best:g}): exponent {best:g} "
-                        "was used")
+        warnings.append(CodedWarning(f"the given exponent {given:g} is contradicted by the record's head wave "
+                                     f"(reduced chi2 {head[given][2]:.3g}, against {head[best][2]:.3g} for "
+                                     f"{best:g}): exponent {best:g} was used", "exponent_replaced"))
         chosen = best
     return chosen, head, warnings

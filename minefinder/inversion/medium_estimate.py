@@ -32,13 +32,14 @@ from ..io.signal import as_signal
 from ..physics.equilibrium import chain_travel_time
 from ..tables.model import table_model
 from .clutter import CLUTTER_FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
+from .codes import CodedWarning
 from .detection import FALSE_ALARM
 from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
 from .multiecho import vi_contradicted, vi_warning
-from .result import Estimate, report_stage, warning_codes
+from .result import Estimate, report_stage
 from .simmodel import map_pairwise
 
 
@@ -235,23 +236,24 @@ class ClutterEchoTest:
             # echo's shape differing from the ordered model's (scattering, an unmodelled dashpot), not an object.
             if (abs(o["depth"] - echo["depth"]) <= SHOULDER_SPAN * echo["depth"] + SHOULDER_GRAINS
                     and abs(math.log(o["mass_ratio"])) >= SHOULDER_RATIO * lnm):
-                return (f"{what} lies on the shoulder of the far stronger echo of the object at {o['depth']:.1f} "
-                        f"(mass ratio {o['mass_ratio']:.3g}): that echo's shape differs from the model's; not "
-                        "reported as an object")
+                return CodedWarning(f"{what} lies on the shoulder of the far stronger echo of the object at "
+                                    f"{o['depth']:.1f} (mass ratio {o['mass_ratio']:.3g}): that echo's shape differs "
+                                    "from the model's; not reported as an object", "echo_on_shoulder")
         keep = t <= self.model.pristine_t_end
         spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *(o["arrival_time"] for o in others)]]
         cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
                           threshold_factor=self.threshold_factor, exclude=spans)
         z = cl.z_at(echo["depth"])
         if z < cl.threshold:
-            return (f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
-                    f"{cl.threshold:.3g}): not reported as an object")
+            return CodedWarning(f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
+                                f"{cl.threshold:.3g}): not reported as an object", "echo_in_clutter")
         # A weak fit beside a strong echo inherits the strong one's statistic; its own echo must be one the
         # clutter lets through at its depth (the level the scattering warning announces).
         amp, a_min = abs(float(echo.get("peak_velocity", math.inf))), cl.detectable_at(echo["depth"])
         if amp < a_min:
-            return (f"{what} has an echo of {amp / self.vi:.2g}·vi, weaker than the {a_min / self.vi:.2g}·vi the "
-                    "medium's own scattering lets through at that depth: not reported as an object")
+            return CodedWarning(f"{what} has an echo of {amp / self.vi:.2g}·vi, weaker than the "
+                                f"{a_min / self.vi:.2g}·vi the medium's own scattering lets through at that depth: "
+                                "not reported as an object", "echo_below_floor")
         return ""
 
 
@@ -292,10 +294,11 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
     """``est`` with the clutter's verdict and warning and depth intervals widened by the medium's ``σ_ln s``
     (a disordered medium: by the larger of that and its disorder ensemble's RMS reading error)."""
     model = table_model(table)
-    warnings = list(est.warnings) + [w for w in (fit.message, cl.warning) if w]
+    warnings = list(est.warnings) + list(fit.warnings) + ([cl.warning] if cl.warning else [])
     if est.detected and not cl.detected:
-        warnings.append(f"the echo-like residual (prewhitened statistic {cl.z:.3g}) lies within the medium's "
-                        f"own clutter (threshold {cl.threshold:.3g}): not reported as an object")
+        warnings.append(CodedWarning(f"the echo-like residual (prewhitened statistic {cl.z:.3g}) lies within the "
+                                     f"medium's own clutter (threshold {cl.threshold:.3g}): not reported as an "
+                                     "object", "echo_in_clutter"))
         blank = {k: None for k in _DEPTH_FIELDS}
         return replace(est, detected=False, echoes=(), warnings=tuple(warnings), posterior_depth=None,
                        posterior_pdf=None, **blank)
@@ -392,8 +395,7 @@ def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
     if not vi_contradicted(float(vi), fit.vi, fit.sigma_vi):
         return replace(est, vi_source="given")
     warnings = tuple(est.warnings) + (vi_warning(float(vi), fit.vi, fit.sigma_vi),)
-    return replace(est, vi_source="replaced", warnings=warnings,
-                   warning_codes=tuple(dict.fromkeys(est.warning_codes + warning_codes(warnings))))
+    return replace(est, vi_source="replaced", warnings=warnings)
 
 
 def _estimate_in(fit: MediumFit, t, v, tab, noise, false_alarm, threshold_factor):

@@ -38,6 +38,7 @@ from ..base.errors import EstimateError
 from ..base.stats import Z90
 from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
 from ..io.signal import as_signal
+from .codes import CodedWarning
 from .headwave import HEAD_GRAINS
 from .simmodel import map_pairwise
 
@@ -98,6 +99,7 @@ class MediumFit:
     wall_time : float
         Seconds spent.
     message : str
+        The words of ``warnings``, joined.
     covariance : tuple
         3×3 covariance of ``(ln s, γ, vᵢ)`` (nested tuples; the γ row and column are 0 when γ is not fitted).
     stiffness_basis : str
@@ -130,6 +132,8 @@ class MediumFit:
     covariance: tuple = ()
     stiffness_basis: str = "fitted"
     head_wave_stiffness: float | None = None
+    #: What the fit adds to an estimate's warnings (CodedWarning; see :data:`~.codes.WARNING_CODES`).
+    warnings: tuple = ()
 
     @property
     def time_factor(self) -> float:
@@ -459,8 +463,9 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     svi = float(sd[2 if fit_damping else 1])
     notes = []
     if rms > DISORDER_RESIDUAL * vi_fit:
-        notes.append(f"the head wave differs from every modelled ordered medium by {rms / vi_fit:.2g}·vi (RMS): "
-                     "a disordered medium, another contact law or a record that does not start at the impulse")
+        notes.append(CodedWarning(f"the head wave differs from every modelled ordered medium by {rms / vi_fit:.2g}"
+                                  "·vi (RMS): a disordered medium, another contact law or a record that does not "
+                                  "start at the impulse", "medium_disordered"))
     return MediumFit(
         exponent=float(n), stiffness_scale=math.exp(ls),
         stiffness_scale_interval=(math.exp(ls - Z90 * sd[0]), math.exp(ls + Z90 * sd[0])),
@@ -468,7 +473,8 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         vi=float(vi_fit), vi_interval=(vi_fit - Z90 * svi, vi_fit + Z90 * svi), fitted_window=win,
         residual_rms=rms, sigma_log_s=float(sd[0]), sigma_damping=sg, sigma_vi=svi, inflation=infl,
         top_mass_factors=tuple(math.exp(q) for q in top), exponent_misfit=misfit, table_scene=table_scene,
-        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3)
+        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3,
+        warnings=tuple(notes))
 
 
 def pristine_background(fit: MediumFit, t) -> np.ndarray:

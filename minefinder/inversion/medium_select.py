@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from .codes import CodedWarning
 from .medium_fit import Z90, MediumFit
 
 #: Prior width of ``ln s`` for a medium the user did not describe (a × 0.6 to × 1.6 within ±1σ).
@@ -74,7 +75,8 @@ def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
     chosen = replace(fit, stiffness_scale=1.0, stiffness_scale_interval=(min(lo, math.exp(-w)), max(hi, math.exp(w))),
                      damping=gamma, vi=vi, vi_interval=(vi - Z90 * fit.sigma_vi, vi + Z90 * fit.sigma_vi),
                      stiffness_basis="table", head_wave_stiffness=fit.stiffness_scale)
-    note = (f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set by the "
-            f"top grains of a disordered medium) is consistent with the table's medium (Bayes factor "
-            f"{odds:.3g}): read with the table's stiffness; the depth intervals carry the stiffness's spread")
-    return replace(chosen, message="; ".join(m for m in (fit.message, note) if m))
+    note = CodedWarning(f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set "
+                        f"by the top grains of a disordered medium) is consistent with the table's medium (Bayes "
+                        f"factor {odds:.3g}): read with the table's stiffness; the depth intervals carry the "
+                        "stiffness's spread", "table_stiffness")
+    return replace(chosen, message="; ".join(m for m in (fit.message, note) if m), warnings=(*fit.warnings, note))

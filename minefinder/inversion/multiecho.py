@@ -145,8 +145,9 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                               f"{head[best][2]:.3g} with exponent {best:g}): the record does not start at the "
                               "impulse, or its medium is not the table's", parameter="signal")
         if head[n_used][2] > 4.0:
-            head_warnings.append(f"the head wave fits worse than the noise allows (reduced chi2 "
-                                 f"{head[n_used][2]:.3g}): the medium may differ from the table's")
+            head_warnings.append(CodedWarning(f"the head wave fits worse than the noise allows (reduced chi2 "
+                                              f"{head[n_used][2]:.3g}): the medium may differ from the table's",
+                                              "head_wave_misfit"))
         vi_fit, vi_sig, _ = head[n_used]
         tab = tabs[n_used]
         model = table_model(tab)
@@ -201,8 +202,9 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                floor=floor, t_lo=t_lo, t_hi=t_hi, t_lo_b=t_lo_b, z_th=z_th, z_one=z_one, pristine=pristine,
                N_unbounded=N_UNBOUNDED, wall=S.wall_lookup(bd, vi_used), dT_dd=S.dT_dd(_travel(scene0)))
     if bd is None:
-        warnings.append("no bottom-echo data ship for this table's medium: the bottom was not searched, and an "
-                        "echo from it would be fitted as an object")
+        warnings.append(CodedWarning("no bottom-echo data ship for this table's medium: the bottom was not "
+                                     "searched, and an echo from it would be fitted as an object",
+                                     "bottom_not_modelled"))
     z_first = 0.0
     objects, zs, bottom, N = S.detect_all(ctx, warnings, notes)
     rm = ctx["rm"]                 # the detection may have fitted the objects' grain count
@@ -369,19 +371,21 @@ def _echoes(ctx, fits, zs, warnings, N):
         nu = max(fr.n - fr.cov.shape[0], 1)
         rchi2 = fr.chi2 / nu
         scale = math.sqrt(max(1.0, rchi2))
+        one = fr.objects[fr.free[0]][0] if len(fr.free) == 1 else None       # the object a warning concerns
         if rchi2 > MISFIT_RCHI2:
             warnings.append(CodedWarning(f"the record differs from the table's model near t = "
                                          f"{min(fr.arrivals.values()):.2f} (reduced chi2 {rchi2:.3g}): intervals were "
-                                         f"widened by {scale:.2g}", "model_mismatch"))
+                                         f"widened by {scale:.2g}", "model_mismatch", depth=one))
         if not fr.converged:
-            warnings.append("the fit of the object(s) at " + ", ".join(f"{fr.objects[j][0]:.1f}" for j in fr.free)
-                            + " had not fully converged")
+            warnings.append(CodedWarning("the fit of the object(s) at " + ", ".join(
+                f"{fr.objects[j][0]:.1f}" for j in fr.free) + " had not fully converged", "fit_unconverged", depth=one))
         for k, j in enumerate(fr.free):
             d, m = fr.objects[j]
             vd, vl = float(fr.cov[2 * k, 2 * k]), float(fr.cov[2 * k + 1, 2 * k + 1])
             if not (math.isfinite(vd) and math.isfinite(vl) and vd >= 0 and vl >= 0):
-                warnings.append(f"the fit of the object at {d:.1f} does not constrain its depth and mass (singular "
-                                "normal equations): its intervals are nominal (±1 grain, ±1 in ln m)")
+                warnings.append(CodedWarning(f"the fit of the object at {d:.1f} does not constrain its depth and mass "
+                                             "(singular normal equations): its intervals are nominal (±1 grain, ±1 "
+                                             "in ln m)", "fit_singular", depth=d))
                 vd, vl = 1.0, 1.0
             sd = math.hypot(math.sqrt(vd) * scale, DEPTH_FLOOR)
             sl = math.hypot(math.sqrt(vl) * scale, LNM_FLOOR)
@@ -395,11 +399,12 @@ def _echoes(ctx, fits, zs, warnings, N):
                 near = [abs(o[0] - d) for o in all_objs if abs(o[0] - d) > 0.5] + [float(rm.count)]
                 sd = max(sd, min(near) / Z90)
                 sl = max(sl, GROSS_LNM / Z90)
-                warnings.append(f"the depth of the object at {d:.1f} is known only to within the unexplained echo: "
-                                f"interval widened to ±{Z90 * sd:.1f} grains")
+                warnings.append(CodedWarning(f"the depth of the object at {d:.1f} is known only to within the "
+                                             f"unexplained echo: interval widened to ±{Z90 * sd:.1f} grains",
+                                             "depth_unexplained", depth=d))
             if Z90 * sl > MAX_LN_SPREAD:
-                warnings.append(f"the record does not constrain the mass of the object at {d:.1f}: its interval "
-                                "is unbounded")
+                warnings.append(CodedWarning(f"the record does not constrain the mass of the object at {d:.1f}: its "
+                                             "interval is unbounded", "mass_unconstrained", depth=d))
                 sl = MAX_LN_SPREAD / Z90
             z = min(zs, key=lambda x: abs(x[0] - d))[1] if zs else float("nan")
             T = float(fr.arrivals[j])
@@ -418,8 +423,9 @@ def _echoes(ctx, fits, zs, warnings, N):
             near = e[max(k0 - 25, 0):k0 + 26]
             peak = float(near[int(np.argmax(np.abs(near)))]) if near.size else 0.0
             if m < model.mass[0] or m > model.mass[-1]:
-                warnings.append(f"object at {d:.1f}: mass ratio {m:.3g} lies outside the table's grid "
-                                f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated there)")
+                warnings.append(CodedWarning(f"object at {d:.1f}: mass ratio {m:.3g} lies outside the table's grid "
+                                             f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated "
+                                             "there)", "mass_off_grid", depth=d))
             noise = math.sqrt(ctx["sigma"] ** 2 + (SC.MODEL_FLOOR * ctx["vi"]) ** 2)
             out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
                             depth_m=float(model.depth_in_metres(d)), arrival_time=T,
@@ -470,13 +476,14 @@ def _searched(ctx, model, vi, bottom, warnings, notes):
     d = np.linspace(model.depth[0], model.depth[-1], 2000)
     T, _ = model.features(vi, d, np.full_like(d, 0.5))
     if t_hi <= T[0]:
-        warnings.append(f"the record ends (t = {ctx['t'][-1]:.3g}) before an echo from the shallowest calibrated "
-                        f"depth ({model.depth[0]:g}) could arrive: nothing was searched")
+        warnings.append(CodedWarning(f"the record ends (t = {ctx['t'][-1]:.3g}) before an echo from the shallowest "
+                                     f"calibrated depth ({model.depth[0]:g}) could arrive: nothing was searched",
+                                     "nothing_searched"))
         return (float(model.depth[0]), float(model.depth[0]))
     hi = float(np.interp(t_hi, T, d))
     if bottom is not None:
         hi = min(hi, bottom["depth"] - ctx["rm"].count)
     if bottom is None and hi < model.depth[-1] - 1:
-        warnings.append(f"objects deeper than {hi:.0f} grains cannot be seen in this record (it ends at t = "
-                        f"{ctx['t'][-1]:.3g}, or the table's depth range ends)")
+        warnings.append(CodedWarning(f"objects deeper than {hi:.0f} grains cannot be seen in this record (it ends at "
+                                     f"t = {ctx['t'][-1]:.3g}, or the table's depth range ends)", "search_limited"))
     return (float(model.depth[0]), hi)

@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from ..base.errors import EstimateError
+from .codes import (WARNING_CODES, WARNING_SEVERITIES, CodedWarning, WarningKind, coded, highest_severity,
+                    warning_code, warning_codes, warning_severity)
+
+# the warnings' codes live in .codes, and are importable from here as before
+__all__ = ["ESTIMATE_STAGES", "report_stage", "EchoEstimate", "BottomEstimate", "Estimate", "WARNING_CODES",
+           "WARNING_SEVERITIES", "CodedWarning", "WarningKind", "coded", "highest_severity", "warning_code",
+           "warning_codes", "warning_severity"]
 
 #: The stages of an estimate, in order, as its ``progress(stage, name)`` callback is told them (``stage``: the
 #: index here); a stage that does not run (no medium fit in a given medium, no refinement needed) is skipped.
@@ -16,44 +24,6 @@ def report_stage(progress, stage: int) -> None:
     """Tell ``progress`` (a callable or None) that stage ``stage`` of :data:`ESTIMATE_STAGES` begins."""
     if progress is not None:
         progress(stage, ESTIMATE_STAGES[stage])
-
-
-#: Codes of the warnings that carry one (``Estimate.warning_codes``), with what each says.
-WARNING_CODES = {
-    "vi_replaced": "a given vi is contradicted by the head wave beyond its uncertainty; the fitted one was used",
-    "bottom_unresolved": "a wall alone does not explain the bottom's echo: the bottom and objects just above it "
-                         "could not be separated",
-    "residual_near_object": "a significant echo remains next to an object already fitted (objects closer than "
-                            "their echoes' length are reported as one)",
-    "model_mismatch": "the record differs from the table's model near an echo: its intervals were widened",
-}
-
-
-class CodedWarning(str):
-    """A warning's words (for people) with the code in :data:`WARNING_CODES` that code acts on instead.
-
-    A ``str``, so it prints, joins and serialises as the words; ``code`` survives copies and pickling.
-    """
-
-    def __new__(cls, message: str, code: str):
-        if code not in WARNING_CODES:
-            raise ValueError(f"unknown warning code {code!r}")
-        self = super().__new__(cls, message)
-        self.code = code
-        return self
-
-    def __reduce__(self):
-        return (CodedWarning, (str(self), self.code))
-
-
-def warning_code(warning) -> str | None:
-    """The code of a warning (a :class:`CodedWarning`), or None for one without."""
-    return getattr(warning, "code", None)
-
-
-def warning_codes(warnings) -> tuple:
-    """The codes of ``warnings`` that carry one, each once, in order (``Estimate.warning_codes``)."""
-    return tuple(dict.fromkeys(c for c in map(warning_code, warnings) if c))
 
 
 @dataclass(frozen=True)
@@ -162,8 +132,11 @@ class Estimate:
         Every object found, shallowest first (the top-level fields describe the first).
     bottom : BottomEstimate or None
         The chain's bottom, when its echo is in the record.
-    warnings : tuple of str
-        Empty only when every reported number is vouched for.
+    warnings : tuple of CodedWarning
+        What the reader should know, each with a code and that code's severity (:data:`WARNING_CODES`): none
+        of severity ``"warning"`` only when every reported number is vouched for; ``"note"`` ones inform (an
+        interval widened for the model's error, a detection floor, a grain count other than the table's). A
+        plain string given here becomes a warning of code ``"uncoded"``.
     searched_depths : tuple (lo, hi) or None
         Depths (grains) whose echoes the record could show.
     vi_source : {"given", "fitted", "replaced"}
@@ -177,8 +150,8 @@ class Estimate:
         For figures (not part of :meth:`to_dict`): ``pristine`` (the model's pristine response on the
         record's samples) and ``model`` (a callable simulating the fitted model there, objects and bottom).
     warning_codes : tuple of str
-        Machine-readable codes of the warnings that carry one (see :data:`WARNING_CODES`); code tests these,
-        never the warnings' words.
+        The codes of the warnings, each once (see :data:`WARNING_CODES`), after any given here (an estimate
+        read from an older file keeps its list); code tests these, never the warnings' words.
     medium : dict or None
         The fitted medium's block (``medium="fit"``): stiffness scale, damping, exponent, vi, clutter
         level, fitted window and intervals.
@@ -222,8 +195,35 @@ class Estimate:
     medium: dict | None = None
     warning_codes: tuple = ()
 
+    def __post_init__(self):
+        warnings = tuple(map(coded, self.warnings))
+        object.__setattr__(self, "warnings", warnings)
+        object.__setattr__(self, "warning_codes", tuple(dict.fromkeys((*self.warning_codes,
+                                                                        *warning_codes(warnings)))))
+
+    @property
+    def severity(self) -> str | None:
+        """The highest severity among the warnings (``"warning"``, ``"note"``), or None without any."""
+        return highest_severity(self.warnings)
+
+    def warning_items(self) -> list[dict]:
+        """The warnings as the JSON gives them: ``{code, severity, message, echo}``, ``echo`` the index in
+        :attr:`echoes` of the object a warning concerns (within half a grain of its depth), else None."""
+        return [dict(code=w.code, severity=w.severity, message=str(w), echo=self._echo_index(w.depth))
+                for w in self.warnings]
+
+    def _echo_index(self, depth):
+        if depth is None:
+            return None
+        near = [i for i, e in enumerate(self.echoes) if abs(e.depth - depth) <= 0.5]
+        return near[0] if near else None
+
     def to_dict(self, posterior: bool = False) -> dict:
-        """JSON-ready dict of the fields (tuples as lists); the posterior grid only with ``posterior=True``."""
+        """JSON-ready dict of the fields (tuples as lists); the posterior grid only with ``posterior=True``.
+
+        ``warnings`` is a list of ``{code, severity, message, echo}`` (:meth:`warning_items`);
+        ``warning_messages`` repeats their words, the form ``warnings`` had before (kept for one release).
+        """
         d = asdict(self)
         d.pop("posterior_depth")
         d.pop("posterior_pdf")
@@ -231,9 +231,37 @@ class Estimate:
         d.pop("curves")
         if d["medium"] is None:
             d.pop("medium")
+        d["warnings"] = self.warning_items()
+        d["warning_messages"] = [str(w) for w in self.warnings]
         if posterior and self.posterior_depth is not None:
             d["posterior"] = {"depth": self.posterior_depth.tolist(), "pdf": self.posterior_pdf.tolist()}
         return _jsonable(d)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Estimate":
+        """The estimate a :meth:`to_dict` dict (or an estimate's JSON) describes, in the units it was written in.
+
+        Reads ``warnings`` both as objects ``{code, severity, message, echo}`` and in the older form, a list of
+        strings (each then a warning of code ``"uncoded"``, the file's ``warning_codes`` kept). Keys it does
+        not know (``units``, ``refinement``) are ignored; a malformed dict is an :class:`EstimateError`.
+        """
+        if not isinstance(d, dict):
+            raise EstimateError(f"an estimate is a JSON object, not {type(d).__name__}", parameter="estimate")
+        try:
+            kw = {f.name: _tuples(d[f.name]) for f in fields(cls) if f.name in d and f.name not in _NOT_READ}
+            kw["echoes"] = tuple(_echo_from(e) for e in d.get("echoes") or ())
+            kw["bottom"] = BottomEstimate(**_tuples(d["bottom"])) if d.get("bottom") else None
+            kw["medium"] = d.get("medium")
+            kw["warnings"] = tuple(_warning_from(w, kw["echoes"]) for w in d.get("warnings") or ())
+            if d.get("posterior"):
+                kw["posterior_depth"] = np.asarray(d["posterior"]["depth"], float)
+                kw["posterior_pdf"] = np.asarray(d["posterior"]["pdf"], float)
+            return cls(**kw)
+        except EstimateError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise EstimateError(f"not an estimate's JSON: {type(exc).__name__}: {exc}", parameter="estimate") \
+                from None
 
     def searched_text(self) -> str:
         """"searched depths lo–hi grains" (empty when unknown)."""
@@ -290,9 +318,38 @@ class Estimate:
         if self.bottom is not None:
             b = self.bottom
             lines.append(f"bottom at grain {b.depth:.2f} [{b.depth_interval[0]:.2f}, {b.depth_interval[1]:.2f}]")
-        lines += [f"warning: {w}" for w in self.warnings]
+        lines += [f"{w.severity} [{w.code}]: {w}" for w in self.warnings]
         lines += [f"note: {n}" for n in self.notes]
         return "".join("\n" + x for x in lines)
+
+
+#: Fields :meth:`Estimate.from_dict` builds itself, or never reads (not written by :meth:`Estimate.to_dict`).
+_NOT_READ = ("echoes", "bottom", "medium", "warnings", "posterior_depth", "posterior_pdf", "timing", "curves")
+
+
+def _tuples(x):
+    """Lists as tuples (recursively), the form the result objects hold sequences in."""
+    if isinstance(x, dict):
+        return {k: _tuples(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return tuple(_tuples(v) for v in x)
+    return x
+
+
+def _echo_from(d: dict) -> EchoEstimate:
+    kw = _tuples(d)
+    for name in ("detection_statistic", "peak_velocity"):      # non-finite, written as null
+        if kw.get(name, 0.0) is None:
+            kw[name] = float("nan")
+    return EchoEstimate(**kw)
+
+
+def _warning_from(w, echoes) -> CodedWarning:
+    """A warning of an estimate's JSON: an object ``{code, message, echo, ...}``, or a string (the older form)."""
+    if isinstance(w, str):
+        return CodedWarning(w, "uncoded")
+    echo = w.get("echo")
+    return CodedWarning(w["message"], w["code"], depth=None if echo is None else echoes[echo].depth)
 
 
 def _jsonable(x):

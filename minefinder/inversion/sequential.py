@@ -73,7 +73,7 @@ MASS_SEARCH = (-0.4, -0.25, -0.12, -0.05, 0.0, 0.05, 0.12, 0.25, 0.4)
 
 
 
-#: The words of the warning that a significant residual remains beside a fitted object (read by the refinement).
+#: Words of the warning that a significant residual remains beside a fitted object (code "residual_near_object").
 NEARBY_RESIDUAL = "remains next to an object already fitted"
 
 def table_guess(model, vi, T, A):
@@ -232,7 +232,8 @@ def detect_all(ctx, warnings, notes):
             notes.append(f"a wall-like echo at t = {T:.3f} after the bottom's was left unexplained")
             continue
         if len(objects) >= MAX_OBJECTS:
-            warnings.append(f"stopped after {MAX_OBJECTS} objects with significant echoes left (t = {T:.3f})")
+            warnings.append(CodedWarning(f"stopped after {MAX_OBJECTS} objects with significant echoes left "
+                                         f"(t = {T:.3f})", "objects_limit"))
             break
         if wall_like:
             nb = _align_bottom(ctx, objects, nb, N, sel)
@@ -250,8 +251,9 @@ def detect_all(ctx, warnings, notes):
             else:
                 if best is not None and c_obj < c_bot + ctx["z_th"] ** 2 and not at_bound:
                     d1, m1 = best[0].objects[-1]
-                    warnings.append(f"the echo at t = {T:.3f} was taken for the bottom (grain {depth:.1f}), but an "
-                                    f"object of mass ratio {m1:.3g} at depth {d1:.1f} fits it about as well")
+                    warnings.append(CodedWarning(f"the echo at t = {T:.3f} was taken for the bottom (grain "
+                                                 f"{depth:.1f}), but an object of mass ratio {m1:.3g} at depth "
+                                                 f"{d1:.1f} fits it about as well", "bottom_or_object"))
                 N = Nb
                 _drop_below(objects, zs, fits, N, rm.count, warnings)
                 for _ in range(REVISITS):
@@ -278,7 +280,7 @@ def detect_all(ctx, warnings, notes):
                 notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) points at an object already fitted; masked")
             continue
         if not objects:
-            best = _count_search(ctx, best, T, a, N, sel, notes)
+            best = _count_search(ctx, best, T, a, N, sel, warnings)
             rm = ctx["rm"]
         fr = best[0]
         d1, m1 = fr.objects[-1]
@@ -342,7 +344,7 @@ def _align_bottom(ctx, objects, nb, N, sel):
     return best[1]
 
 
-def _count_search(ctx, best, T, a, N, sel, notes):
+def _count_search(ctx, best, T, a, N, sel, warnings):
     """The first object's fit with the grain count that explains its echo.
 
     When the table's count leaves a misfit beyond :data:`COUNT_RCHI2` (reduced χ² over the fit's samples), the
@@ -372,9 +374,10 @@ def _count_search(ctx, best, T, a, N, sel, notes):
     b, rm_c = tried[c_best]
     ctx["rm"] = rm_c
     grains = f"{c_best} grain" + ("" if c_best == 1 else "s")
-    notes.append(f"the echo at t = {T:.3f} is explained by objects of {grains}, not the table's {rm.count} "
-                 f"(reduced chi2 {b[0].chi2 / max(b[0].n - 2, 1):.3g} against {fr.chi2 / max(fr.n - 2, 1):.3g}): "
-                 "the record's objects were modelled with that count")
+    warnings.append(CodedWarning(f"the echo at t = {T:.3f} is explained by objects of {grains}, not the table's "
+                                 f"{rm.count} (reduced chi2 {b[0].chi2 / max(b[0].n - 2, 1):.3g} against "
+                                 f"{fr.chi2 / max(fr.n - 2, 1):.3g}): the record's objects were modelled with that "
+                                 "count", "count_fitted"))
     return b
 
 
@@ -431,8 +434,8 @@ def _drop_below(objects, zs, fits, N, count, warnings):
     keep = [i for i, o in enumerate(objects) if o[0] < N - count]
     for i, o in enumerate(objects):
         if i not in keep:
-            warnings.append(f"an echo first fitted as an object at {o[0]:.1f} lies below the bottom found at {N}: "
-                            "dropped")
+            warnings.append(CodedWarning(f"an echo first fitted as an object at {o[0]:.1f} lies below the bottom "
+                                         f"found at {N}: dropped", "object_below_bottom"))
     objects[:] = [objects[i] for i in keep]
     zs[:] = [zs[i] for i in keep]
     fits[:] = [fits[i] for i in keep]

@@ -404,7 +404,7 @@ def estimate_record_figure(t, v, estimate, *, pristine=None, fitted=None, time_s
     c.axis("off")
     c.text(0.0, 1.0, wrapped, transform=c.transAxes, va="top", ha="left",
            fontsize=7.5 if text_height > 1.4 else max(4.5, min(7.5, 7.5 * 16 / n_lines)), family="monospace",
-           color="darkred" if estimate.warnings else "k")
+           color="darkred" if estimate.severity == "warning" else "k")
     fig.suptitle(title or f"vᵢ = {estimate.vi * velocity_scale:.4g}{v_suffix}, contact exponent n = "
                  f"{estimate.exponent:g} — {status_line(estimate)}", fontsize=10)
     return fig
@@ -427,7 +427,9 @@ def _text_lines(estimate, fitted, time_scale, velocity_scale, t_unit, v_unit):
         lines.append(f"times and velocities in the warnings and notes are in the table's units: 1 time unit = "
                      f"{time_scale:.4g} {t_unit or 'on the time axis'}, 1 velocity unit = {velocity_scale:.4g} "
                      f"{v_unit or 'on the velocity axis'}")
-    lines += [f"WARNING: {w}" for w in estimate.warnings] or ["no warnings"]
+    # each warning with its severity and code: "WARNING" where a number may be wrong, "note" where it informs
+    lines += [f"{'WARNING' if w.severity == 'warning' else 'note'} [{w.code}]: {w}"
+              for w in estimate.warnings] or ["no warnings"]
     lines += [f"note: {n}" for n in estimate.notes[:3]]
     if len(estimate.notes) > 3:
         lines.append(f"(+ {len(estimate.notes) - 3} more notes)")

@@ -17,18 +17,21 @@ from .objects import OBJECT_COLUMNS, join_objects, layout
 RESULT_COLUMNS = ("record", "x", "y", "status", "echo", "depth", "depth_low", "depth_high", "depth_m", "reflector",
                   "mass_ratio", "mass_ratio_low", "mass_ratio_high", "snr", "bottom", "searched_low",
                   "searched_high", "severity", "warnings", "error")
-#: Severities, lowest first: nothing to say; notes only (no number changed); warnings (a number is doubtful);
-#: the record could not be read or estimated.
+#: Severities, lowest first: nothing to say; notes only (the answer stands as reported); warnings (a number may
+#: be wrong); the record could not be read or estimated.
 SEVERITIES = ("none", "note", "warning", "error")
 
 
 def severity(estimate: dict | None, error: dict | None) -> str:
-    """The highest severity of what a record's result says (from which lists are filled, never their words)."""
+    """The highest severity of what a record's result says: its warnings' ``severity`` fields (a warning in the
+    older form, a bare string, counts as a warning), then whether any warning or note is there; never their
+    words."""
     if error is not None or estimate is None:
         return "error"
-    if estimate.get("warnings"):
+    items = estimate.get("warnings") or ()
+    if any(not isinstance(w, dict) or w.get("severity") != "note" for w in items):
         return "warning"
-    return "note" if estimate.get("notes") else "none"
+    return "note" if items or estimate.get("notes") else "none"
 
 
 def record_rows(name: str, x: float, y: float, estimate: dict | None, error: dict | None) -> list[dict]:

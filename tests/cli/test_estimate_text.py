@@ -129,3 +129,17 @@ def test_the_spinner_names_the_stage_on_a_terminals_stderr_only(monkeypatch, cap
     with stage_spinner(show_after=30.0) as update:      # a quick estimate shows nothing
         update(0, "medium fit")
     assert "medium fit" not in fake.getvalue()
+
+
+def test_text_output_marks_each_warning_as_a_warning_or_a_note(record, tmp_path, capsys):
+    """Every item of --json's warnings is printed, as "warning [code]: …" or "note [code]: …"."""
+    path = _csv(tmp_path / "r.csv", *record)
+    args = ["estimate", str(path), "--vi", "0.12", "--medium", "table"]      # vi 20 % off: replaced
+    assert run(args + ["--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert run(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert {w["severity"] for w in rec["warnings"]} == {"warning", "note"}
+    assert "vi_replaced" in rec["warning_codes"]
+    for w in rec["warnings"]:
+        assert f"{w['severity']} [{w['code']}]: {w['message']}" in lines

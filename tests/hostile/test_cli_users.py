@@ -46,7 +46,7 @@ def test_a_short_record_is_answered_in_the_fitted_medium(head_record, samples, s
         return
     assert not est.detected and not est.echoes
     assert est.warnings
-    assert not any("inf·vi" in w for w in est.warnings)
+    assert "clutter_floor" not in est.warning_codes      # no detection floor claimed (it had read "inf·vi")
 
 
 def test_multiples_of_an_echo_arriving_within_the_first_fifth_time_unit():

@@ -40,7 +40,8 @@ def test_a_vi_the_head_wave_agrees_with_stays_given_and_none_is_fitted(vi_record
     given = estimate(vi_record, 0.1, medium="fit")
     assert given.vi_source == "given" and "vi_replaced" not in given.warning_codes
     fitted = estimate(vi_record, None, medium="table")
-    assert fitted.vi_source == "fitted" and not fitted.warning_codes
+    # 10 time units: only the search's reach is worth saying
+    assert fitted.vi_source == "fitted" and set(fitted.warning_codes) <= {"search_limited"}
 
 
 @pytest.mark.parametrize("medium", ["fit", "table"])

@@ -185,7 +185,7 @@ def test_object_grain_count_is_fitted(tables):
     assert len(est.echoes) == 1, est.summary()
     e = est.echoes[0]
     assert e.count == 3 and abs(e.depth - 711) <= 0.5 and e.depth_interval[0] <= 711 <= e.depth_interval[1]
-    assert any("3 grains" in n for n in est.notes)
+    assert "count_fitted" in est.warning_codes
 
 
 def test_features_entry_point(tables):

@@ -8,6 +8,7 @@ import pytest
 from minefinder.forward.simulate import simulate
 from minefinder.inversion.medium_estimate import clutter_of, estimate_in_medium
 from minefinder.inversion.medium_fit import fit_medium
+from minefinder.inversion.result import warning_code
 from minefinder.scene import paper_scene
 from minefinder.tables import load_default_table
 
@@ -135,7 +136,7 @@ def test_a_disordered_record_is_read_with_the_table_stiffness_it_cannot_rule_out
     lo, hi = est.depth_interval
     assert est.detected and abs(est.depth - 463) < 1.0 and lo <= 463 <= hi
     assert hi - lo > 2 * 1.645 * 0.8 * fit.depth_sigma(463), "the stiffness's spread stays in the interval"
-    assert any("consistent with the table's medium" in w for w in est.warnings)
+    assert "table_stiffness" in est.warning_codes
 
 
 def test_the_stiffness_choice_weighs_the_head_wave_against_the_table(tab):
@@ -279,7 +280,7 @@ def test_a_weak_fit_on_a_strong_echos_shoulder_is_not_an_object():
     est = estimate_in_medium((r.t, r.v), VI, exponent=2.5).estimate
     lo, hi = est.depth_interval
     assert len(est.echoes) == 1 and lo <= 500 <= hi and abs(est.depth - 500) < 1.0
-    assert sum("shoulder" in w for w in est.warnings) == 2
+    assert sum(warning_code(w) == "echo_on_shoulder" for w in est.warnings) == 2
 
 
 def test_two_objects_under_white_noise_are_not_called_scattering():
@@ -298,7 +299,7 @@ def test_two_objects_under_white_noise_are_not_called_scattering():
     assert [round(e.depth) for e in est.echoes] == [300, 520]
     assert all(e.depth_interval[0] <= d <= e.depth_interval[1] for e, d in zip(est.echoes, (300, 520)))
     assert not res.medium.damped and not res.clutter.warning
-    assert not any("scattering" in w for w in est.warnings)
+    assert not {"clutter_floor", "echo_below_floor"} & set(est.warning_codes)
 
 
 @pytest.mark.parametrize("factor, spread, depth", [(1.05, 0.03, 463), (1.03, 0.01, 788)])

@@ -36,7 +36,7 @@ def test_two_objects_and_the_bottom(objects):
 def test_heavy_object_far_outside_the_grid_is_not_taken_for_the_bottom():
     est = estimate(_record([(520, 10.0)]), 0.05, exponent=2.5)
     _check(est, [(520, 10.0)])
-    assert any("outside the table's grid" in w for w in est.warnings)
+    assert "mass_off_grid" in est.warning_codes
 
 
 def test_short_chain_bottom_and_no_object():
@@ -49,7 +49,7 @@ def test_wrong_vi_is_warned_and_replaced():
     res = _record([(450, 0.5)])
     est = estimate(res, 0.05 * 1.05, exponent=2.5)
     _check(est, [(450, 0.5)])
-    assert any("vi" in w and "was used" in w for w in est.warnings)
+    assert "vi_replaced" in est.warning_codes
     assert est.vi == pytest.approx(0.05, rel=1e-3)
 
 
@@ -58,7 +58,7 @@ def test_exponent_chosen_from_the_head_wave():
     assert est.exponent == 3.0
     _check(est, [(350, 0.5)])
     told = estimate(_record([(350, 0.5)], exponent=3.0, duration=15.0), 0.05, exponent=2.5)
-    assert told.exponent == 3.0 and any("exponent 2.5" in w for w in told.warnings)
+    assert told.exponent == 3.0 and "exponent_replaced" in told.warning_codes
 
 
 def test_noisy_record_intervals_include_truth():

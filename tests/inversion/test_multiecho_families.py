@@ -35,6 +35,7 @@ from minefinder.forward import simulate
 from minefinder.inversion import estimate
 from minefinder.inversion.bottom import bottom_data
 from minefinder.inversion.medium_estimate import estimate_in_medium
+from minefinder.inversion.result import warning_code
 from minefinder.scene import Impurity, paper_scene
 from minefinder.tables import load_default_table
 from minefinder.tables.model import table_model
@@ -68,14 +69,14 @@ def _bottom_time(vi, grains, exponent=2.5):
     return bd.features(vi, grains)[0]
 
 
-#: Warnings that report a corrected input or the record's reach, not doubt about a reported number: they do
-#: not excuse a truth outside its interval.
-NOT_DOUBT = ("cannot be seen in this record", "was used")
+#: Codes of warnings that report a corrected input, the record's reach or the grain count fitted, not doubt
+#: about a reported number: they do not excuse a truth outside its interval.
+NOT_DOUBT = ("search_limited", "vi_replaced", "exponent_replaced", "count_fitted")
 
 
 def _doubts(est):
     """The warnings that say a reported number may be off (see :data:`NOT_DOUBT`)."""
-    return [w for w in est.warnings if not any(p in w for p in NOT_DOUBT)]
+    return [w for w in est.warnings if warning_code(w) not in NOT_DOUBT]
 
 
 def _covers(interval, x):
@@ -315,7 +316,7 @@ def test_sample_intervals(ds, depth, mass):
 def test_wrongly_told_vi(depth, factor):
     est = estimate(_record([(depth, 0.5)], duration=25.0), 0.05 * factor, exponent=2.5)
     _check(est, [(depth, 0.5)], 1000, 25.0)
-    assert any("vi" in w and "was used" in w for w in est.warnings), est.summary()
+    assert "vi_replaced" in est.warning_codes, est.summary()
     assert est.vi == pytest.approx(0.05, rel=1e-3)
 
 

@@ -52,3 +52,20 @@ def test_grid_map_is_a_plan_view_and_objects_span_the_grid(tmp_path):
     assert [r["severity"] for r in res.rows][-1] == "error"
     path = survey.write_map(res)
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_rows_severity_comes_from_its_warnings_severity_fields():
+    """results.csv's severity is the highest ``severity`` of the record's warnings (never their words): notes
+    alone make "note"; a warning in the older form (a bare string) counts as a warning."""
+    from minefinder.survey.result import record_rows, severity
+
+    def item(code, sev, echo=None):
+        return {"code": code, "severity": sev, "message": "words only for people", "echo": echo}
+
+    note = dict(_estimate(), warnings=[item("search_limited", "note"), item("clutter_floor", "note")])
+    assert severity(note, None) == "note"
+    assert severity(dict(note, warnings=[*note["warnings"], item("vi_replaced", "warning")]), None) == "warning"
+    assert severity(dict(_estimate(), warnings=["a warning written before codes"]), None) == "warning"
+    assert severity(_estimate(), None) == "none" and severity(dict(_estimate(), notes=["n"]), None) == "note"
+    rows = record_rows("r.csv", 0.0, 0.0, note, None)
+    assert [(r["severity"], r["warnings"]) for r in rows] == [("note", 2)]
