@@ -28,3 +28,9 @@ def test_module_tree_is_current():
     res = subprocess.run([sys.executable, str(ROOT / "docs" / "update_architecture.py"), "--check"],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_warning_code_table_is_current():
+    res = subprocess.run([sys.executable, str(ROOT / "docs" / "update_warning_codes.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
