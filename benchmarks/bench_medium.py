@@ -24,9 +24,8 @@ from minefinder.inversion.medium_estimate import estimate_in_medium
 from minefinder.scene import paper_scene
 
 VI = 0.1
-#: Phrases of the medium's own warnings (fit_medium's disorder message and the clutter scan's).
-MEDIUM_WARNINGS = ("differs from every modelled ordered medium", "hidden by the medium's own scattering",
-                   "within the medium's own clutter")
+#: Codes of the medium's own warnings (fit_medium's disorder note and the clutter scan's).
+MEDIUM_WARNINGS = ("medium_disordered", "clutter_floor", "echo_in_clutter")
 GAMMA_5, GAMMA_20 = 0.19723, 0.94048
 #: Seeds of the disordered chains (seed 11 unnamed in the family's name).
 SEEDS = (11, 12, 13)
@@ -68,7 +67,7 @@ def run_one(name, depth):
     est, fit = res.estimate, res.medium
     row = dict(family=name, depth=depth, detected=bool(est.detected), est_depth=est.depth,
                interval=list(est.depth_interval) if est.depth_interval else None,
-               warnings=list(est.warnings),
+               warnings=list(est.warnings), warning_codes=list(est.warning_codes),
                s=fit.stiffness_scale, s_interval=list(fit.stiffness_scale_interval), gamma=fit.damping,
                gamma_interval=list(fit.damping_interval), vi=fit.vi, vi_interval=list(fit.vi_interval),
                clutter_z=res.clutter.z, clutter_threshold=res.clutter.threshold, fit_seconds=fit.wall_time,
@@ -88,7 +87,9 @@ def run_one(name, depth):
 
 def _judge(row):
     """Add ``warned`` (a medium warning), ``error``, ``covered`` and ``silently_wrong`` to a record's row."""
-    row["warned"] = any(p in w for w in row["warnings"] for p in MEDIUM_WARNINGS)
+    codes = row.get("warning_codes")
+    # a row saved before warnings had codes: any warning counts
+    row["warned"] = bool(row["warnings"]) if codes is None else bool(set(codes) & set(MEDIUM_WARNINGS))
     depth, tol = row["depth"], row["tol"]
     if depth is not None and row["detected"]:
         lo, hi = row["interval"]

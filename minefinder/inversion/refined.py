@@ -18,7 +18,7 @@ from dataclasses import replace
 from ..base.errors import EstimateError
 from ..tables.model import table_model
 from .refine import Refinement, refine_record
-from .result import warning_code
+from .result import CodedWarning, warning_code
 
 #: Largest reduced χ² in the echoes' window for a refinement to count as explaining the record.
 EXPLAINED_RCHI2 = 3.0
@@ -55,7 +55,10 @@ def adopt(result, ref: Refinement):
     note = (f"the fitted medium left a significant echo beside an object; depths and masses come from the joint "
             f"refinement of the objects and the medium on the waveform (reduced chi2 {ref.rchi2_echoes:.2f} in "
             f"the echoes' window, stiffness scale {ref.stiffness_scale:.5f})")
-    kept = tuple(w for w in est.warnings if warning_code(w) != "residual_near_object")   # explained now
+    # the residual is explained now; a warning about an object follows it to its refined depth
+    moved = {e.depth: n.depth for e, n in zip(est.echoes, echoes)}
+    kept = tuple(CodedWarning(w, w.code, depth=moved.get(w.depth, w.depth)) for w in est.warnings
+                 if warning_code(w) != "residual_near_object")
     new = replace(est, echoes=tuple(echoes), depth=first.depth, depth_interval=first.depth_interval,
                   depth_m=first.depth_m,
                   depth_m_interval=tuple(float(model.depth_in_metres(x)) for x in first.depth_interval),
