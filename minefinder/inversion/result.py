@@ -207,8 +207,8 @@ class Estimate:
         return highest_severity(self.warnings)
 
     def warning_items(self) -> list[dict]:
-        """The warnings as the JSON gives them: ``{code, severity, message, echo}``, ``echo`` the index in
-        :attr:`echoes` of the object a warning concerns (within half a grain of its depth), else None."""
+        """The warnings as the JSON gives them: ``{code, severity, message, echo}``, ``echo`` the 0-based
+        index in :attr:`echoes` of the object a warning concerns (within half a grain of its depth), else None."""
         return [dict(code=w.code, severity=w.severity, message=str(w), echo=self._echo_index(w.depth))
                 for w in self.warnings]
 
