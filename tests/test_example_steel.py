@@ -17,5 +17,5 @@ def test_steel_ptfe_si_quick(tmp_path, capsys):
     assert est["reflector"] == "light" and abs(est["mass_ratio"] - 0.282) < 0.03
     assert 0.13 < est["depth_m"] < 0.14                    # bead 137 of 1 mm beads, in metres
     # the mass-only shipped table cannot describe PTFE's soft contacts, and says so
-    assert "differs from the table" in out["shipped"]["message"]
+    assert "model_mismatch" in out["shipped"]["warning_codes"]
     assert (tmp_path / "steel.png").stat().st_size > 10_000
