@@ -125,8 +125,13 @@ def _coded_warning(message, code, depth):
 
 
 def coded(warning) -> CodedWarning:
-    """``warning`` as a :class:`CodedWarning`: itself, or a plain string as one of code ``"uncoded"``."""
-    return warning if isinstance(warning, CodedWarning) else CodedWarning(str(warning), "uncoded")
+    """``warning`` as a :class:`CodedWarning`: itself, or a plain string as one of code ``"uncoded"``; anything
+    else (None, a number) is a TypeError, never a warning reading "None"."""
+    if isinstance(warning, CodedWarning):
+        return warning
+    if not isinstance(warning, str):
+        raise TypeError(f"a warning is a string, not {type(warning).__name__}")
+    return CodedWarning(warning, "uncoded")
 
 
 def warning_code(warning) -> str | None:

@@ -78,6 +78,8 @@ def test_codes_survive_the_estimates_copies():
     assert kept.warnings == ("b",)
     # words without a code are a warning of code "uncoded": never a warning without a code
     assert warning_code(kept.warnings[0]) == "uncoded" and kept.severity == "warning"
+    with pytest.raises(TypeError):
+        replace(est, warnings=(None,))
 
 
 def test_the_json_gives_each_warnings_code_severity_words_and_echo(told_wrong):
