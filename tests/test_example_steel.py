@@ -18,4 +18,6 @@ def test_steel_ptfe_si_quick(tmp_path, capsys):
     assert 0.13 < est["depth_m"] < 0.14                    # bead 137 of 1 mm beads, in metres
     # the mass-only shipped table cannot describe PTFE's soft contacts, and says so
     assert "model_mismatch" in out["shipped"]["warning_codes"]
+    # its reading is wrong (heavy, 8 grains shallow): more than a note says so
+    assert any(w["severity"] == "warning" for w in out["shipped"]["warnings"])
     assert (tmp_path / "steel.png").stat().st_size > 10_000
