@@ -349,6 +349,9 @@ def _warning_from(w, echoes) -> CodedWarning:
     if isinstance(w, str):
         return CodedWarning(w, "uncoded")
     echo = w.get("echo")
+    if echo is not None and not (type(echo) is int and 0 <= echo < len(echoes)):
+        raise EstimateError(f"a warning's echo must index the estimate's {len(echoes)} echoes, got {echo!r}",
+                            parameter="estimate")
     return CodedWarning(w["message"], w["code"], depth=None if echo is None else echoes[echo].depth)
 
 

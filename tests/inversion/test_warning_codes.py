@@ -127,8 +127,9 @@ def test_a_malformed_estimate_is_an_estimate_error(told_wrong):
         Estimate.from_dict(dict(d, warnings=[{"code": "no_such_code", "message": "x", "echo": None}]))
     with pytest.raises(EstimateError):
         Estimate.from_dict(dict(d, echoes=[{"depth": 300.0}]))
-    with pytest.raises(EstimateError):
-        Estimate.from_dict(dict(d, warnings=[{"code": "mass_off_grid", "message": "x", "echo": 7}]))
+    for echo in (7, -1, 0.0, "0"):
+        with pytest.raises(EstimateError, match="echo"):
+            Estimate.from_dict(dict(d, warnings=[{"code": "mass_off_grid", "message": "x", "echo": echo}]))
 
 
 @pytest.fixture(scope="module")
