@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .codes import CodedWarning
 from .scan import FLOOR_HEAD
 from .simmodel import RecordModel
 
@@ -131,7 +132,7 @@ def choose_medium(media, t, v, vi0, sigma, given=None):
         Exponent used.
     head : dict
         Exponent → (vi, sigma_vi, rchi2).
-    warnings : list of str
+    warnings : list of CodedWarning
     """
     head = {k: fit_vi(sc, t, v, vi0, sigma) for k, sc in media.items()}
     best = min(head, key=lambda k: head[k][2])
@@ -151,7 +152,8 @@ def exponent_contradicted(rchi2_given: float, rchi2_best: float) -> bool:
     return rchi2_given > CONTRADICT_RCHI2 and rchi2_given > CONTRADICT_RATIO * rchi2_best
 
 
-def exponent_warning(given: float, rchi2_given: float, best: float, rchi2_best: float) -> str:
-    """The words of the warning that a given exponent was replaced by the one the head wave fits."""
-    return (f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
-            f"{rchi2_given:.3g}, against {rchi2_best:.3g} for {best:g}): exponent {best:g} was used")
+def exponent_warning(given: float, rchi2_given: float, best: float, rchi2_best: float) -> CodedWarning:
+    """The warning (``exponent_replaced``) that a given exponent was replaced by the one the head wave fits."""
+    return CodedWarning(f"the given exponent {given:g} is contradicted by the record's head wave (reduced chi2 "
+                        f"{rchi2_given:.3g}, against {rchi2_best:.3g} for {best:g}): exponent {best:g} was used",
+                        "exponent_replaced")

@@ -27,10 +27,10 @@ import math
 from dataclasses import replace
 
 from ..echo.noise import block_noise
+from .codes import CodedWarning
 from .headwave import CONTRADICT_RCHI2, exponent_contradicted, exponent_warning
 from .known_medium import load_estimate_table
 from .medium_fit import EXPONENTS, MODEL_ERROR, Z90, MediumFit, fit_medium
-from .result import CodedWarning
 
 #: Prior width of ``ln s`` for a medium the user did not describe (a × 0.6 to × 1.6 within ±1σ).
 PRIOR_LOG_S = 0.5
@@ -79,10 +79,11 @@ def choose_stiffness(fit: MediumFit, prior: float = PRIOR_LOG_S) -> MediumFit:
     chosen = replace(fit, stiffness_scale=1.0, stiffness_scale_interval=(min(lo, math.exp(-w)), max(hi, math.exp(w))),
                      damping=gamma, vi=vi, vi_interval=(vi - Z90 * fit.sigma_vi, vi + Z90 * fit.sigma_vi),
                      stiffness_basis="table", head_wave_stiffness=fit.stiffness_scale)
-    note = (f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set by the "
-            f"top grains of a disordered medium) is consistent with the table's medium (Bayes factor "
-            f"{odds:.3g}): read with the table's stiffness; the depth intervals carry the stiffness's spread")
-    return replace(chosen, message="; ".join(m for m in (fit.message, note) if m))
+    note = CodedWarning(f"the head wave's stiffness x{fit.stiffness_scale:.4f} (σ_ln s {fit.sigma_log_s:.2g}, set "
+                        f"by the top grains of a disordered medium) is consistent with the table's medium (Bayes "
+                        f"factor {odds:.3g}): read with the table's stiffness; the depth intervals carry the "
+                        "stiffness's spread", "table_stiffness")
+    return replace(chosen, message="; ".join(m for m in (fit.message, note) if m), warnings=(*fit.warnings, note))
 
 
 def choose_exponent(fit: MediumFit, t, v, vi, noise):
@@ -119,6 +120,4 @@ def choose_exponent(fit: MediumFit, t, v, vi, noise):
     rchi2_given, rchi2_best = fit.residual_rms ** 2 / var, best.residual_rms ** 2 / var
     if not exponent_contradicted(rchi2_given, rchi2_best):
         return fit, None
-    words = exponent_warning(fit.exponent, rchi2_given, best.exponent, rchi2_best)
-    return best, CodedWarning(words, "exponent_replaced")
-
+    return best, exponent_warning(fit.exponent, rchi2_given, best.exponent, rchi2_best)
