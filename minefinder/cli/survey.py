@@ -59,6 +59,9 @@ def survey_command(
     n_jobs: Annotated[int, typer.Option("--n-jobs", "-j", help="Workers (-1: all cores).")] = -1,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="dask scheduler address "
                                                      "(tcp://host:8786); default: a local cluster.")] = None,
+    threads_per_worker: Annotated[Optional[int], typer.Option(
+        "--threads-per-worker", help="Simulations each record's estimate runs at once.  [default: the "
+        "cores divided among the workers]", show_default=False)] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the survey's summary as JSON.")] = False,
 ):
@@ -77,7 +80,8 @@ def survey_command(
     try:
         with sweep_bar(not quiet, "surveying", unit="records", digits=2) as progress:
             result = survey.run(records, positions, out, estimate_options=options, manifest=manifest,
-                                backend=backend.value, scheduler=scheduler, n_jobs=n_jobs, progress=progress)
+                                backend=backend.value, scheduler=scheduler, n_jobs=n_jobs,
+                                threads_per_worker=threads_per_worker, progress=progress)
     except MinefinderError as exc:
         if exc.parameter == "records":      # the RECORD arguments: no flag to name
             exc.parameter = None

@@ -9,17 +9,47 @@ a caller that wants its own (a benchmark, a test) passes one in.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 from collections import OrderedDict
 
 import numpy as np
 
+from ..base.errors import EstimateError
+
 #: Most memory the process-wide cache holds (bytes).
 CACHE_BYTES = 256 * 2**20
 
-#: Simulations run at once by :func:`map_pairwise` (the kernel releases the GIL).
+#: Simulations run at once by :func:`map_pairwise` (the kernel releases the GIL), unless the calling thread
+#: asks for fewer (:func:`limited_threads`).
 THREADS = max(1, min(2, os.cpu_count() or 1))
+
+_LIMIT = threading.local()
+
+
+def simulation_threads() -> int:
+    """Simulations the calling thread runs at once: :data:`THREADS`, or its :func:`limited_threads` limit."""
+    limit = getattr(_LIMIT, "threads", None)
+    return THREADS if limit is None else min(THREADS, limit)
+
+
+@contextlib.contextmanager
+def limited_threads(threads: int | None):
+    """Within the block, the calling thread runs at most ``threads`` simulations at once (None: no limit).
+
+    The limit belongs to the thread that sets it, so several estimates sharing a process (a thread pool, a
+    dask worker) each keep their own; a process pool of as many workers as cores sets 1 so that its workers
+    do not compete for the cores with a second simulation each.
+    """
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise EstimateError(f"threads must be a positive integer or None, got {threads!r}", parameter="threads")
+    previous = getattr(_LIMIT, "threads", None)
+    _LIMIT.threads = threads
+    try:
+        yield
+    finally:
+        _LIMIT.threads = previous
 
 
 class RunCache:
@@ -105,10 +135,10 @@ def map_pairwise(fn, items, parallel=True, threads: int | None = None) -> list:
     the GIL): the calling thread takes every other item, the shared worker thread the rest.
 
     ``fn`` must not itself wait on the shared worker (it is the only one): pass ``parallel=False`` inside.
-    ``threads`` overrides :data:`THREADS` (1: run in the calling thread only).
+    ``threads`` overrides :func:`simulation_threads` (1: run in the calling thread only).
     """
     items = list(items)
-    threads = THREADS if threads is None else threads
+    threads = simulation_threads() if threads is None else threads
     if not parallel or threads < 2 or len(items) < 2:
         return [fn(x) for x in items]
     futures = {i: _WORKER.submit(fn, items[i]) for i in range(1, len(items), 2)}

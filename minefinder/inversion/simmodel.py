@@ -151,8 +151,9 @@ class RecordModel:
         return y[:n]
 
     def prefetch(self, requests):
-        """Simulate, :data:`~.runcache.THREADS` at a time, the ``requests`` (``(objects, grains, duration)`` triples as
-        :meth:`fine_signal` takes them) the cache cannot serve, so that the calls that follow are cache hits.
+        """Simulate, :func:`~.runcache.simulation_threads` at a time, the ``requests`` (``(objects, grains,
+        duration)`` triples as :meth:`fine_signal` takes them) the cache cannot serve, so that the calls that
+        follow are cache hits.
 
         The kernel releases the GIL, so independent runs share the cores. A request that fails (an object
         overlapping another or the wall) is skipped here: its own :meth:`fine_signal` call raises.
@@ -162,7 +163,7 @@ class RecordModel:
             key, n, objs, run = self._request(objects, grains, duration)
             if self.cache.get(key, n) is None and (key not in todo or todo[key][2] < run):
                 todo[key] = (objs, int(grains), run)
-        if len(todo) < 2 or runcache.THREADS < 2 or not self.cache.warm:
+        if len(todo) < 2 or runcache.simulation_threads() < 2 or not self.cache.warm:
             return                    # one run (or a cold kernel, compiled once): nothing to share
 
         def job(item):

@@ -29,8 +29,8 @@ SUMMARY_SECONDS = 5.0
 
 
 def run(records, positions, out, *, estimate_options: dict | None = None, manifest=None, backend: str = "serial",
-        scheduler: str | None = None, n_jobs: int = 1, progress=None, depth_tolerance: float = DEPTH_TOLERANCE,
-        draw_map: bool = True) -> SurveyResult:
+        scheduler: str | None = None, n_jobs: int = 1, threads_per_worker: int | None = None, progress=None,
+        depth_tolerance: float = DEPTH_TOLERANCE, draw_map: bool = True) -> SurveyResult:
     """Estimate every record of a survey once and map what is buried.
 
     Parameters
@@ -54,6 +54,10 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
         global value), overriding ``estimate_options``.
     backend, scheduler, n_jobs
         See :mod:`minefinder.calibrate.sweep`.
+    threads_per_worker : int, optional
+        Simulations each estimate runs at once (an estimate can run two of its trial simulations side by side).
+        Default: the usable cores divided among the workers (2 serially on 2 cores, 1 in each of 2 workers), so
+        workers never compete for the cores; with a remote dask scheduler, as the workers' machines allow.
     progress : callable, optional
         ``progress(done, total, fresh)`` after every finished record (``fresh``: estimated in this call).
     depth_tolerance : float
@@ -82,6 +86,7 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
     """
     start = time.perf_counter()
     sweep.validate_backend(backend, n_jobs, scheduler)
+    threads = worker_threads(backend, n_jobs, scheduler, threads_per_worker)
     depth_tolerance = float(depth_tolerance)
     if not depth_tolerance >= 0:
         raise EstimateError(f"depth_tolerance must be >= 0, got {depth_tolerance!r}", parameter="depth_tolerance")
@@ -97,9 +102,24 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
     with client_cm as client:
         folder = SurveyFolder(out, survey_identity(plan), records=len(plan))
         try:
-            return _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolerance, draw_map, start)
+            return _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, depth_tolerance,
+                           draw_map, start)
         finally:
             folder.release()
+
+
+def worker_threads(backend: str, n_jobs: int, scheduler: str | None, requested: int | None) -> int | None:
+    """Simulations each estimate of a survey runs at once: ``requested``, or the usable cores divided among the
+    workers (at least 1); None (no limit) for a remote dask scheduler, whose machines are not this one."""
+    if requested is not None:
+        if isinstance(requested, bool) or not isinstance(requested, int) or requested < 1:
+            raise EstimateError(f"threads_per_worker must be a positive integer, got {requested!r}",
+                                parameter="threads_per_worker")
+        return requested
+    if backend == "dask" and scheduler:
+        return None
+    workers = 1 if backend == "serial" else sweep.effective_jobs(n_jobs, backend, scheduler)
+    return max(1, sweep.usable_cores() // workers)
 
 
 def _load_scene(options: dict):
@@ -123,7 +143,7 @@ def _entry(rec, result: dict) -> dict:
             "seconds": result["seconds"]}
 
 
-def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolerance, draw_map, start
+def _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, depth_tolerance, draw_map, start
             ) -> SurveyResult:
     entries: list[dict | None] = [None] * len(plan)
     todo = []
@@ -137,7 +157,8 @@ def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolera
             entries[i] = found
         else:
             worker_options = {k: v for k, v in rec.options.items() if k != "scene"}
-            todo.append(sweep.Task(str(i), estimate_probe, (os.fspath(rec.path), rec.digest, worker_options, scene)))
+            todo.append(sweep.Task(str(i), estimate_probe,
+                                   (os.fspath(rec.path), rec.digest, worker_options, scene, threads)))
     report = sweep.SweepReport(len(plan), len(plan) - len(todo), progress)
     fresh = 0
 

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from ..base.errors import MinefinderError, SignalError
+from ..inversion.runcache import limited_threads
 from .inputs import file_digest
 
 #: Options that make a file an instrument record (read by :func:`minefinder.io.read_record`).
@@ -50,7 +51,7 @@ def estimate_signal(signal, options: dict, scene=None) -> dict:
     return result.record
 
 
-def estimate_probe(path: str, digest: str, options: dict, scene=None) -> dict:
+def estimate_probe(path: str, digest: str, options: dict, scene=None, threads: int | None = None) -> dict:
     """Read and estimate one record; never raises for a bad record (the error is the result).
 
     Parameters
@@ -63,6 +64,9 @@ def estimate_probe(path: str, digest: str, options: dict, scene=None) -> dict:
         Its estimate options (:data:`minefinder.survey.inputs.OPTIONS` and ``table``).
     scene : minefinder.scene.Scene, optional
         The record's medium (the ``scene`` option, loaded once by the parent).
+    threads : int, optional
+        Most simulations the estimate runs at once (:func:`minefinder.inversion.runcache.limited_threads`);
+        None: as many as the process allows.
 
     Returns
     -------
@@ -74,7 +78,8 @@ def estimate_probe(path: str, digest: str, options: dict, scene=None) -> dict:
     try:
         if file_digest(path) != digest:      # read in chunks: the reader below enforces the size limits
             raise SignalError(f"record {path!r} changed while the survey ran: survey it again")
-        estimate = estimate_signal(read_probe(path, options), options, scene)
+        with limited_threads(threads):
+            estimate = estimate_signal(read_probe(path, options), options, scene)
         error = None
     except MinefinderError as exc:
         estimate, error = None, {"type": type(exc).__name__, "message": _line(exc), "final": True}

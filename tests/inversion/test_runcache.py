@@ -6,6 +6,7 @@ import sys
 import threading
 
 import numpy as np
+import pytest
 
 from minefinder.inversion.runcache import RUN_CACHE, RunCache, map_pairwise
 from minefinder.inversion.simmodel import RecordModel
@@ -67,3 +68,31 @@ def test_a_model_uses_the_cache_it_is_given():
 def test_map_pairwise_keeps_order():
     assert map_pairwise(lambda x: x * x, range(7)) == [x * x for x in range(7)]
     assert map_pairwise(lambda x: -x, range(3), threads=1) == [0, -1, -2]
+
+
+def test_limited_threads_keeps_a_thread_to_its_own_simulations_and_only_that_thread():
+    from minefinder.base.errors import EstimateError
+    from minefinder.inversion import runcache
+
+    def where(_):
+        return threading.current_thread().name
+
+    unlimited = runcache.simulation_threads()
+    with runcache.limited_threads(1):
+        assert runcache.simulation_threads() == 1
+        assert set(map_pairwise(where, range(4))) == {threading.current_thread().name}
+        seen = []
+        other = threading.Thread(target=lambda: seen.append(runcache.simulation_threads()))
+        other.start()
+        other.join()
+        assert seen == [unlimited]                    # another thread keeps its own limit
+        with runcache.limited_threads(None):
+            assert runcache.simulation_threads() == unlimited
+        assert runcache.simulation_threads() == 1
+    assert runcache.simulation_threads() == unlimited
+    if unlimited >= 2:                                # two cores: the shared worker takes every other item
+        assert len(set(map_pairwise(where, range(4)))) == 2
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(EstimateError, match="threads must be"):
+            with runcache.limited_threads(bad):
+                pass

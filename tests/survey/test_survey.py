@@ -156,3 +156,23 @@ def test_manifest_options_override_the_global_ones(tmp_path):
     m.write_text("record,noise\na.csv,loud\n")
     with pytest.raises(EstimateError, match="not a number"):
         survey.read_manifest(m)
+
+
+def test_workers_times_threads_is_the_cores(monkeypatch):
+    """Each estimate runs as many simulations at once as its share of the cores: two workers on two cores run
+    one each instead of competing with a second simulation each."""
+    from minefinder.calibrate import sweep
+    from minefinder.survey.run import worker_threads
+
+    for cores, expected in ((2, {("serial", 1): 2, ("loky", 1): 2, ("loky", 2): 1, ("loky", -1): 1,
+                                 ("loky", 8): 1, ("threads", 2): 1, ("dask", 2): 1}),
+                            (4, {("serial", 1): 4, ("loky", 2): 2, ("loky", 3): 1, ("loky", -1): 1})):
+        monkeypatch.setattr(sweep, "usable_cores", lambda: cores)
+        for (backend, n_jobs), threads in expected.items():
+            assert worker_threads(backend, n_jobs, None, None) == threads, (cores, backend, n_jobs)
+    assert worker_threads("dask", 2, "tcp://elsewhere:8786", None) is None      # another machine's cores
+    assert worker_threads("loky", 2, None, 3) == 3
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(EstimateError, match="threads_per_worker") as exc:
+            worker_threads("loky", 2, None, bad)
+        assert exc.value.parameter == "threads_per_worker"

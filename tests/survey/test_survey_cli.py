@@ -44,6 +44,7 @@ def test_cli_survey_writes_the_folder_and_plot_survey_redraws_it(tmp_path, capsy
     (["--positions", "{pos}", "--vi", "-1"], "--vi"),
     (["--positions", "{pos}", "--backend", "serial", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
     (["--positions", "{pos}", "--manifest", "{pos}"], "--manifest"),
+    (["--positions", "{pos}", "--threads-per-worker", "0"], "--threads-per-worker"),
 ])
 def test_cli_bad_inputs_are_one_line(tmp_path, capsys, args, flag):
     bad, pos = _garbage(tmp_path)
