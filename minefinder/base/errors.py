@@ -51,6 +51,11 @@ class OutputError(MinefinderError):
     missing directory); the message names the path."""
 
 
+class MissingDependencyError(MinefinderError, ImportError):
+    """A call needs an optional package that is not installed; the message names it and what works without it.
+    Also an :class:`ImportError`, so ``except ImportError`` catches it."""
+
+
 class MinefinderNote(UserWarning):
     """Something a user should know that changes no number (issued with :func:`warnings.warn`); the command
     line prints each as one line ``note: …``."""

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..base.errors import EstimateError, MissingDependencyError
+
 #: Confidence of the binomial intervals.
 CONFIDENCE = 0.95
 #: POD an object must reach to be called detectable.
@@ -92,11 +94,22 @@ class PodResult:
         return next(c for c in self.cells if c["depth"] is None)
 
     def to_dataframe(self, what: str = "cells"):
-        """``pod.csv`` (``what="cells"``) or ``trials.csv`` (``"trials"``) as a pandas DataFrame (needs pandas)."""
+        """``pod.csv`` (``what="cells"``) or ``trials.csv`` (``"trials"``) as a pandas DataFrame.
+
+        Raises
+        ------
+        MissingDependencyError
+            pandas is not installed (use :attr:`cells` or :attr:`trials`); an ImportError.
+        EstimateError
+            ``what`` is neither.
+        """
+        if what not in ("cells", "trials"):
+            raise EstimateError(f"what must be 'cells' or 'trials', got {what!r}", parameter="what")
         try:
             import pandas as pd
         except ImportError:
-            raise ImportError("to_dataframe needs pandas; without it use .cells or .trials") from None
+            raise MissingDependencyError("to_dataframe needs pandas (pip install pandas); without it use "
+                                         ".cells or .trials") from None
         if what == "trials":
             return pd.DataFrame(self.trials, columns=list(TRIAL_COLUMNS))
         return pd.DataFrame(self.cells, columns=list(CELL_COLUMNS))

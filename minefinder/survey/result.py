@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..base.atomic import atomic_write_text
+from ..base.errors import EstimateError, MissingDependencyError, OutputError
 from .objects import OBJECT_COLUMNS, join_objects, layout
 
 RESULT_COLUMNS = ("record", "x", "y", "status", "echo", "depth", "depth_low", "depth_high", "depth_m", "reflector",
@@ -108,13 +109,18 @@ class SurveyResult:
 
         Raises
         ------
-        ImportError
-            pandas is not installed (use :attr:`rows`, :attr:`objects` or :meth:`columns`).
+        MissingDependencyError
+            pandas is not installed (use :attr:`rows`, :attr:`objects` or :meth:`columns`); an ImportError.
+        EstimateError
+            ``what`` is neither.
         """
+        if what not in ("results", "objects"):
+            raise EstimateError(f"what must be 'results' or 'objects', got {what!r}", parameter="what")
         try:
             import pandas as pd
         except ImportError:
-            raise ImportError("to_dataframe needs pandas; without it use .rows, .objects or .columns()") from None
+            raise MissingDependencyError("to_dataframe needs pandas (pip install pandas); without it use "
+                                         ".rows, .objects or .columns()") from None
         if what == "objects":
             return pd.DataFrame(self.objects, columns=list(OBJECT_COLUMNS))
         return pd.DataFrame(self.rows, columns=list(RESULT_COLUMNS))
@@ -177,8 +183,6 @@ def write_results(result: SurveyResult) -> None:
 
 def read_results(folder) -> list[dict]:
     """The records of a survey folder's ``results.jsonl`` (for figures of a finished survey)."""
-    from ..base.errors import OutputError
-
     path = Path(folder) / "results.jsonl"
     try:
         text = path.read_text(encoding="utf-8")
