@@ -26,6 +26,9 @@ from .task import estimate_probe
 #: The summary files are rewritten at most this often while a survey runs (and always when it stops); each
 #: record's own file is written the moment it finishes.
 SUMMARY_SECONDS = 5.0
+#: ... and at most once per this many times the last rewrite took: the files grow with the survey, and
+#: rewriting them must stay a small part of its work (here at most 2 %).
+SUMMARY_SPACING = 50.0
 
 
 def run(records, positions, out, *, estimate_options: dict | None = None, manifest=None, backend: str = "serial",
@@ -172,7 +175,9 @@ def _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, dep
         sweep.warm_kernels()
     # the summaries of what is already finished, at once (this also pays the joining's one-off imports
     # before the first record instead of in the middle of the survey)
+    last = time.monotonic()
     write_results(current())
+    wait = max(SUMMARY_SECONDS, SUMMARY_SPACING * (time.monotonic() - last))
     last = time.monotonic()
     try:
         for key, result in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
@@ -181,9 +186,11 @@ def _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, dep
             folder.save(plan[i].key, entries[i])
             fresh += 1
             report.advance(fresh)
-            if time.monotonic() - last >= SUMMARY_SECONDS:
+            if time.monotonic() - last >= wait:
+                began = time.monotonic()
                 write_results(current())
                 last = time.monotonic()
+                wait = max(SUMMARY_SECONDS, SUMMARY_SPACING * (last - began))
     finally:
         result = current()
         write_results(result)      # also on Ctrl-C: every finished record is in the summary files

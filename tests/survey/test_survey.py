@@ -176,3 +176,31 @@ def test_workers_times_threads_is_the_cores(monkeypatch):
         with pytest.raises(EstimateError, match="threads_per_worker") as exc:
             worker_threads("loky", 2, None, bad)
         assert exc.value.parameter == "threads_per_worker"
+
+
+def test_summary_rewrites_stay_a_small_part_of_the_survey(tmp_path, monkeypatch):
+    """The summary files grow with the survey: they are rewritten at most once per SUMMARY_SPACING times their
+    last rewrite took, however short SUMMARY_SECONDS is."""
+    import sys
+    import time
+
+    module = sys.modules["minefinder.survey.run"]
+    writes = []
+    original = module.write_results
+
+    def slow_write(result):
+        writes.append(len(result.records))
+        time.sleep(0.05)                 # a large survey's summary
+        original(result)
+
+    monkeypatch.setattr(module, "write_results", slow_write)
+    monkeypatch.setattr(module, "SUMMARY_SECONDS", 0.0)
+    paths = []
+    for i in range(6):                   # records that fail at once in the task (distinct bytes each)
+        p = tmp_path / f"bad{i}.csv"
+        p.write_text(f"not,a\nsignal,{i}\n")
+        paths.append(p)
+    res = survey.run(paths, {p.name: (float(i), 0.0) for i, p in enumerate(paths)}, tmp_path / "out",
+                     estimate_options=OPTIONS, draw_map=False)
+    assert [r["status"] for r in res.rows] == ["failed"] * 6
+    assert writes == [0, 6]              # at the start and at the end: none of 2.5 s due in between
