@@ -1,103 +1,277 @@
-"""Throughput of a survey (records per second) on 1 and 2 workers, and its per-record overhead above a bare
-estimate call in the same process.
+"""Throughput of a survey (records per second) on 1 and 2 workers, its per-record overhead above a bare estimate
+call in the same process, and the wall time of whole ``minefinder survey`` processes.
 
-The records are a line of probes on the short chain of the survey tests (N = 700, objects at 300 and 620 and a
-pristine probe, noise σ = 1e-5, ``--medium table``). Each timing is a fresh survey folder; kernels and worker
-pools are warmed by an untimed run first. No assertions: timings depend on the machine and its load (printed).
+Records: a line of probes on the short chain of the survey tests (N = 700, noise σ = 1e-5, ``--medium table``),
+every one distinct -- its own object depth (or none, every sixth probe), mass ratio and noise seed -- so that no
+record is served from another's simulations: the numbers measure work, not the run cache.
 
-    PYTHONPATH=. python benchmarks/bench_survey.py [--records 8]
+Parts (``--parts``, default all):
+
+``overhead``
+    Serial, in this process, the same records: bare ``read_signal`` + ``estimate`` calls against
+    ``survey.run(backend="serial")``, alternated ``--repeats`` times, each pass on an empty run cache. The
+    survey's overhead is given two ways: the difference of the passes (wall and CPU seconds; both move with
+    the machine's load between passes) and, within the survey pass, its wall time outside the reading and
+    estimating of the records (what the bare calls do), which load between passes does not move.
+``scaling``
+    ``backend="loky"`` with 1 worker × 1 simulation thread (one core: the baseline; joblib runs a single
+    worker in this process), 2 workers × 1 thread, and 1 worker × 2 threads (what ``n_jobs=1`` chooses on 2
+    cores). Each on a fresh pool and an empty run cache, warmed by an untimed survey of other records (worker
+    start-up, the kernels loaded from numba's disk cache, the medium's shared simulations), then timed on all
+    records. Scaling efficiency = (2-worker rate) / (2 × baseline rate). The CPU seconds per record of this
+    process and its workers are given too: under load they move less than the wall times.
+``cli``
+    Whole processes: ``python -m minefinder survey ... --backend loky --n-jobs 1 --threads-per-worker 1`` and
+    ``--n-jobs 2 --threads-per-worker 1`` (start-up, imports, worker spawn included).
+
+The results go to ``benchmarks/results/survey.md`` (``--out``), with the load average before and after every
+part: other processes on the machine skew every number, ratios least.
+
+    PYTHONPATH=. python benchmarks/bench_survey.py [--records 24] [--parts overhead,scaling,cli] [--repeats 1]
+    PYTHONPATH=. python benchmarks/bench_survey.py --records 200 --parts scaling   # the 200-record survey
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import os
+import pickle
+import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from minefinder import survey
-from minefinder.forward import simulate
-from minefinder.io import read_signal, write_signal
-from minefinder.scene import Impurity, paper_scene
-from minefinder.survey.task import estimate_signal
-
 OPTIONS = {"vi": 0.05, "exponent": 2.5, "medium": "table", "false_alarm": 1e-3}
+GRAINS, NOISE = 700, 1e-5
+PARTS = ("overhead", "scaling", "cli")
+#: (workers, simulation threads per worker) of the scaling part; the first is the baseline.
+CONFIGS = ((1, 1), (2, 1), (1, 2))
 
 
-def write_records(folder: Path, n: int):
-    sims = {}
-    for depth in (300, None, 620):
-        imp = [] if depth is None else [Impurity(depth=depth, count=5, mass=0.5)]
-        sims[depth] = simulate(paper_scene(depth=None, velocity=0.05).with_(
-            chain={"grains": 700}, impurities=imp, sensor={"duration": 20.5}))
-    paths, positions = [], {}
-    for i in range(n):
-        r = sims[(300, None, 620)[i % 3]]
-        p = folder / f"probe{i:03d}.csv"
-        write_signal(p, r.t, r.v + np.random.default_rng(i).normal(0, 1e-5, r.v.size))
-        paths.append(p)
-        positions[p.name] = (0.5 * i, 0.0)
-    return paths, positions
+def truth(i: int) -> tuple[int | None, float]:
+    """Object depth (None: pristine) and mass ratio under probe ``i``: all different, spread over the chain."""
+    if i % 6 == 5:
+        return None, 0.0
+    return 150 + (i * 97) % 450, (0.3, 0.5, 0.8, 1.5)[i % 4]
 
 
-def timed_survey(paths, positions, tmp: Path, name: str, **kw):
-    t0 = time.perf_counter()
-    res = survey.run(paths, positions, tmp / name, estimate_options=OPTIONS, draw_map=False, **kw)
-    return time.perf_counter() - t0, res
+def simulate_probe(i: int, folder: str) -> str:
+    from minefinder.forward import simulate
+    from minefinder.io import write_signal
+    from minefinder.scene import Impurity, paper_scene
+
+    depth, mass = truth(i)
+    imp = [] if depth is None else [Impurity(depth=depth, count=5, mass=mass)]
+    r = simulate(paper_scene(depth=None, velocity=OPTIONS["vi"]).with_(
+        chain={"grains": GRAINS}, impurities=imp, sensor={"duration": 20.5}))
+    path = Path(folder) / f"probe{i:04d}.csv"
+    write_signal(path, r.t, r.v + np.random.default_rng(7000 + i).normal(0, NOISE, r.v.size))
+    return str(path)
+
+
+def write_records(folder: Path, indices) -> tuple[list[Path], dict]:
+    import joblib
+
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = joblib.Parallel(n_jobs=2)(joblib.delayed(simulate_probe)(i, str(folder)) for i in indices)
+    paths = [Path(p) for p in paths]
+    return paths, {p.name: (0.5 * i, 0.0) for i, p in zip(indices, paths)}
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f}, {five:.2f}, {fifteen:.2f}"
+
+
+def workers_cpu() -> dict[int, float]:
+    """CPU seconds (user + system) each live worker of joblib's loky pool has used (Linux ``/proc``; else {})."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for pid in list(getattr(pool(), "_processes", None) or {}):
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        out[pid] = (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def pool():
+    """joblib's reusable loky pool (None before the first parallel call); asking loky for it would replace it."""
+    from joblib.externals.loky import reusable_executor
+
+    return reusable_executor._executor
+
+
+def fresh_pool() -> None:
+    """Stop joblib's reusable loky pool, so the next configuration starts its own workers."""
+    if pool() is not None:
+        pool().shutdown(wait=True)
+
+
+def part_overhead(paths, positions, tmp: Path, repeats: int, lines: list) -> None:
+    from minefinder import survey
+    from minefinder.inversion.runcache import RUN_CACHE
+    from minefinder.survey import task
+
+    inner = {"wall": 0.0}
+    originals = {"estimate_signal": task.estimate_signal, "read_probe": task.read_probe}
+
+    def timed(func):
+        def call(*args, **kw):
+            t0 = time.perf_counter()
+            try:
+                return func(*args, **kw)
+            finally:
+                inner["wall"] += time.perf_counter() - t0
+        return call
+
+    bare_w, bare_c, surv_w, surv_c, outside = [], [], [], [], []
+    for k in range(repeats):
+        RUN_CACHE.clear()
+        w, c = time.perf_counter(), time.process_time()
+        for p in paths:
+            task.estimate_signal(task.read_probe(str(p), OPTIONS), OPTIONS)
+        bare_w.append(time.perf_counter() - w)
+        bare_c.append(time.process_time() - c)
+        RUN_CACHE.clear()
+        inner["wall"] = 0.0
+        for name, func in originals.items():       # the bare call's work: reading and estimating
+            setattr(task, name, timed(func))
+        try:
+            w, c = time.perf_counter(), time.process_time()
+            survey.run(paths, positions, tmp / f"overhead{k}", estimate_options=OPTIONS, draw_map=False)
+            surv_w.append(time.perf_counter() - w)
+            surv_c.append(time.process_time() - c)
+        finally:
+            for name, func in originals.items():
+                setattr(task, name, func)
+        outside.append((surv_w[-1] - inner["wall"]) / inner["wall"])
+    n = len(paths)
+    bw, bc, sw, sc = (float(np.median(a)) for a in (bare_w, bare_c, surv_w, surv_c))
+    lines += [f"- bare read + estimate: {bw:.2f} s wall ({bw / n:.3f} s/record), {bc:.2f} s CPU "
+              f"(median of {repeats})",
+              f"- `survey.run(backend=\"serial\")`: {sw:.2f} s wall ({sw / n:.3f} s/record), {sc:.2f} s CPU",
+              f"- **overhead: wall {100 * (sw - bw) / bw:+.1f} %, CPU {100 * (sc - bc) / bc:+.1f} %** (difference of "
+              "the passes); within the survey pass, its wall time outside reading and estimating the records: "
+              f"**{100 * float(np.median(outside)):.2f} %** of theirs (every pass: "
+              + ", ".join(f"{100 * o:.2f} %" for o in outside) + ")"]
+
+
+def part_scaling(paths, positions, warm, tmp: Path, repeats: int, lines: list) -> dict:
+    from minefinder import survey
+    from minefinder.inversion.runcache import RUN_CACHE
+    from minefinder.survey.inputs import file_digest
+    from minefinder.survey.task import estimate_probe
+
+    rates: dict = {c: [] for c in CONFIGS}
+    cpu: dict = {c: [] for c in CONFIGS}
+    n = len(paths)
+    for k in range(repeats):
+        for workers, threads in CONFIGS:
+            fresh_pool()
+            RUN_CACHE.clear()       # joblib runs one worker in this process: forget the other parts' runs
+            w_paths = warm[:2 * workers]
+            t0 = time.perf_counter()
+            survey.run(w_paths, {p.name: (0.0, float(i)) for i, p in enumerate(w_paths)},
+                       tmp / f"warm{workers}x{threads}.{k}", estimate_options=OPTIONS, backend="loky",
+                       n_jobs=workers, threads_per_worker=threads, draw_map=False)
+            warm_s = time.perf_counter() - t0
+            before, parent = workers_cpu(), time.process_time()
+            t0 = time.perf_counter()
+            res = survey.run(paths, positions, tmp / f"loky{workers}x{threads}.{k}", estimate_options=OPTIONS,
+                             backend="loky", n_jobs=workers, threads_per_worker=threads, draw_map=False)
+            s = time.perf_counter() - t0
+            used = time.process_time() - parent + sum(c - before.get(pid, 0.0) for pid, c in workers_cpu().items())
+            task = float(np.mean([r["seconds"] for r in res.records]))
+            rates[(workers, threads)].append(n / s)
+            cpu[(workers, threads)].append(used / n)
+            lines.append(f"- loky {workers} worker(s) × {threads} thread(s): {s:.1f} s, {n / s:.3f} records/s; "
+                         f"CPU {used / n:.2f} s/record, task wall {task:.2f} s/record (warm-up survey of "
+                         f"{len(w_paths)} records on the fresh pool: {warm_s:.1f} s; load {load()})")
+            print(lines[-1], flush=True)
+    fresh_pool()
+    med = {c: float(np.median(r)) for c, r in rates.items()}
+    base, two, auto1 = med[(1, 1)], med[(2, 1)], med[(1, 2)]
+    cpu1, cpu2 = float(np.median(cpu[(1, 1)])), float(np.median(cpu[(2, 1)]))
+    result = estimate_probe(str(paths[0]), file_digest(paths[0]), OPTIONS, None, 1)
+    lines += [f"- **2 workers / 1 worker (1 thread each) = {two / base:.2f}×: scaling efficiency "
+              f"{100 * two / (2 * base):.0f} %**",
+              f"- 1 worker × 2 threads / 1 worker × 1 thread = {auto1 / base:.2f}× (what one estimate gains from "
+              f"running two simulations at once); 2 workers × 1 thread / 1 worker × 2 threads = {two / auto1:.2f}×",
+              "- CPU seconds per record (this process and its workers), 1 worker / 2 workers (1 thread each) = "
+              f"{cpu1 / cpu2:.2f} (1: no work added by running two; on an idle machine the 2-worker rate is then "
+              "about this × 2 × the 1-worker rate, less the last record's tail)",
+              f"- a {n}-record survey on 2 workers: {n / two:.0f} s; 200 records at this rate: {200 / two:.0f} s",
+              f"- bytes pickled per record: task result {len(pickle.dumps(result))}"]
+    return med
+
+
+def part_cli(paths, positions, tmp: Path, lines: list) -> None:
+    pos = tmp / "positions.csv"
+    pos.write_text("record,x,y\n" + "".join(f"{k},{x},{y}\n" for k, (x, y) in positions.items()))
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    walls = {}
+    for jobs, threads in ((1, 1), (2, 1)):
+        cmd = [sys.executable, "-m", "minefinder", "survey", *map(str, paths), "--positions", str(pos),
+               "--out", str(tmp / f"cli{jobs}"), "--vi", str(OPTIONS["vi"]), "--exponent", "2.5", "--medium",
+               "table", "--backend", "loky", "--n-jobs", str(jobs), "--threads-per-worker", str(threads),
+               "--quiet"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        walls[jobs] = time.perf_counter() - t0
+        lines.append(f"- `minefinder survey --backend loky --n-jobs {jobs} --threads-per-worker {threads}`: "
+                     f"{walls[jobs]:.1f} s ({len(paths) / walls[jobs]:.3f} records/s; load {load()})")
+        print(lines[-1], flush=True)
+    lines.append(f"- **whole processes, 2 workers / 1 worker = {walls[1] / walls[2]:.2f}×: efficiency "
+                 f"{100 * walls[1] / (2 * walls[2]):.0f} %**")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--records", type=int, default=8)
+    ap.add_argument("--records", type=int, default=24)
+    ap.add_argument("--parts", default=",".join(PARTS), help="comma-separated: " + ", ".join(PARTS))
+    ap.add_argument("--repeats", type=int, default=1, help="passes of the overhead and scaling parts (median)")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "survey.md")
     args = ap.parse_args()
-    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
-          "(other processes on the machine skew every number)")
+    parts = [p for p in args.parts.split(",") if p]
+    if set(parts) - set(PARTS) or args.records < 2 or args.repeats < 1:
+        ap.error(f"--parts from {', '.join(PARTS)}; --records >= 2; --repeats >= 1")
+    from minefinder.calibrate.sweep import usable_cores, warm_kernels
+    from minefinder.io import read_signal
+    from minefinder.survey.task import estimate_signal
+
+    lines = [f"# Survey speed — `python benchmarks/bench_survey.py --records {args.records} --parts "
+             f"{','.join(parts)} --repeats {args.repeats}`", "",
+             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; {usable_cores()} usable cores, Python "
+             f"{platform.python_version()}; load average (1, 5, 15 min) at the start: {load()}.", ""]
+    started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        paths, positions = write_records(tmp, args.records)
-        for p in paths:                                             # warm: kernels, table, the estimate's caches
-            estimate_signal(read_signal(p), OPTIONS)
-        stamps = []
-        serial, res = timed_survey(paths, positions, tmp, "serial",
-                                   progress=lambda done, total, fresh: stamps.append(time.perf_counter()))
-        task = np.array([r["seconds"] for r in res.records])       # time inside each record's task
-        # serial: between two reports one task and the parent's work for it (the first gap also holds the
-        # survey's start-up, counted once per survey)
-        gaps = np.diff(stamps)[1:]
-        parent = gaps - task[1:]
-        task = task[1:]
-        fixed = serial - gaps.sum() - task.mean() - np.median(parent)
-        t0 = time.perf_counter()
-        for p in paths:
-            estimate_signal(read_signal(p), OPTIONS)
-        bare = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for p in paths:                                             # what a task adds to the bare call
-            hashlib.sha256(p.read_bytes()).hexdigest()
-        digest = (time.perf_counter() - t0) / len(paths)
-        print(f"{args.records} records: bare estimate calls {bare:.2f} s ({bare / args.records:.2f} s/record)")
-        print(f"  survey serial: {serial:.2f} s ({serial / args.records:.2f} s/record): "
-              f"{100 * (serial - bare) / bare:+.1f} % above the bare calls (the load changes between the runs)")
-        print(f"  the survey's own work per record (between two records, outside the estimate): median "
-              f"{np.median(parent) * 1e3:.1f} ms = {100 * np.median(parent / task):.2f} % of the record's estimate "
-              f"(max {100 * np.max(parent / task):.2f} %, records 2.. together {100 * parent.sum() / task.sum():.2f} "
-              f"%); once per survey (plan, folder, last summary) "
-              f"{fixed:.2f} s; inside the task, the record's digest {digest * 1e3:.2f} ms")
-        rates = {}
-        for jobs in (1, 2):
-            timed_survey(paths[:2], {p.name: positions[p.name] for p in paths[:2]}, tmp, f"warm{jobs}",
-                         backend="loky", n_jobs=jobs)
-            s, _ = timed_survey(paths, positions, tmp, f"loky{jobs}", backend="loky", n_jobs=jobs)
-            rates[jobs] = args.records / s
-            print(f"  loky n_jobs={jobs}: {s:.2f} s, {rates[jobs]:.3f} records/s", flush=True)
-        eff = rates[2] / (2 * rates[1])
-        print(f"  scaling efficiency on 2 workers: {100 * eff:.0f} % (2 workers / 1 worker = {rates[2] / rates[1]:.2f}x)")
-        print(f"  a 200-record survey at this rate on 2 workers: {200 / rates[2]:.0f} s (extrapolated)")
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+        paths, positions = write_records(tmp / "records", range(args.records))
+        warm, _ = write_records(tmp / "warm", range(10_000, 10_004))
+        warm_kernels()
+        estimate_signal(read_signal(warm[0]), OPTIONS)       # the kernels, the table and its medium in this process
+        lines.append(f"{args.records} distinct records made in {time.perf_counter() - started:.0f} s.")
+        for part in parts:
+            lines += ["", f"## {part} (load before: {load()})", ""]
+            if part == "overhead":
+                part_overhead(paths, positions, tmp, args.repeats, lines)
+            elif part == "scaling":
+                part_scaling(paths, positions, warm, tmp, args.repeats, lines)
+            else:
+                part_cli(paths, positions, tmp, lines)
+            lines.append(f"- load after: {load()}")
+            print("\n".join(lines[-4:]), flush=True)
+    lines += ["", f"Whole run {time.perf_counter() - started:.0f} s; load at the end: {load()}."]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
