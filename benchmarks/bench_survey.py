@@ -28,7 +28,7 @@ The results go to ``benchmarks/results/survey.md`` (``--out``), with the load av
 part: other processes on the machine skew every number, ratios least.
 
     PYTHONPATH=. python benchmarks/bench_survey.py [--records 24] [--parts overhead,scaling,cli] [--repeats 1]
-    PYTHONPATH=. python benchmarks/bench_survey.py --records 200 --parts scaling   # the 200-record survey
+    PYTHONPATH=. python benchmarks/bench_survey.py --records 200 --parts scaling --configs 2x1   # 200 records
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ import argparse
 import os
 import pickle
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -80,6 +81,20 @@ def write_records(folder: Path, indices) -> tuple[list[Path], dict]:
     paths = joblib.Parallel(n_jobs=2)(joblib.delayed(simulate_probe)(i, str(folder)) for i in indices)
     paths = [Path(p) for p in paths]
     return paths, {p.name: (0.5 * i, 0.0) for i, p in zip(indices, paths)}
+
+
+def autogroup_note() -> list[str]:
+    """Why wall-time ratios mean little on a machine other sessions keep busy (Linux autogroup scheduling)."""
+    try:
+        enabled = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return []
+    if not enabled:
+        return []
+    return ["The kernel shares the CPU between sessions (`sched_autogroup_enabled = 1`), not between processes: "
+            "while other sessions keep the cores busy, a second worker does not get this session more CPU, and "
+            "the wall-time ratios below measure the other sessions. The CPU seconds per record do not depend on "
+            "that; the wall-time ratios mean something only on an otherwise idle machine."]
 
 
 def load() -> str:
@@ -162,17 +177,17 @@ def part_overhead(paths, positions, tmp: Path, repeats: int, lines: list) -> Non
               + ", ".join(f"{100 * o:.2f} %" for o in outside) + ")"]
 
 
-def part_scaling(paths, positions, warm, tmp: Path, repeats: int, lines: list) -> dict:
+def part_scaling(paths, positions, warm, tmp: Path, repeats: int, configs, lines: list) -> dict:
     from minefinder import survey
     from minefinder.inversion.runcache import RUN_CACHE
     from minefinder.survey.inputs import file_digest
     from minefinder.survey.task import estimate_probe
 
-    rates: dict = {c: [] for c in CONFIGS}
-    cpu: dict = {c: [] for c in CONFIGS}
+    rates: dict = {c: [] for c in configs}
+    cpu: dict = {c: [] for c in configs}
     n = len(paths)
     for k in range(repeats):
-        for workers, threads in CONFIGS:
+        for workers, threads in configs:
             fresh_pool()
             RUN_CACHE.clear()       # joblib runs one worker in this process: forget the other parts' runs
             w_paths = warm[:2 * workers]
@@ -195,19 +210,27 @@ def part_scaling(paths, positions, warm, tmp: Path, repeats: int, lines: list) -
                          f"{len(w_paths)} records on the fresh pool: {warm_s:.1f} s; load {load()})")
             print(lines[-1], flush=True)
     fresh_pool()
-    med = {c: float(np.median(r)) for c, r in rates.items()}
-    base, two, auto1 = med[(1, 1)], med[(2, 1)], med[(1, 2)]
-    cpu1, cpu2 = float(np.median(cpu[(1, 1)])), float(np.median(cpu[(2, 1)]))
+    med = {c: float(np.median(r)) for c, r in rates.items() if r}
+    cpu = {c: float(np.median(r)) for c, r in cpu.items() if r}
+    two = med.get((2, 1))
+    if (1, 1) in med and two:
+        base = med[(1, 1)]
+        lines += [f"- **2 workers / 1 worker (1 thread each) = {two / base:.2f}×: scaling efficiency "
+                  f"{100 * two / (2 * base):.0f} %**",
+                  "- CPU seconds per record (this process and its workers), 1 worker / 2 workers (1 thread each) = "
+                  f"{cpu[(1, 1)] / cpu[(2, 1)]:.2f} (1: running two adds no work; on an idle machine the 2-worker "
+                  "rate is then about this × 2 × the 1-worker rate, less the start-up and the last record's tail)"]
+    if (1, 1) in med and (1, 2) in med:
+        lines.append(f"- 1 worker × 2 threads / 1 worker × 1 thread = {med[(1, 2)] / med[(1, 1)]:.2f}× (what one "
+                     "estimate gains from running two simulations at once)")
+    if (1, 2) in med and two:
+        lines.append(f"- 2 workers × 1 thread / 1 worker × 2 threads = {two / med[(1, 2)]:.2f}× (`--n-jobs 2` "
+                     "against `--n-jobs 1`, each with its default threads)")
+    if two:
+        lines.append(f"- **a {n}-record survey on 2 workers: {n / two:.0f} s**; 200 records at this rate: "
+                     f"{200 / two:.0f} s")
     result = estimate_probe(str(paths[0]), file_digest(paths[0]), OPTIONS, None, 1)
-    lines += [f"- **2 workers / 1 worker (1 thread each) = {two / base:.2f}×: scaling efficiency "
-              f"{100 * two / (2 * base):.0f} %**",
-              f"- 1 worker × 2 threads / 1 worker × 1 thread = {auto1 / base:.2f}× (what one estimate gains from "
-              f"running two simulations at once); 2 workers × 1 thread / 1 worker × 2 threads = {two / auto1:.2f}×",
-              "- CPU seconds per record (this process and its workers), 1 worker / 2 workers (1 thread each) = "
-              f"{cpu1 / cpu2:.2f} (1: no work added by running two; on an idle machine the 2-worker rate is then "
-              "about this × 2 × the 1-worker rate, less the last record's tail)",
-              f"- a {n}-record survey on 2 workers: {n / two:.0f} s; 200 records at this rate: {200 / two:.0f} s",
-              f"- bytes pickled per record: task result {len(pickle.dumps(result))}"]
+    lines.append(f"- bytes pickled per record: task result {len(pickle.dumps(result))}")
     return med
 
 
@@ -221,11 +244,15 @@ def part_cli(paths, positions, tmp: Path, lines: list) -> None:
                "--out", str(tmp / f"cli{jobs}"), "--vi", str(OPTIONS["vi"]), "--exponent", "2.5", "--medium",
                "table", "--backend", "loky", "--n-jobs", str(jobs), "--threads-per-worker", str(threads),
                "--quiet"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
         walls[jobs] = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
         lines.append(f"- `minefinder survey --backend loky --n-jobs {jobs} --threads-per-worker {threads}`: "
-                     f"{walls[jobs]:.1f} s ({len(paths) / walls[jobs]:.3f} records/s; load {load()})")
+                     f"{walls[jobs]:.1f} s ({len(paths) / walls[jobs]:.3f} records/s; CPU of the process and the "
+                     f"workers it waited for {cpu:.1f} s; load {load()})")
         print(lines[-1], flush=True)
     lines.append(f"- **whole processes, 2 workers / 1 worker = {walls[1] / walls[2]:.2f}×: efficiency "
                  f"{100 * walls[1] / (2 * walls[2]):.0f} %**")
@@ -236,11 +263,18 @@ def main():
     ap.add_argument("--records", type=int, default=24)
     ap.add_argument("--parts", default=",".join(PARTS), help="comma-separated: " + ", ".join(PARTS))
     ap.add_argument("--repeats", type=int, default=1, help="passes of the overhead and scaling parts (median)")
+    ap.add_argument("--configs", default=",".join(f"{w}x{t}" for w, t in CONFIGS),
+                    help="the scaling part's WORKERSxTHREADS configurations")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "survey.md")
     args = ap.parse_args()
     parts = [p for p in args.parts.split(",") if p]
-    if set(parts) - set(PARTS) or args.records < 2 or args.repeats < 1:
-        ap.error(f"--parts from {', '.join(PARTS)}; --records >= 2; --repeats >= 1")
+    try:
+        configs = [tuple(int(v) for v in c.split("x")) for c in args.configs.split(",") if c]
+    except ValueError:
+        configs = []
+    if (set(parts) - set(PARTS) or args.records < 2 or args.repeats < 1 or not configs
+            or any(len(c) != 2 or min(c) < 1 for c in configs)):
+        ap.error(f"--parts from {', '.join(PARTS)}; --records >= 2; --repeats >= 1; --configs like 1x1,2x1")
     from minefinder.calibrate.sweep import usable_cores, warm_kernels
     from minefinder.io import read_signal
     from minefinder.survey.task import estimate_signal
@@ -248,7 +282,8 @@ def main():
     lines = [f"# Survey speed — `python benchmarks/bench_survey.py --records {args.records} --parts "
              f"{','.join(parts)} --repeats {args.repeats}`", "",
              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; {usable_cores()} usable cores, Python "
-             f"{platform.python_version()}; load average (1, 5, 15 min) at the start: {load()}.", ""]
+             f"{platform.python_version()}; load average (1, 5, 15 min) at the start: {load()}.", "",
+             *autogroup_note(), ""]
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -262,7 +297,7 @@ def main():
             if part == "overhead":
                 part_overhead(paths, positions, tmp, args.repeats, lines)
             elif part == "scaling":
-                part_scaling(paths, positions, warm, tmp, args.repeats, lines)
+                part_scaling(paths, positions, warm, tmp, args.repeats, configs, lines)
             else:
                 part_cli(paths, positions, tmp, lines)
             lines.append(f"- load after: {load()}")
