@@ -99,6 +99,16 @@ def effective_jobs(n_jobs: int, backend: str | None = None, scheduler: str | Non
     return min(n_jobs, cores)
 
 
+def threads_per_worker(backend: str, n_jobs: int, scheduler: str | None = None) -> int | None:
+    """Threads each task of a sweep may use so that workers × threads = the usable cores (at least 1): all of
+    them serially, one each when there are as many workers as cores. None for a dask scheduler, whose
+    machines are not this one."""
+    if backend == "dask" and scheduler:
+        return None
+    workers = 1 if backend == "serial" else effective_jobs(n_jobs, backend, scheduler)
+    return max(1, usable_cores() // workers)
+
+
 def jobs_note(n_jobs: int, backend: str | None = None, scheduler: str | None = None) -> str | None:
     """Why fewer workers than ``n_jobs`` run (None when they all do); for the sweep's result and its caller."""
     used = effective_jobs(n_jobs, backend, scheduler)

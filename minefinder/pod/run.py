@@ -13,6 +13,7 @@ from ..base.atomic import atomic_write_text
 from ..base.errors import EstimateError
 from ..base.validate import number, positive_int
 from ..calibrate import sweep
+from ..inversion.runcache import limited_threads
 from ..survey.folder import SurveyFolder, finite
 from .study import CELL_COLUMNS, TRIAL_COLUMNS, PodResult, summarise
 from .trials import run_trial, trial_key
@@ -70,6 +71,7 @@ def run(scene, *, noise: float, depths, mass_ratios, trials: int, out, false_ala
     from ..scene.schema import Scene
 
     sweep.validate_backend(backend, n_jobs, scheduler)
+    threads = sweep.threads_per_worker(backend, n_jobs, scheduler)
     if not isinstance(scene, Scene):
         scene = Scene.from_toml(scene)
     noise = number(noise, "noise", error=EstimateError, minimum=0.0, strict_min=True, maximum=1e100,
@@ -113,13 +115,13 @@ def run(scene, *, noise: float, depths, mass_ratios, trials: int, out, false_ala
         folder = SurveyFolder(out, study, records=len(plan), kind="pod")
         try:
             return _study(plan, folder, scene_toml, seed, noise, count, opts, depths, masses, roc_depth, backend,
-                          n_jobs, client, progress, draw)
+                          n_jobs, threads, client, progress, draw)
         finally:
             folder.release()
 
 
-def _study(plan, folder, scene_toml, seed, noise, count, opts, depths, masses, roc_depth, backend, n_jobs, client,
-           progress, draw) -> PodResult:
+def _study(plan, folder, scene_toml, seed, noise, count, opts, depths, masses, roc_depth, backend, n_jobs, threads,
+           client, progress, draw) -> PodResult:
     done: dict[str, dict] = {}
     todo = []
     for d, m, k, key in plan:
@@ -127,7 +129,7 @@ def _study(plan, folder, scene_toml, seed, noise, count, opts, depths, masses, r
         if found is not None:
             done[key] = found["trial"]
         else:
-            todo.append(sweep.Task(key, _trial_task, (scene_toml, d, m, k, seed, noise, count, opts)))
+            todo.append(sweep.Task(key, _trial_task, (scene_toml, d, m, k, seed, noise, count, opts, threads)))
     report = sweep.SweepReport(len(plan), len(done), progress)
     if todo and backend != "serial":
         sweep.warm_kernels()
@@ -150,8 +152,10 @@ def _study(plan, folder, scene_toml, seed, noise, count, opts, depths, masses, r
     return result
 
 
-def _trial_task(scene_toml, depth, mass, trial, seed, noise, count, opts):
-    return run_trial(scene_toml, depth, mass, trial, seed=seed, noise=noise, count=count, options=opts)
+def _trial_task(scene_toml, depth, mass, trial, seed, noise, count, opts, threads):
+    # as many simulations at once as this worker's share of the cores (sweep.threads_per_worker)
+    with limited_threads(threads):
+        return run_trial(scene_toml, depth, mass, trial, seed=seed, noise=noise, count=count, options=opts)
 
 
 def _csv(rows, columns) -> str:

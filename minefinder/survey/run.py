@@ -113,16 +113,13 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
 
 def worker_threads(backend: str, n_jobs: int, scheduler: str | None, requested: int | None) -> int | None:
     """Simulations each estimate of a survey runs at once: ``requested``, or the usable cores divided among the
-    workers (at least 1); None (no limit) for a remote dask scheduler, whose machines are not this one."""
+    workers (:func:`minefinder.calibrate.sweep.threads_per_worker`; None, no limit, for a dask scheduler)."""
     if requested is not None:
         if isinstance(requested, bool) or not isinstance(requested, int) or requested < 1:
             raise EstimateError(f"threads_per_worker must be a positive integer, got {requested!r}",
                                 parameter="threads_per_worker")
         return requested
-    if backend == "dask" and scheduler:
-        return None
-    workers = 1 if backend == "serial" else sweep.effective_jobs(n_jobs, backend, scheduler)
-    return max(1, sweep.usable_cores() // workers)
+    return sweep.threads_per_worker(backend, n_jobs, scheduler)
 
 
 def _load_scene(options: dict):

@@ -75,3 +75,30 @@ def test_false_alarm_rate_reproduced_and_pod_rises_with_snr(tmp_path):
     assert p["trials"] == 40 and p["pod_low"] <= stated <= p["pod_high"], res.summary()
     pods = [next(c["pod"] for c in res.cells if c["mass_ratio"] == m) for m in (0.99, 0.96, 0.8)]
     assert pods[0] <= pods[1] <= pods[2] and pods[2] >= 0.9 > pods[0], res.summary()
+
+
+def test_each_trial_runs_its_share_of_the_cores_of_simulations(tmp_path, monkeypatch):
+    """Trials on as many workers as cores run one simulation at once each; serially, as many as the cores."""
+    import sys
+    import threading
+
+    from minefinder.calibrate import sweep
+    from minefinder.inversion import runcache
+
+    module = sys.modules["minefinder.pod.run"]
+    seen, lock = [], threading.Lock()
+
+    def fake_trial(scene_toml, depth, mass, trial, *, seed, noise, count, options):
+        with lock:
+            seen.append(runcache.simulation_threads())
+        return {"depth": depth, "mass_ratio": mass, "trial": trial, "detected": False, "hit": False,
+                "statistic": 1.0, "threshold": 3.0, "depth_estimate": None, "depth_error": None, "error": None,
+                "seconds": 0.0}
+
+    monkeypatch.setattr(module, "run_trial", fake_trial)
+    monkeypatch.setattr(sweep, "usable_cores", lambda: 2)
+    for backend, n_jobs, expected in (("threads", 2, 1), ("serial", 1, min(2, runcache.THREADS))):
+        seen.clear()
+        pod.run(SCENE, noise=1e-3, depths=[150], mass_ratios=[0.8], trials=2, false_alarm=0.05,
+                out=tmp_path / backend, backend=backend, n_jobs=n_jobs, draw=False)
+        assert seen == [expected] * 4, backend
