@@ -15,8 +15,8 @@ Parts (``--parts``, default all):
     estimating of the records (what the bare calls do), which load between passes does not move.
 ``scaling``
     ``backend="loky"`` with 1 worker × 1 simulation thread (one core: the baseline; joblib runs a single
-    worker in this process), 2 workers × 1 thread, and 1 worker × 2 threads (what ``n_jobs=1`` chooses on 2
-    cores). Each on a fresh pool and an empty run cache, warmed by an untimed survey of other records (worker
+    worker in this process, whose BLAS is then limited to the same threads), 2 workers × 1 thread, and
+    1 worker × 2 threads (what ``n_jobs=1`` chooses on 2 cores). Each on a fresh pool and an empty run cache, warmed by an untimed survey of other records (worker
     start-up, the kernels loaded from numba's disk cache, the medium's shared simulations), then timed on all
     records. Scaling efficiency = (2-worker rate) / (2 × baseline rate). The CPU seconds per record of this
     process and its workers are given too: under load they move less than the wall times.
@@ -178,6 +178,8 @@ def part_overhead(paths, positions, tmp: Path, repeats: int, lines: list) -> Non
 
 
 def part_scaling(paths, positions, warm, tmp: Path, repeats: int, configs, lines: list) -> dict:
+    from threadpoolctl import threadpool_limits
+
     from minefinder import survey
     from minefinder.inversion.runcache import RUN_CACHE
     from minefinder.survey.inputs import file_digest
@@ -198,8 +200,11 @@ def part_scaling(paths, positions, warm, tmp: Path, repeats: int, configs, lines
             warm_s = time.perf_counter() - t0
             before, parent = workers_cpu(), time.process_time()
             t0 = time.perf_counter()
-            res = survey.run(paths, positions, tmp / f"loky{workers}x{threads}.{k}", estimate_options=OPTIONS,
-                             backend="loky", n_jobs=workers, threads_per_worker=threads, draw_map=False)
+            # a lone worker runs in this process: its BLAS gets the threads joblib gives a pool's workers
+            # (cores / workers), as its simulations do
+            with threadpool_limits(limits=threads if workers == 1 else None):
+                res = survey.run(paths, positions, tmp / f"loky{workers}x{threads}.{k}", estimate_options=OPTIONS,
+                                 backend="loky", n_jobs=workers, threads_per_worker=threads, draw_map=False)
             s = time.perf_counter() - t0
             used = time.process_time() - parent + sum(c - before.get(pid, 0.0) for pid, c in workers_cpu().items())
             task = float(np.mean([r["seconds"] for r in res.records]))
