@@ -18,8 +18,9 @@ Parts (``--parts``, default all):
     worker in this process, whose BLAS is then limited to the same threads), 2 workers × 1 thread, and
     1 worker × 2 threads (what ``n_jobs=1`` chooses on 2 cores). Each on a fresh pool and an empty run cache,
     warmed by an untimed survey of other records (worker start-up, the kernels loaded from numba's disk cache,
-    the medium's shared simulations), then timed on all records. Scaling efficiency = (2-worker rate) / (2 × baseline rate). The CPU seconds per record of this
-    process and its workers are given too: under load they move less than the wall times.
+    the medium's shared simulations), then timed on all records. Scaling efficiency = (2-worker rate) /
+    (2 × baseline rate). The CPU seconds per record of this process and its workers are given too: under load
+    they move less than the wall times.
 ``cli``
     Whole processes: ``python -m minefinder survey ... --backend loky --n-jobs 1 --threads-per-worker 1`` and
     ``--n-jobs 2 --threads-per-worker 1`` (start-up, imports, worker spawn included).
