@@ -26,11 +26,14 @@ from .task import estimate_probe
 #: The summary files are rewritten at most this often while a survey runs (and always when it stops); each
 #: record's own file is written the moment it finishes.
 SUMMARY_SECONDS = 5.0
+#: ... and at most once per this many times the last rewrite took: the files grow with the survey, and
+#: rewriting them must stay a small part of its work (here at most 2 %).
+SUMMARY_SPACING = 50.0
 
 
 def run(records, positions, out, *, estimate_options: dict | None = None, manifest=None, backend: str = "serial",
-        scheduler: str | None = None, n_jobs: int = 1, progress=None, depth_tolerance: float = DEPTH_TOLERANCE,
-        draw_map: bool = True) -> SurveyResult:
+        scheduler: str | None = None, n_jobs: int = 1, threads_per_worker: int | None = None, progress=None,
+        depth_tolerance: float = DEPTH_TOLERANCE, draw_map: bool = True) -> SurveyResult:
     """Estimate every record of a survey once and map what is buried.
 
     Parameters
@@ -54,6 +57,10 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
         global value), overriding ``estimate_options``.
     backend, scheduler, n_jobs
         See :mod:`minefinder.calibrate.sweep`.
+    threads_per_worker : int, optional
+        Simulations each estimate runs at once (an estimate can run two of its trial simulations side by side).
+        Default: the usable cores divided among the workers (2 serially on 2 cores, 1 in each of 2 workers), so
+        workers never compete for the cores; with a remote dask scheduler, as the workers' machines allow.
     progress : callable, optional
         ``progress(done, total, fresh)`` after every finished record (``fresh``: estimated in this call).
     depth_tolerance : float
@@ -82,6 +89,7 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
     """
     start = time.perf_counter()
     sweep.validate_backend(backend, n_jobs, scheduler)
+    threads = worker_threads(backend, n_jobs, scheduler, threads_per_worker)
     depth_tolerance = float(depth_tolerance)
     if not depth_tolerance >= 0:
         raise EstimateError(f"depth_tolerance must be >= 0, got {depth_tolerance!r}", parameter="depth_tolerance")
@@ -97,9 +105,21 @@ def run(records, positions, out, *, estimate_options: dict | None = None, manife
     with client_cm as client:
         folder = SurveyFolder(out, survey_identity(plan), records=len(plan))
         try:
-            return _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolerance, draw_map, start)
+            return _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, depth_tolerance,
+                           draw_map, start)
         finally:
             folder.release()
+
+
+def worker_threads(backend: str, n_jobs: int, scheduler: str | None, requested: int | None) -> int | None:
+    """Simulations each estimate of a survey runs at once: ``requested``, or the usable cores divided among the
+    workers (:func:`minefinder.calibrate.sweep.threads_per_worker`; None, no limit, for a dask scheduler)."""
+    if requested is not None:
+        if isinstance(requested, bool) or not isinstance(requested, int) or requested < 1:
+            raise EstimateError(f"threads_per_worker must be a positive integer, got {requested!r}",
+                                parameter="threads_per_worker")
+        return requested
+    return sweep.threads_per_worker(backend, n_jobs, scheduler)
 
 
 def _load_scene(options: dict):
@@ -123,7 +143,7 @@ def _entry(rec, result: dict) -> dict:
             "seconds": result["seconds"]}
 
 
-def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolerance, draw_map, start
+def _survey(plan, folder, scene, backend, n_jobs, threads, client, progress, depth_tolerance, draw_map, start
             ) -> SurveyResult:
     entries: list[dict | None] = [None] * len(plan)
     todo = []
@@ -137,7 +157,8 @@ def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolera
             entries[i] = found
         else:
             worker_options = {k: v for k, v in rec.options.items() if k != "scene"}
-            todo.append(sweep.Task(str(i), estimate_probe, (os.fspath(rec.path), rec.digest, worker_options, scene)))
+            todo.append(sweep.Task(str(i), estimate_probe,
+                                   (os.fspath(rec.path), rec.digest, worker_options, scene, threads)))
     report = sweep.SweepReport(len(plan), len(plan) - len(todo), progress)
     fresh = 0
 
@@ -151,7 +172,9 @@ def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolera
         sweep.warm_kernels()
     # the summaries of what is already finished, at once (this also pays the joining's one-off imports
     # before the first record instead of in the middle of the survey)
+    last = time.monotonic()
     write_results(current())
+    wait = max(SUMMARY_SECONDS, SUMMARY_SPACING * (time.monotonic() - last))
     last = time.monotonic()
     try:
         for key, result in sweep.run_tasks(todo, backend=backend, n_jobs=n_jobs, client=client):
@@ -160,9 +183,11 @@ def _survey(plan, folder, scene, backend, n_jobs, client, progress, depth_tolera
             folder.save(plan[i].key, entries[i])
             fresh += 1
             report.advance(fresh)
-            if time.monotonic() - last >= SUMMARY_SECONDS:
+            if time.monotonic() - last >= wait:
+                began = time.monotonic()
                 write_results(current())
                 last = time.monotonic()
+                wait = max(SUMMARY_SECONDS, SUMMARY_SPACING * (last - began))
     finally:
         result = current()
         write_results(result)      # also on Ctrl-C: every finished record is in the summary files

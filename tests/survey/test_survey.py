@@ -156,3 +156,51 @@ def test_manifest_options_override_the_global_ones(tmp_path):
     m.write_text("record,noise\na.csv,loud\n")
     with pytest.raises(EstimateError, match="not a number"):
         survey.read_manifest(m)
+
+
+def test_workers_times_threads_is_the_cores(monkeypatch):
+    """Each estimate runs as many simulations at once as its share of the cores: two workers on two cores run
+    one each instead of competing with a second simulation each."""
+    from minefinder.calibrate import sweep
+    from minefinder.survey.run import worker_threads
+
+    for cores, expected in ((2, {("serial", 1): 2, ("loky", 1): 2, ("loky", 2): 1, ("loky", -1): 1,
+                                 ("loky", 8): 1, ("threads", 2): 1, ("dask", 2): 1}),
+                            (4, {("serial", 1): 4, ("loky", 2): 2, ("loky", 3): 1, ("loky", -1): 1})):
+        monkeypatch.setattr(sweep, "usable_cores", lambda: cores)
+        for (backend, n_jobs), threads in expected.items():
+            assert worker_threads(backend, n_jobs, None, None) == threads, (cores, backend, n_jobs)
+    assert worker_threads("dask", 2, "tcp://elsewhere:8786", None) is None      # another machine's cores
+    assert worker_threads("loky", 2, None, 3) == 3
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(EstimateError, match="threads_per_worker") as exc:
+            worker_threads("loky", 2, None, bad)
+        assert exc.value.parameter == "threads_per_worker"
+
+
+def test_summary_rewrites_stay_a_small_part_of_the_survey(tmp_path, monkeypatch):
+    """The summary files grow with the survey: they are rewritten at most once per SUMMARY_SPACING times their
+    last rewrite took, however short SUMMARY_SECONDS is."""
+    import sys
+    import time
+
+    module = sys.modules["minefinder.survey.run"]
+    writes = []
+    original = module.write_results
+
+    def slow_write(result):
+        writes.append(len(result.records))
+        time.sleep(0.05)                 # a large survey's summary
+        original(result)
+
+    monkeypatch.setattr(module, "write_results", slow_write)
+    monkeypatch.setattr(module, "SUMMARY_SECONDS", 0.0)
+    paths = []
+    for i in range(6):                   # records that fail at once in the task (distinct bytes each)
+        p = tmp_path / f"bad{i}.csv"
+        p.write_text(f"not,a\nsignal,{i}\n")
+        paths.append(p)
+    res = survey.run(paths, {p.name: (float(i), 0.0) for i, p in enumerate(paths)}, tmp_path / "out",
+                     estimate_options=OPTIONS, draw_map=False)
+    assert [r["status"] for r in res.rows] == ["failed"] * 6
+    assert writes == [0, 6]              # at the start and at the end: none of 2.5 s due in between
