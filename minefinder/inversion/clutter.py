@@ -244,7 +244,7 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     shrinkage : {"lw", "oas", "none"}
         Covariance estimator of the AR fit (scikit-learn's LedoitWolf or OAS, or the sample covariance).
     order : int
-        AR order.
+        AR order at the decimated interval ``dt_c``; a coarser record's is cut to span the same time.
     threshold_factor : float
         Multiplies the Gaussian threshold.
     mask_after : float
@@ -264,6 +264,9 @@ def clutter_scan(t, r, vi, model, *, false_alarm=1e-3, shrinkage="lw", order=AR_
     t_stop = min(wall - WALL_MARGIN, t[-1])
     sel = t <= t_stop
     td, rd, dtd = _decimate(t[sel], r[sel], dt_c)
+    # the AR model's memory is a time span: a record coarser than dt_c holds it in fewer samples (more
+    # would whiten the echoes themselves)
+    order = max(1, min(int(order), int(round(order * dt_c / dtd))))
     if td.size < 4:     # a record shorter than a few decimated samples has no clutter to measure or scan
         return ClutterResult(detected=False, z=0.0, threshold=threshold_factor * _threshold(false_alarm, 0.0),
                              arrival_time=None, level_coef=floor * vi, level_exponent=0.0, corr_time=0.0,

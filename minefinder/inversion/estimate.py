@@ -13,10 +13,12 @@ import math
 
 from ..base.validate import number, positive
 from ..base.errors import EstimateError
+from ..io.signal import as_signal
 from ..tables.model import table_model
 from .detection import FALSE_ALARM
 from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
+from .noise_prior import choose_noise, with_noise_choice
 from .result import Estimate
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
@@ -51,7 +53,9 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     exponent : float, optional
         Contact-law exponent selecting the shipped table; default chosen from the head wave.
     noise : float, optional
-        Noise standard deviation (velocity units, >= 0); estimated from the residual when omitted.
+        Noise standard deviation (velocity units, >= 0), a prior: used when the record's own white noise
+        (:mod:`.noise_prior`) is consistent with it, else replaced by the residual's, with a warning
+        (``noise_source``); measured from the residual when omitted.
     false_alarm : float
         False-alarm probability of ``detected`` on a record with no object, in (0, 1).
     medium : "fit", "table", minefinder.scene.Scene or None
@@ -78,6 +82,8 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     TableError
         If the table cannot be loaded.
     """
+    if noise is not None:
+        noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
     if isinstance(medium, str):
         if medium == "fit":
             from .medium_estimate import estimate_in_medium    # the fitted medium runs the table path itself
@@ -93,8 +99,11 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
                             "program units: pass medium.converted('program') with a record in program units, or "
                             "use estimate_record(signal, vi, units='si', medium=...) for an SI record",
                             parameter="medium")
-    return estimate_known(signal, vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
-                          medium=medium, echo_test=echo_test)
+    sig = as_signal(signal)
+    choice = choose_noise(sig.t, sig.v, noise)
+    est = estimate_known(sig, vi, table=table, exponent=exponent, noise=choice.sigma, false_alarm=false_alarm,
+                         medium=medium, echo_test=echo_test)
+    return with_noise_choice(est, choice)
 
 
 def estimate_from_features(peak_velocity: float, arrival_time: float, vi: float, *, table=None,

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..base.errors import EstimateError
 from .scan import FLOOR_HEAD
 from .simmodel import RecordModel
 
@@ -21,6 +22,8 @@ from .simmodel import RecordModel
 HEAD_END = 1.0
 #: Grains of the short chain simulated for the head wave (its wall echo returns after ~5 time units).
 HEAD_GRAINS = 160
+#: Head-wave samples beyond the parameters fitted to them that a record must hold.
+EXTRA_HEAD_SAMPLES = 3
 #: Another medium must fit this many times better (and the given one be this bad) to contradict a given one.
 CONTRADICT_RATIO, CONTRADICT_RCHI2 = 10.0, 4.0
 
@@ -144,3 +147,27 @@ def choose_medium(media, t, v, vi0, sigma, given=None):
                         "was used")
         chosen = best
     return chosen, head, warnings
+
+
+def head_window_samples(t_hi: float, t_end: float, ds: float, parameters: int) -> int:
+    """Samples (the impulse's included) of a head-wave window ending at ``t_hi``, lengthened to hold
+    :data:`EXTRA_HEAD_SAMPLES` more than ``parameters`` as far as :data:`HEAD_END`: a coarsely
+    sampled record (the model is simulated on its own grid) is fitted from as few samples as that.
+
+    Raises
+    ------
+    EstimateError
+        When even :data:`HEAD_END` holds too few samples (naming the sampling interval needed), or the record
+        is shorter than the window (``parameter="signal"``).
+    """
+    need = parameters + EXTRA_HEAD_SAMPLES + 1
+    if (need - 1) * ds > HEAD_END + 1e-9 * ds:
+        raise EstimateError(f"the record is sampled every {ds:.3g} time units: its head wave's first {HEAD_END:g} "
+                            f"time unit holds {int(HEAD_END / ds + 1e-9)} samples after the impulse, and fitting "
+                            f"its {parameters} medium parameters needs {need - 1} (a sampling interval of at most "
+                            f"{HEAD_END / (need - 1):.3g})", parameter="signal")
+    m = int(math.floor(min(max(t_hi, (need - 1) * ds), t_end) / ds + 1e-9)) + 1
+    if m < need:
+        raise EstimateError(f"the record ({t_end:.3g} time units) is shorter than the head-wave window "
+                            f"({(need - 1) * ds:.3g})", parameter="signal")
+    return m

@@ -244,7 +244,8 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         from .refined import refine_if_unexplained
 
         report_stage(progress, 2)
-        result = refine_if_unexplained(result, noise=noise)
+        # a given σ the record contradicted was not used by the estimate: neither by its refinement
+        result = refine_if_unexplained(result, noise=noise if est.noise_source == "given" else None)
     return result
 
 

@@ -37,6 +37,7 @@ from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
+from .noise_prior import choose_noise, with_noise_choice
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage, warning_codes
 from .simmodel import map_pairwise
@@ -356,6 +357,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     # a constant baseline would bias the head wave's fit: removed first (the estimate removes what remains)
     offset = median_offset(t, v, float(vi) if vi is not None else abs(float(v[0])))
     v = v - offset
+    noise_choice = choose_noise(t, v, noise)
+    noise = noise_choice.sigma
     if fit is None:
         tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
         n_fit = tab0.exponent if (table is not None or exponent is not None) else None
@@ -380,7 +383,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     if offset:
         est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
                                                      "was removed from the record before the medium fit",))
-    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens, offset)
+    est = with_noise_choice(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), noise_choice)
+    return MediumEstimate(est, fit, cl, ens, offset)
 
 
 def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:

@@ -38,7 +38,8 @@ from ..base.errors import EstimateError
 from ..base.stats import Z90
 from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
 from ..io.signal import as_signal
-from .headwave import HEAD_GRAINS
+from .headwave import HEAD_GRAINS, head_window_samples
+from .noise_prior import measure_noise, residual_beyond_noise
 from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).
@@ -105,6 +106,10 @@ class MediumFit:
         stiffness (:func:`~minefinder.inversion.medium_select.choose_stiffness`).
     head_wave_stiffness : float or None
         The head wave's own fitted ``s`` when the table's was chosen (``stiffness_basis = "table"``), else None.
+    white_noise : float
+        The record's white-noise σ (:func:`~.noise_prior.measure_noise`; 0 when unmeasured), velocity units.
+    head_samples, head_parameters : int
+        Samples of the head-wave residual and parameters fitted to them.
     """
 
     exponent: float
@@ -130,6 +135,9 @@ class MediumFit:
     covariance: tuple = ()
     stiffness_basis: str = "fitted"
     head_wave_stiffness: float | None = None
+    white_noise: float = 0.0
+    head_samples: int = 0
+    head_parameters: int = 0
 
     @property
     def time_factor(self) -> float:
@@ -138,8 +146,10 @@ class MediumFit:
 
     @property
     def disordered(self) -> bool:
-        """The head wave differs from every ordered medium beyond :data:`DISORDER_RESIDUAL`."""
-        return self.residual_rms > DISORDER_RESIDUAL * self.vi
+        """The head wave differs from every ordered medium beyond :data:`DISORDER_RESIDUAL`, beyond what the
+        record's white noise explains (:func:`~.noise_prior.residual_beyond_noise`)."""
+        return residual_beyond_noise(self.residual_rms, self.white_noise, self.head_samples,
+                                     self.head_parameters) > DISORDER_RESIDUAL * self.vi
 
     @property
     def damped(self) -> bool:
@@ -425,10 +435,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
             x_start = ([math.log(start.stiffness_scale)] + ([max(start.damping, 0.01)] if fit_damping else [])
                        + [start.vi] + [0.0] * top_masses)
         for _ in range(2):        # the window's end follows the fitted medium's own time scale
-            m = int(math.floor(min(t_hi, t[-1]) / ds + 1e-9)) + 1
-            if m < 16:
-                raise EstimateError(f"the record is shorter than the head-wave window ({t_hi:.3g})",
-                                    parameter="signal")
+            m = head_window_samples(t_hi, t[-1], ds, 2 + fit_damping + top_masses)
             model = _HeadModel(table_scene, n, ds, m, grains, dt)
             sel = np.arange(m) >= 1           # v(0) = -vᵢ is the convention, not a measurement
             x, J, r, unpack = _fit_one(model, sel, v[:m][sel], vi, fit_damping, top_masses, scale_vi,
@@ -457,10 +464,14 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     cov3 = tuple(tuple(0.0 if i is None or j is None else float(cov[i, j]) for j in idx) for i in idx)
     sg = float(sd[1]) if fit_damping else 0.0
     svi = float(sd[2 if fit_damping else 1])
+    white = measure_noise(t, v)
+    white = white.sigma if white is not None else 0.0
+    excess = residual_beyond_noise(rms, white, r.size, x.size)
     notes = []
-    if rms > DISORDER_RESIDUAL * vi_fit:
-        notes.append(f"the head wave differs from every modelled ordered medium by {rms / vi_fit:.2g}·vi (RMS): "
-                     "a disordered medium, another contact law or a record that does not start at the impulse")
+    if excess > DISORDER_RESIDUAL * vi_fit:
+        notes.append(f"the head wave differs from every modelled ordered medium by {excess / vi_fit:.2g}·vi (RMS, "
+                     "beyond the white noise): a disordered medium, another contact law or a record that does not "
+                     "start at the impulse")
     return MediumFit(
         exponent=float(n), stiffness_scale=math.exp(ls),
         stiffness_scale_interval=(math.exp(ls - Z90 * sd[0]), math.exp(ls + Z90 * sd[0])),
@@ -468,7 +479,8 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         vi=float(vi_fit), vi_interval=(vi_fit - Z90 * svi, vi_fit + Z90 * svi), fitted_window=win,
         residual_rms=rms, sigma_log_s=float(sd[0]), sigma_damping=sg, sigma_vi=svi, inflation=infl,
         top_mass_factors=tuple(math.exp(q) for q in top), exponent_misfit=misfit, table_scene=table_scene,
-        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3)
+        n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3,
+        white_noise=white, head_samples=int(r.size), head_parameters=int(x.size))
 
 
 def pristine_background(fit: MediumFit, t) -> np.ndarray:

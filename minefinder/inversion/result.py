@@ -26,6 +26,7 @@ WARNING_CODES = {
     "residual_near_object": "a significant echo remains next to an object already fitted (objects closer than "
                             "their echoes' length are reported as one)",
     "model_mismatch": "the record differs from the table's model near an echo: its intervals were widened",
+    "noise_contradicted": "a given noise σ is contradicted by the record's own white noise; the measured one was used",
 }
 
 
@@ -182,6 +183,9 @@ class Estimate:
     medium : dict or None
         The fitted medium's block (``medium="fit"``): stiffness scale, damping, exponent, vi, clutter
         level, fitted window and intervals.
+    noise_source : {"given", "measured", "replaced"}
+        Where ``noise_sigma`` came from: the caller's σ (consistent with the record's own white noise), the
+        record with none given, or the record replacing a given σ it contradicts.
     """
 
     detected: bool
@@ -221,6 +225,7 @@ class Estimate:
     curves: dict = field(default_factory=dict, repr=False, compare=False)
     medium: dict | None = None
     warning_codes: tuple = ()
+    noise_source: str = "measured"
 
     def to_dict(self, posterior: bool = False) -> dict:
         """JSON-ready dict of the fields (tuples as lists); the posterior grid only with ``posterior=True``."""
