@@ -18,7 +18,7 @@ from ..tables.model import table_model
 from .detection import FALSE_ALARM
 from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
-from .noise_prior import choose_noise, with_noise_choice
+from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
@@ -53,8 +53,8 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     exponent : float, optional
         Contact-law exponent selecting the shipped table; default chosen from the head wave.
     noise : float, optional
-        Noise standard deviation (velocity units, >= 0), a prior: used when the record's own white noise
-        (:mod:`.noise_prior`) is consistent with it, else replaced by the residual's, with a warning
+        Noise standard deviation (velocity units, >= 0), a prior: used when the white noise of the residual
+        it leaves (:mod:`.noise_prior`) is consistent with it, else replaced by that residual's, with a warning
         (``noise_source``); measured from the residual when omitted.
     false_alarm : float
         False-alarm probability of ``detected`` on a record with no object, in (0, 1).
@@ -100,9 +100,9 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
                             "use estimate_record(signal, vi, units='si', medium=...) for an SI record",
                             parameter="medium")
     sig = as_signal(signal)
-    choice = choose_noise(sig.t, sig.v, noise)
-    est = estimate_known(sig, vi, table=table, exponent=exponent, noise=choice.sigma, false_alarm=false_alarm,
-                         medium=medium, echo_test=echo_test)
+    est, choice = with_noise_prior(
+        lambda sigma: estimate_known(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
+                                     medium=medium, echo_test=echo_test), noise, lambda e: model_residual(e, sig.v))
     return with_noise_choice(est, choice)
 
 

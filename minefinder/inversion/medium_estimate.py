@@ -37,7 +37,7 @@ from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_stiffness
-from .noise_prior import choose_noise, with_noise_choice
+from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage, warning_codes
 from .simmodel import map_pairwise
@@ -335,7 +335,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     exponent : float, optional
         Contact exponent; None (with no table) chooses among the shipped tables by head-wave misfit.
     noise : float, optional
-        White-noise σ of the record.
+        White-noise σ of the record, a prior: replaced, with a warning, when the residual it leaves
+        contradicts it.
     false_alarm : float
     threshold_factor : float
         Of the clutter detector.
@@ -350,15 +351,27 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     Returns
     -------
     MediumEstimate
+        ``estimate.noise_source`` says whether a given ``noise`` was used or, contradicted by the residual it
+        left, replaced (:mod:`.noise_prior`).
     """
-    report_stage(progress, 0)
     sig = as_signal(signal)
+
+    def run(sigma):
+        return _estimate_in_medium(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
+                                   threshold_factor=threshold_factor, fit=fit, ensemble=ensemble, progress=progress)
+
+    res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
+    return replace(res, estimate=with_noise_choice(res.estimate, choice))
+
+
+def _estimate_in_medium(sig, vi, *, table, exponent, noise, false_alarm, threshold_factor, fit, ensemble,
+                        progress) -> MediumEstimate:
+    """:func:`estimate_in_medium` with ``noise`` used as it is."""
+    report_stage(progress, 0)
     t, v = np.asarray(sig.t, float), np.asarray(sig.v, float)
     # a constant baseline would bias the head wave's fit: removed first (the estimate removes what remains)
     offset = median_offset(t, v, float(vi) if vi is not None else abs(float(v[0])))
     v = v - offset
-    noise_choice = choose_noise(t, v, noise)
-    noise = noise_choice.sigma
     if fit is None:
         tab0 = load_estimate_table(table, 2.5 if exponent is None else exponent)
         n_fit = tab0.exponent if (table is not None or exponent is not None) else None
@@ -383,8 +396,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
     if offset:
         est = replace(est, notes=tuple(est.notes) + (f"a constant offset of {offset:.4g} ({offset / fit.vi:.3g}·vi) "
                                                      "was removed from the record before the medium fit",))
-    est = with_noise_choice(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), noise_choice)
-    return MediumEstimate(est, fit, cl, ens, offset)
+    return MediumEstimate(apply_medium(_vi_judged(est, vi, fit), fit, cl, tab, ens), fit, cl, ens, offset)
 
 
 def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:

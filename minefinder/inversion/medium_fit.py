@@ -39,7 +39,7 @@ from ..base.stats import Z90
 from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
 from ..io.signal import as_signal
 from .headwave import HEAD_GRAINS, head_window_samples
-from .noise_prior import measure_noise, residual_beyond_noise
+from .noise_prior import record_noise, residual_beyond_noise
 from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).
@@ -107,7 +107,7 @@ class MediumFit:
     head_wave_stiffness : float or None
         The head wave's own fitted ``s`` when the table's was chosen (``stiffness_basis = "table"``), else None.
     white_noise : float
-        The record's white-noise σ (:func:`~.noise_prior.measure_noise`; 0 when unmeasured), velocity units.
+        The record's white-noise σ (:func:`~.noise_prior.record_noise`; 0 when unmeasured), velocity units.
     head_samples, head_parameters : int
         Samples of the head-wave residual and parameters fitted to them.
     """
@@ -464,7 +464,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     cov3 = tuple(tuple(0.0 if i is None or j is None else float(cov[i, j]) for j in idx) for i in idx)
     sg = float(sd[1]) if fit_damping else 0.0
     svi = float(sd[2 if fit_damping else 1])
-    white = measure_noise(t, v)
+    white = record_noise(t, v)
     white = white.sigma if white is not None else 0.0
     excess = residual_beyond_noise(rms, white, r.size, x.size)
     notes = []

@@ -1,13 +1,16 @@
 """The record's white-noise σ: measured from the record, a given value only a prior the record can contradict.
 
-The white noise is measured without a model, from the first differences of the record after the head wave
-(:func:`minefinder.echo.noise.block_noise`: a smooth echo barely changes them, and the block median ignores
-the stretches the echoes fill). Its uncertainty follows from the sample count: the block median of robust
-σs over ``M`` samples scatters as a variance estimate with :data:`DOF_PER_SAMPLE`·``M`` degrees of freedom
-(measured on white noise of 100–15 000 samples: 0.32–0.19 per sample), so its χ² interval at the two-sided
-probability :data:`CONTRADICT_PROBABILITY` is where a true σ can lie. A given σ outside that interval,
-widened by the measurement's own model tolerance :data:`MEASUREMENT_TOLERANCE`, is contradicted: it is
-replaced by the measured one, with a warning. A consistent given σ is used as it is.
+The white noise is measured from the residual of the estimate made with the given σ, the record minus its
+whole model (objects and bottom included): :func:`minefinder.echo.noise.block_noise`, the block median of
+robust σs of first differences, so the stretches where an unexplained echo remains do not inflate it. (The
+record's own differences measure it too where the signal is smooth between samples, :func:`record_noise`;
+at a coarse sampling the medium's ringing changes from sample to sample and only the residual does.) Its
+uncertainty follows from the sample count: that estimate scatters as a variance estimate with
+:data:`DOF_PER_SAMPLE`·``M`` degrees of freedom (measured on white noise of 100–15 000 samples: 0.32–0.19 per
+sample), so its χ² interval at the two-sided probability :data:`CONTRADICT_PROBABILITY` is where a true σ can
+lie. A given σ outside that interval, widened by the measurement's own tolerance :data:`MEASUREMENT_TOLERANCE`,
+is contradicted: the estimate is made again with the σ its own residual gives, with a warning. A consistent
+given σ is used as it is.
 """
 
 from __future__ import annotations
@@ -50,18 +53,36 @@ class MeasuredNoise:
         return lo * (1.0 - MEASUREMENT_TOLERANCE), hi * (1.0 + MEASUREMENT_TOLERANCE)
 
 
-def measure_noise(t, v) -> MeasuredNoise | None:
-    """The white-noise σ of a record from its samples after the head wave, or None when too few.
+def measure_noise(residual) -> MeasuredNoise | None:
+    """The white-noise σ of a residual (shape (M,), velocity units), or None from fewer than
+    :data:`MIN_NOISE_SAMPLES` samples."""
+    r = np.asarray(residual, float)
+    if r.size < MIN_NOISE_SAMPLES or not np.all(np.isfinite(r)):
+        return None
+    return MeasuredNoise(block_noise(r), DOF_PER_SAMPLE * r.size)
+
+
+def record_noise(t, v) -> MeasuredNoise | None:
+    """The white-noise σ of a record without a model: :func:`measure_noise` of its samples after the head wave
+    (its steep first time unit is signal). An upper bound where the signal changes from sample to sample.
 
     Parameters
     ----------
     t, v : ndarray, shape (M,)
         Sample times from the impulse (time units) and velocities (velocity units).
     """
-    late = np.asarray(v, float)[np.asarray(t, float) > HEAD_WAVE_END]
-    if late.size < MIN_NOISE_SAMPLES:
+    return measure_noise(np.asarray(v, float)[np.asarray(t, float) > HEAD_WAVE_END])
+
+
+def model_residual(est, v, scale: float = 1.0):
+    """The record ``v`` (shape (M,)) minus the model of everything ``est`` found (its ``curves["model"]``,
+    divided by ``scale``: the time factor of a fitted medium's mapped record), or None without a model."""
+    model = est.curves.get("model") if est.curves else None
+    if model is None:
         return None
-    return MeasuredNoise(block_noise(late), DOF_PER_SAMPLE * late.size)
+    m = np.asarray(model(), float) / scale
+    v = np.asarray(v, float)
+    return v[: m.size] - m[: v.size] if m.size != v.size else v - m
 
 
 @dataclass(frozen=True)
@@ -72,7 +93,7 @@ class NoiseChoice:
     ----------
     sigma : float or None
         σ to use (velocity units); None (none given, or a given one replaced): the estimate measures it from
-        its own residual, the record minus its model, which the model-free measurement here only bounds.
+        its own residual.
     source : {"given", "measured", "replaced"}
         The caller's σ, consistent with the record; none given; or a given one the record contradicts.
     measured : MeasuredNoise or None
@@ -86,9 +107,8 @@ class NoiseChoice:
     warning: CodedWarning | None = None
 
 
-def choose_noise(t, v, given: float | None) -> NoiseChoice:
-    """A given σ (velocity units, or None) checked against the record ``t, v`` (shape (M,)): see the module."""
-    measured = measure_noise(t, v)
+def judge_noise(given: float | None, measured: MeasuredNoise | None) -> NoiseChoice:
+    """A given σ (velocity units, or None) against the σ the record shows (see the module)."""
     if given is None:
         return NoiseChoice(None, "measured", measured)
     if measured is None:
@@ -100,6 +120,28 @@ def choose_noise(t, v, given: float | None) -> NoiseChoice:
                            f"σ = {measured.sigma:.3g} (its samples allow {lo:.3g}–{hi:.3g}): the σ measured from the "
                            "record's residual was used", "noise_contradicted")
     return NoiseChoice(None, "replaced", measured, warning)
+
+
+def with_noise_prior(run, given: float | None, residual):
+    """Run an estimate with a given σ as a prior: ``(result, NoiseChoice)``.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(sigma)`` → the estimate's result made with noise ``sigma`` (velocity units, or None: measured).
+    given : float or None
+        The caller's σ.
+    residual : callable
+        ``residual(result)`` → the record minus the result's model (shape (M,)), or None.
+    """
+    result = run(given)
+    if given is None:
+        return result, NoiseChoice(None, "measured")
+    r = residual(result)
+    choice = judge_noise(given, measure_noise(r) if r is not None else None)
+    if choice.source == "replaced":
+        result = run(None)
+    return result, choice
 
 
 def with_noise_choice(est, choice: NoiseChoice):

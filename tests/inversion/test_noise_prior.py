@@ -11,7 +11,7 @@ from minefinder.forward import simulate
 from minefinder.inversion import estimate
 from minefinder.inversion.medium_estimate import estimate_in_medium
 from minefinder.inversion.medium_fit import fit_medium
-from minefinder.inversion.noise_prior import choose_noise, measure_noise
+from minefinder.inversion.noise_prior import judge_noise, measure_noise, record_noise
 from minefinder.scene import Impurity, paper_scene
 from minefinder.tables import load_default_table
 
@@ -39,10 +39,9 @@ def _covered(est, depth, tol=1.0):
 
 @pytest.mark.parametrize("factor, source", [(0.3, "replaced"), (0.5, "replaced"), (0.95, "given"), (1.0, "given"),
                                             (1.05, "given"), (2.0, "replaced"), (3.0, "replaced")])
-def test_a_given_noise_is_checked_against_the_records_own(factor, source):
-    t = np.arange(15001) * 0.002
-    v = 1e-3 * np.random.default_rng(5).standard_normal(t.size)
-    choice = choose_noise(t, v, factor * 1e-3)
+def test_a_given_noise_is_checked_against_the_measured_one(factor, source):
+    r = 1e-3 * np.random.default_rng(5).standard_normal(15001)
+    choice = judge_noise(factor * 1e-3, measure_noise(r))
     assert choice.source == source
     assert (choice.warning is not None) == (source == "replaced")
     if source == "replaced":
@@ -54,12 +53,12 @@ def test_a_given_noise_is_checked_against_the_records_own(factor, source):
 
 
 def test_noise_is_measured_from_enough_samples_only():
-    assert measure_noise(np.arange(20) * 0.1, np.zeros(20)) is None
-    assert choose_noise(np.arange(20) * 0.1, np.zeros(20), 1e-3).source == "given"
-    assert choose_noise(np.arange(20) * 0.1, np.zeros(20), None).source == "measured"
+    assert measure_noise(np.zeros(20)) is None and record_noise(np.arange(40) * 0.05, np.zeros(40)) is None
+    assert judge_noise(1e-3, None).source == "given" and judge_noise(None, None).source == "measured"
 
 
-NOISE_CASES = [(0.3, "replaced"), (1.0, "given"), (3.0, "replaced")]
+# too small a σ first fits the noise as echoes (~20 s before the estimate is made again): slow
+NOISE_CASES = [pytest.param(0.3, "replaced", marks=pytest.mark.slow), (1.0, "given"), (3.0, "replaced")]
 
 
 @pytest.mark.parametrize("factor, source", NOISE_CASES)
