@@ -30,6 +30,8 @@ WARNING_CODES = {
                                           "the fitted one was used"),
     "exponent_replaced": WarningKind("warning", "a given contact exponent is contradicted by the head wave, which "
                                                 "another exponent fits clearly better; that one was used"),
+    "noise_contradicted": WarningKind("warning", "a given noise σ is contradicted by the white noise of the "
+                                                 "record's residual; the measured one was used"),
     "head_wave_misfit": WarningKind("warning", "the head wave fits worse than the noise allows: the medium may "
                                                "differ from the table's"),
     "medium_disordered": WarningKind("note", "the head wave differs from every modelled ordered medium: the "

@@ -6,9 +6,8 @@ any buried echo returns) is fixed by the medium alone. :func:`fit_medium` fits, 
 is smooth in its parameters, with :func:`scipy.optimize.least_squares`:
 
 * the stiffness scale ``s = a / a_table`` (grain mass and gravity as in the table's medium: by the chain's
-  exact similarity only ``a/m`` is identifiable from a record),
-* the contact dashpot ``γ`` (fitted together with ``s``: a stiffness-only fit reads damping as softening),
-* the impulse ``vᵢ`` (a told value is only the start),
+  exact similarity only ``a/m`` is identifiable from a record), the contact dashpot ``γ`` (with ``s``: a
+  stiffness-only fit reads damping as softening) and the impulse ``vᵢ`` (a told value is only the start),
 * optionally the masses of the top ``top_masses`` grains (a disordered chain's head wave is dominated by the
   top grains' own masses, which say nothing about the mean medium the echo crosses),
 * and, when not given, the exponent among the shipped tables' (smallest head-wave misfit).
@@ -39,7 +38,8 @@ from ..base.stats import Z90
 from ..scene.schema import Impulse, Impurity, Scene, Sensor, Solver
 from ..io.signal import as_signal
 from .codes import CodedWarning
-from .headwave import HEAD_GRAINS
+from .headwave import HEAD_GRAINS, head_window_samples
+from .noise_prior import record_noise, residual_beyond_noise
 from .simmodel import map_pairwise
 
 #: Exponents of the shipped tables (tried when the exponent is not given).
@@ -54,8 +54,7 @@ FINE_DT = 5e-4
 #: a white floor at its size (4e-5) made quiet fine-step records' γ intervals ~10× too wide and still missed
 #: quiet automatic-step records' s.
 MODEL_ERROR = 2e-6
-#: Head-wave RMS residual per vᵢ above which the medium is not one the model describes (disorder,
-#: another contact law, or a record that does not start at the impulse).
+#: Head-wave RMS residual per vᵢ beyond the white noise above which the medium is not one the model describes.
 DISORDER_RESIDUAL = 1e-3
 #: Dashpots below this are treated as none.
 DAMPING_NEGLIGIBLE = 1e-6
@@ -107,6 +106,11 @@ class MediumFit:
         stiffness (:func:`~minefinder.inversion.medium_select.choose_stiffness`).
     head_wave_stiffness : float or None
         The head wave's own fitted ``s`` when the table's was chosen (``stiffness_basis = "table"``), else None.
+    white_noise : float
+        The record's white-noise σ (:func:`~.noise_prior.record_noise`; 0 when unmeasured), velocity units.
+    head_samples, head_parameters : int
+        Samples of the head-wave residual and parameters fitted to them. ``warnings``: the CodedWarnings the
+        fit adds to an estimate's.
     """
 
     exponent: float
@@ -132,8 +136,10 @@ class MediumFit:
     covariance: tuple = ()
     stiffness_basis: str = "fitted"
     head_wave_stiffness: float | None = None
-    #: What the fit adds to an estimate's warnings (CodedWarning; see :data:`~.codes.WARNING_CODES`).
-    warnings: tuple = ()
+    warnings: tuple = ()           # what the fit adds to an estimate's warnings (CodedWarning)
+    white_noise: float = 0.0
+    head_samples: int = 0
+    head_parameters: int = 0
 
     @property
     def time_factor(self) -> float:
@@ -142,8 +148,10 @@ class MediumFit:
 
     @property
     def disordered(self) -> bool:
-        """The head wave differs from every ordered medium beyond :data:`DISORDER_RESIDUAL`."""
-        return self.residual_rms > DISORDER_RESIDUAL * self.vi
+        """The head wave differs from every ordered medium beyond :data:`DISORDER_RESIDUAL`, beyond what the
+        record's white noise explains (:func:`~.noise_prior.residual_beyond_noise`)."""
+        return residual_beyond_noise(self.residual_rms, self.white_noise, self.head_samples,
+                                     self.head_parameters) > DISORDER_RESIDUAL * self.vi
 
     @property
     def damped(self) -> bool:
@@ -429,10 +437,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
             x_start = ([math.log(start.stiffness_scale)] + ([max(start.damping, 0.01)] if fit_damping else [])
                        + [start.vi] + [0.0] * top_masses)
         for _ in range(2):        # the window's end follows the fitted medium's own time scale
-            m = int(math.floor(min(t_hi, t[-1]) / ds + 1e-9)) + 1
-            if m < 16:
-                raise EstimateError(f"the record is shorter than the head-wave window ({t_hi:.3g})",
-                                    parameter="signal")
+            m = head_window_samples(t_hi, t[-1], ds, 2 + fit_damping + top_masses)
             model = _HeadModel(table_scene, n, ds, m, grains, dt)
             sel = np.arange(m) >= 1           # v(0) = -vᵢ is the convention, not a measurement
             x, J, r, unpack = _fit_one(model, sel, v[:m][sel], vi, fit_damping, top_masses, scale_vi,
@@ -461,11 +466,14 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
     cov3 = tuple(tuple(0.0 if i is None or j is None else float(cov[i, j]) for j in idx) for i in idx)
     sg = float(sd[1]) if fit_damping else 0.0
     svi = float(sd[2 if fit_damping else 1])
+    white = record_noise(t, v)
+    white = white.sigma if white is not None else 0.0
+    excess = residual_beyond_noise(rms, white, r.size, x.size)
     notes = []
-    if rms > DISORDER_RESIDUAL * vi_fit:
-        notes.append(CodedWarning(f"the head wave differs from every modelled ordered medium by {rms / vi_fit:.2g}"
-                                  "·vi (RMS): a disordered medium, another contact law or a record that does not "
-                                  "start at the impulse", "medium_disordered"))
+    if excess > DISORDER_RESIDUAL * vi_fit:
+        notes.append(CodedWarning(f"the head wave differs from every modelled ordered medium by {excess / vi_fit:.2g}"
+                                  "·vi (RMS, beyond the white noise): a disordered medium, another contact law or "
+                                  "a record that does not start at the impulse", "medium_disordered"))
     return MediumFit(
         exponent=float(n), stiffness_scale=math.exp(ls),
         stiffness_scale_interval=(math.exp(ls - Z90 * sd[0]), math.exp(ls + Z90 * sd[0])),
@@ -474,7 +482,7 @@ def fit_medium(signal, vi: float | None = None, exponent: float | None = None, *
         residual_rms=rms, sigma_log_s=float(sd[0]), sigma_damping=sg, sigma_vi=svi, inflation=infl,
         top_mass_factors=tuple(math.exp(q) for q in top), exponent_misfit=misfit, table_scene=table_scene,
         n_evaluations=calls, wall_time=time.perf_counter() - clock, message="; ".join(notes), covariance=cov3,
-        warnings=tuple(notes))
+        warnings=tuple(notes), white_noise=white, head_samples=int(r.size), head_parameters=int(x.size))
 
 
 def pristine_background(fit: MediumFit, t) -> np.ndarray:

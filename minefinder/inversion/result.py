@@ -155,6 +155,9 @@ class Estimate:
     medium : dict or None
         The fitted medium's block (``medium="fit"``): stiffness scale, damping, exponent, vi, clutter
         level, fitted window and intervals.
+    noise_source : {"given", "measured", "replaced"}
+        Where ``noise_sigma`` came from: the caller's σ (consistent with the record's own white noise), the
+        record with none given, or the record replacing a given σ it contradicts.
     """
 
     detected: bool
@@ -194,6 +197,7 @@ class Estimate:
     curves: dict = field(default_factory=dict, repr=False, compare=False)
     medium: dict | None = None
     warning_codes: tuple = ()
+    noise_source: str = "measured"
 
     def __post_init__(self):
         warnings = tuple(map(coded, self.warnings))
