@@ -96,6 +96,12 @@ class ClutterResult:
     profile_z: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     profile_amin: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
+    def below_scan(self, depth: float) -> bool:
+        """Whether ``depth`` lies below every scanned depth (the scan stops at the table's deepest depth and
+        before the table's wall echo), so the scan has no verdict on an echo from there."""
+        d = self.profile_depth
+        return d.size > 0 and depth > d[-1] + 1.0
+
     def z_at(self, depth: float) -> float:
         """Largest scanned ``|z|`` of the two scanned depths that bracket ``depth`` (0 outside the scan)."""
         d = self.profile_depth

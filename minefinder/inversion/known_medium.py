@@ -78,8 +78,12 @@ def _to_estimate(res) -> Estimate:
     e, raw = echoes[0], res["echoes"][0]
     d, (lo, hi) = e.depth, e.depth_interval
     sd = raw["depth_sigma"]
-    T0, _ = model.features(vi, np.clip(d, model.depth[0], model.depth[-1]), 1.0)
-    T1, _ = model.features(vi, np.clip(d + 1, model.depth[0], model.depth[-1]), 1.0)
+    per_grain = res.get("round_trip_per_grain")
+    if per_grain is not None and d + 1 > model.depth[-1]:      # below the table's depths
+        T0, T1 = 0.0, per_grain(d)
+    else:
+        T0, _ = model.features(vi, np.clip(d, model.depth[0], model.depth[-1]), 1.0)
+        T1, _ = model.features(vi, np.clip(d + 1, model.depth[0], model.depth[-1]), 1.0)
     grid = np.linspace(d - 5 * sd, d + 5 * sd, 201)
     pdf = np.exp(-0.5 * ((grid - d) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
     A = e.peak_velocity

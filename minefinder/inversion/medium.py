@@ -20,6 +20,7 @@ from ..io.signal import as_signal
 from ..scene.schema import UNIT_SYSTEMS as UNITS  # the unit systems a record may be in
 from .detection import FALSE_ALARM
 from .estimate import estimate, estimate_from_features
+from ..tables.model import depth_in_metres
 from .known_medium import load_estimate_table
 from .result import Estimate, report_stage
 
@@ -97,8 +98,9 @@ class RecordMapping:
         return (None if t is None else t * self.time_factor, None if v is None else v * self.velocity_factor)
 
     def depth_m(self, depth: float) -> float:
-        """Centre of the top grain to the centre of grain ``depth`` at equilibrium, in metres of the medium."""
-        return self.medium_scene.depth_in_metres(depth)
+        """Centre of the top grain to the centre of grain ``depth`` at equilibrium, in metres of the medium (below
+        its scene's last grain too: :func:`~minefinder.tables.model.depth_in_metres`)."""
+        return depth_in_metres(self.medium_scene, depth)
 
     def from_table(self, estimate_dict: dict) -> dict:
         """A copy of :meth:`Estimate.to_dict` output with times and velocities in the record's units, depths in

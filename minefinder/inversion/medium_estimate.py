@@ -242,6 +242,8 @@ class ClutterEchoTest:
         spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *(o["arrival_time"] for o in others)]]
         cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
                           threshold_factor=self.threshold_factor, exclude=spans)
+        if cl.below_scan(echo["depth"]):
+            return ""                     # deeper than the clutter scan reaches: it has no verdict there
         z = cl.z_at(echo["depth"])
         if z < cl.threshold:
             return (f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
@@ -293,7 +295,7 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
     (a disordered medium: by the larger of that and its disorder ensemble's RMS reading error)."""
     model = table_model(table)
     warnings = list(est.warnings) + [w for w in (fit.message, cl.warning) if w]
-    if est.detected and not cl.detected:
+    if est.detected and not cl.detected and not cl.below_scan(est.depth):
         warnings.append(f"the echo-like residual (prewhitened statistic {cl.z:.3g}) lies within the medium's "
                         f"own clutter (threshold {cl.threshold:.3g}): not reported as an object")
         blank = {k: None for k in _DEPTH_FIELDS}

@@ -35,7 +35,8 @@ from . import headwave
 from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
-from .detection import TemplateBank, threshold
+from .detection import threshold
+from .reach import DepthReach, round_trip_table
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
 from .result import CodedWarning, warning_codes
@@ -161,9 +162,13 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         scene0 = media[n_used]
         rm = RecordModel(scene0, vi_used, t, count=int(tab.count), contact_ratios=tab.impurity_contact_ratios)
 
-        # background, noise and the detection threshold
-        pristine = rm.signal([], N_UNBOUNDED)
+        # background, noise and the detection threshold; the unbounded chain's wall echoes after the record
+        reach = DepthReach(model, float(t[-1]))
+        unbounded = max(N_UNBOUNDED, round_trip_table(scene0.chain, float(t[-1])).size)
+        pristine = rm.signal([], unbounded)
         bd = bottom_data(tab)
+        if bd is not None:
+            bd = bd.reaching(reach.round_trip)
         sigma = float(noise) if noise is not None else block_noise(v - pristine)
         rest, offset_sigma = headwave.residual_offset(v - pristine, t, sigma, SC.MODEL_FLOOR * vi_used)
         # Only a record whose own median shows a baseline is corrected further: where echoes, their multiples
@@ -181,10 +186,12 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         notes.append(f"a constant offset of {offset:.4g} ± {offset_sigma:.2g} ({offset / vi_used:.3g}·vi) was "
                      "removed from the record")
     floor = vi_used * np.where(t < SC.HEAD_FLOOR_END, SC.FLOOR_HEAD, SC.MODEL_FLOOR)
-    obank = TemplateBank.objects(model, vi_used, dt)
-    bbank = bd.bank(vi_used, dt) if bd is not None else None
+    # the whole record is searched, below the table's depths too (:mod:`.reach`): to the record's end, or
+    # the bottom's echo once it is found
     t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
-    t_hi = min(t[-1] - 0.3, float(np.max(model.peak_time)) + 0.05)
+    t_hi = max(t[-1] - 0.3, min(t[-1], float(np.max(model.peak_time)) + 0.05))
+    obank = reach.object_bank(vi_used, dt, t_hi)
+    bbank = bd.bank(vi_used, dt) if bd is not None else None
     t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
     trials = obank.trials(t_lo, t_hi, t[-1])
     if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, SC.MODEL_FLOOR * vi_used),
@@ -199,7 +206,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     ctx = dict(rm=rm, v=v, t=t, dt=dt, vi=vi_used, model=model, obank=obank, bbank=bbank, sigma=sigma,
                host_floor=host_floor,
                floor=floor, t_lo=t_lo, t_hi=t_hi, t_lo_b=t_lo_b, z_th=z_th, z_one=z_one, pristine=pristine,
-               N_unbounded=N_UNBOUNDED, wall=S.wall_lookup(bd, vi_used), dT_dd=S.dT_dd(_travel(scene0)))
+               N_unbounded=unbounded, wall=S.wall_lookup(bd, vi_used), dT_dd=S.dT_dd(_travel(scene0, reach.grains)),
+               reach=reach)
     if bd is None:
         warnings.append("no bottom-echo data ship for this table's medium: the bottom was not searched, and an "
                         "echo from it would be fitted as an object")
@@ -230,14 +238,14 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         fitted = cur - pristine if bottom else None
         z_first = SC.first_statistic(ctx, v - cur, SC.weights(ctx, fitted), bottom["T"] - 0.4 if bottom else None,
                                     SC.echo_floor(ctx, fitted))
-    searched = _searched(ctx, model, vi_used, bottom, warnings, notes)
+    searched = _searched(ctx, vi_used, bottom, warnings)
     if bottom is None and bd is not None:
         notes.append("no bottom echo within the record: the chain is longer than the record shows")
     b_out = None
     if bottom is not None:
         hw = max(Z90 * bottom["sigma"], 0.5)
         # the wall's stiffness is an unknown: the interval spans the readings of walls within its range
-        stiff, soft = wall_stiffness_shifts(rm, objects, N, bottom["T"], ctx["dT_dd"])
+        stiff, soft = wall_stiffness_shifts(rm, objects, N, bottom["T"], ctx["dT_dd"], unbounded=unbounded)
         lo_b = bottom["depth"] - hw - max(stiff, soft, 0.0)
         hi_b = bottom["depth"] + hw - min(stiff, soft, 0.0)
         if bottom["rchi2"] > MISFIT_RCHI2:
@@ -251,13 +259,14 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         mult = ()
         if 2.0 * bottom["T"] - MULTIPLE_SPAN < t[-1]:
             cfg_b = [(int(round(d)), m) for d, m in objects]
-            e_b = rm.fine_signal(cfg_b, N, t[-1]) - rm.fine_signal(cfg_b, N_UNBOUNDED, t[-1])
+            e_b = rm.fine_signal(cfg_b, N, t[-1]) - rm.fine_signal(cfg_b, unbounded, t[-1])
             mult = multiple_times(e_b, rm.fine, float(bottom["T"]), float(t[-1]))
         b_out = dict(depth=float(bottom["depth"]), depth_interval=(float(lo_b), float(hi_b)),
                      arrival_time=float(bottom["T"]), multiples=mult)
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
+                round_trip_per_grain=reach.round_trip_per_grain,
                 warning_codes=warning_codes(warnings),
                 offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
                 noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,
@@ -295,11 +304,11 @@ def _bottom_reachable(bd, bank, vi, sigma, t_lo, t_hi, u):
     return SC.BOTTOM_RATIO[0] * min(walls) < 2.0 * u * se
 
 
-def _travel(scene):
-    """Lower-bound linear travel time from grain 1 to each grain of a uniform 4000-grain chain of ``scene``'s
-    medium (shape (4000,))."""
+def _travel(scene, grains):
+    """Lower-bound linear travel time from grain 1 to each grain of a uniform chain of ``grains`` grains of
+    ``scene``'s medium (shape (grains,))."""
     ch = scene.chain
-    return chain_travel_time(np.full(4000, ch.mass), ch.contact_coefficient, ch.exponent, ch.gravity, ch.top_load)
+    return chain_travel_time(np.full(grains, ch.mass), ch.contact_coefficient, ch.exponent, ch.gravity, ch.top_load)
 
 
 def _final_fits(ctx, objects, N):
@@ -307,8 +316,8 @@ def _final_fits(ctx, objects, N):
     whole record after the group's first echo; returns the list of fits."""
     if not objects:
         return []
-    rm, v, t, model, vi = ctx["rm"], ctx["v"], ctx["t"], ctx["model"], ctx["vi"]
-    T = [float(model.features(vi, min(max(d, model.depth[0]), model.depth[-1]), 1.0)[0]) for d, _ in objects]
+    rm, v, t, reach, vi = ctx["rm"], ctx["v"], ctx["t"], ctx["reach"], ctx["vi"]
+    T = [float(reach.features(vi, d, 1.0)[0]) for d, _ in objects]
     groups, cur = [], [0]
     for i in range(1, len(objects)):
         if T[i] - T[cur[-1]] < INTERACT:
@@ -410,8 +419,8 @@ def _echoes(ctx, fits, zs, warnings, N):
             if 2.0 * T - MULTIPLE_SPAN < t_end:
                 # the object alone in an unbounded chain: its multiples without the other objects' echoes
                 # (which it changes by transmission) or the bottom's
-                alone = rm.fine_signal([(int(round(d)), m)], N_UNBOUNDED, t_end)
-                ref = rm.fine_signal([], N_UNBOUNDED, t_end)
+                alone = rm.fine_signal([(int(round(d)), m)], ctx["N_unbounded"], t_end)
+                ref = rm.fine_signal([], ctx["N_unbounded"], t_end)
                 k = min(alone.size, ref.size)
                 mult = multiple_times(alone[:k] - ref[:k], rm.fine, T, t_end)
             k0 = min(int(round(T / rm.fine)), e.size - 1)
@@ -464,19 +473,22 @@ def multiple_times(e, fine, T, t_end, most=4):
     return tuple(out)
 
 
-def _searched(ctx, model, vi, bottom, warnings, notes):
-    """[shallowest, deepest] depth whose echo the record could show (grains)."""
+def _searched(ctx, vi, bottom, warnings):
+    """[shallowest, deepest] depth whose echo the record could show (grains): the table's first depth to the
+    depth whose echo arrives when the search ends (the record's end, or just before the bottom's echo), at most
+    an object's length above the bottom."""
+    reach, rm = ctx["reach"], ctx["rm"]
+    first = float(reach.model.depth[0])
     t_hi = ctx["t_hi"] if bottom is None else min(ctx["t_hi"], bottom["T"] - 0.4)
-    d = np.linspace(model.depth[0], model.depth[-1], 2000)
-    T, _ = model.features(vi, d, np.full_like(d, 0.5))
-    if t_hi <= T[0]:
+    T0 = float(reach.features(vi, first, 0.5)[0])
+    if t_hi <= T0:
         warnings.append(f"the record ends (t = {ctx['t'][-1]:.3g}) before an echo from the shallowest calibrated "
-                        f"depth ({model.depth[0]:g}) could arrive: nothing was searched")
-        return (float(model.depth[0]), float(model.depth[0]))
-    hi = float(np.interp(t_hi, T, d))
+                        f"depth ({first:g}) could arrive: nothing was searched")
+        return (first, first)
+    hi = reach.depth_at(vi, t_hi, 0.5)
     if bottom is not None:
-        hi = min(hi, bottom["depth"] - ctx["rm"].count)
-    if bottom is None and hi < model.depth[-1] - 1:
+        hi = min(hi, bottom["depth"] - rm.count)
+    else:
         warnings.append(f"objects deeper than {hi:.0f} grains cannot be seen in this record (it ends at t = "
-                        f"{ctx['t'][-1]:.3g}, or the table's depth range ends)")
-    return (float(model.depth[0]), hi)
+                        f"{ctx['t'][-1]:.3g} before the bottom's echo)")
+    return (first, float(hi))

@@ -153,7 +153,7 @@ def _mass_line_search(ctx, objects, d, m, N, sel):
 def _object_fit(ctx, objects, T, a, N, sel, ladder=False, rival=math.inf):
     """Best single-object fit of the echo at ``T`` (amplitude ``a``), or None if it points at a fitted object;
     a first fit whose χ² is not below ``rival`` is kept as it is (no restarts from neighbouring depths)."""
-    d0, m0 = table_guess(ctx["model"], ctx["vi"], T, a)
+    d0, m0 = ctx["reach"].guess(ctx["vi"], T, a)      # over the whole reach, below the table too
     if abs(math.log(m0)) < MIN_LNM:
         # an echo weaker than the table's weakest: mass 1 (no object) is a stationary point of the fit
         m0 = math.exp(math.copysign(MIN_LNM, a))

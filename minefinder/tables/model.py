@@ -289,8 +289,9 @@ class TableModel:
         return t0, step, out
 
     def depth_in_metres(self, depth):
-        """Centre of grain 1 to the centre of grain ``depth`` at equilibrium, in metres (the table's medium)."""
-        return self.table.base_scene.depth_in_metres(depth)
+        """Centre of grain 1 to the centre of grain ``depth`` at equilibrium, in metres (the table's medium, any
+        depth: see :func:`depth_in_metres`)."""
+        return depth_in_metres(self.table.base_scene, depth)
 
     def powerlaw_depth(self, vi, peak_velocity):
         """The paper's amplitude-only estimate ``d = (|v_r|/(vᵢ·R(vᵢ)))^(-1/(α+β))``, or None."""
@@ -304,6 +305,15 @@ class TableModel:
         order = np.argsort(rv)
         R = float(np.exp(np.interp(math.log(vi), np.log(rv[order]), np.log(rr[order]))))
         return float((abs(peak_velocity) / (vi * R)) ** (-1.0 / apb))
+
+
+def depth_in_metres(scene, depth) -> float:
+    """Centre of grain 1 to the centre of (1-based, fractional) grain ``depth`` of ``scene``'s chain at
+    equilibrium (m); below its last grain (a record's chain may be longer than a table's base scene), in the
+    chain continued by its own grains: the equilibrium above a grain does not depend on those below it."""
+    if depth > scene.chain.grains:
+        scene = scene.with_(chain={"grains": int(math.ceil(depth)) + 1})
+    return scene.depth_in_metres(depth)
 
 
 def table_model(table) -> TableModel:
