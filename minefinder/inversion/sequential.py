@@ -242,6 +242,14 @@ def detect_all(ctx, warnings, notes):
         # wall-like echo they are spent only on a rival of the bottom (first fit within RIVAL of its χ²).
         rival = RIVAL * (c_bot + ctx["z_th"] ** 2) if wall_like else math.inf
         best = _object_fit(ctx, objects, T, a, N, sel, ladder=wall_like, rival=rival)
+        if (not wall_like and nb is not None and best is not None
+                and best[0].objects[-1][1] >= 0.9 * MASS_BOUNDS[1]):
+            # An object at the mass bound is a wall: the bottom's echo, weakened by a heavy object above it
+            # below the amplitude that makes an echo wall-like. It is profiled as the bottom from the fit's depth.
+            wall_like = True
+            nb = _align_bottom(ctx, objects, best[0].objects[-1][0], N, sel)
+            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
+            c_bot = min(c2.values())
         if wall_like:
             c_obj = best[0].chi2 if best else np.inf
             at_bound = best is not None and best[0].objects[-1][1] >= 0.9 * MASS_BOUNDS[1]
