@@ -143,12 +143,14 @@ def _cli_estimate(path):
 
 
 def _cases(seed=19):
+    """A light and a heavy object at seeded depths below the table in each chain, and objects whose last grain
+    lies 20 grains above the bottom (their echoes inside the bottom's)."""
     rng = random.Random(seed)
     cases = []
     for grains in (1500, 3000, 5000):
         for mass in (0.5, 2.0):
             cases.append((grains, rng.randint(960, grains - 20 - 5), mass))
-    return cases
+    return cases + [(1500, 1476, 2.0), (3000, 2976, 0.5)]
 
 
 @pytest.mark.slow
