@@ -10,7 +10,9 @@
    clearly worse is replaced, with a warning naming both.
 3. **Model**: ``simulate(medium + objects, N, vᵢ)`` (:mod:`.simmodel`), fractional depths by time-aligned
    blending; ``medium`` is the hook for a fitted medium.
-4. **Sequential detection** (:mod:`.sequential`), the bottom found, not assumed; its interval spans the
+4. **Sequential detection** (:mod:`.sequential`) over the whole record: every depth whose echo arrives before
+   the record ends, below the table's depths too (:mod:`.reach`; the table is a first guess, never the
+   search's bounds), the bottom found, not assumed, at any chain length; its interval spans the
    readings of walls :data:`~.bottom.WALL_STIFFNESS_RANGE` times stiffer and softer (the wall's stiffness is
    an unknown), and an object's length when a wall alone does not explain its echo (a warning).
 5. **Joint refit** of all objects on the whole record when their echoes overlap (otherwise the sequential
@@ -189,7 +191,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     # the whole record is searched, below the table's depths too (:mod:`.reach`): to the record's end, or
     # the bottom's echo once it is found
     t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
-    t_hi = max(t[-1] - 0.3, min(t[-1], float(np.max(model.peak_time)) + 0.05))
+    t_hi = t[-1] - 0.3
     obank = reach.object_bank(vi_used, dt, t_hi)
     bbank = bd.bank(vi_used, dt) if bd is not None else None
     t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
