@@ -39,6 +39,8 @@ from .detection import TemplateBank, bank_entry
 FIRST_GRAINS = 4000
 #: Time (time units) beyond a record's end that the tabulated round trip must reach.
 REACH_MARGIN = 2.0
+#: Half-width (grains) of the depths a first guess below the table is sought in around its arrival's depth.
+GUESS_SPAN = 60.0
 #: Chain lengths never go beyond this (a record that long is refused elsewhere by its memory budget).
 MAX_GRAINS = 2_000_000
 
@@ -131,9 +133,11 @@ class DepthReach:
         whole reach (the table's inside it)."""
         m = self.model
         d0 = self.depth_at(vi, T)
-        lo, hi = max(m.depth[0], d0 - 60.0), min(self.deepest(vi), d0 + 60.0)
-        lo = min(lo, hi)
-        d = np.linspace(lo, hi, 1200)
+        if d0 <= self.calibrated:       # the table's own grid over its depths
+            d = np.linspace(m.depth[0], m.depth[-1], 1200)
+        else:                           # the arrival's neighbourhood below them (the arrival pins the depth)
+            lo, hi = max(m.depth[0], d0 - GUESS_SPAN), min(self.deepest(vi), d0 + GUESS_SPAN)
+            d = np.linspace(min(lo, hi), hi, 1200)
         masses = np.exp(np.linspace(m.log_m[0], m.log_m[-1], 41))
         Tm, Am = self.features(vi, d[:, None], masses[None, :])
         cost = ((T - Tm) / 0.01) ** 2 + ((A - Am) / (0.1 * abs(A) + 1e-30)) ** 2
