@@ -244,6 +244,8 @@ class ClutterEchoTest:
         spans = [(T - 0.5, T + 3.0) for T in [echo["arrival_time"], *(o["arrival_time"] for o in others)]]
         cl = clutter_scan(t[keep], residual[keep], self.vi, self.model, false_alarm=self.false_alarm,
                           threshold_factor=self.threshold_factor, exclude=spans)
+        if cl.below_scan(echo["depth"]):
+            return ""                     # deeper than the clutter scan reaches: it has no verdict there
         z = cl.z_at(echo["depth"])
         if z < cl.threshold:
             return CodedWarning(f"{what} lies within the medium's own clutter (prewhitened statistic {z:.3g} < "
@@ -296,7 +298,7 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
     (a disordered medium: by the larger of that and its disorder ensemble's RMS reading error)."""
     model = table_model(table)
     warnings = list(est.warnings) + list(fit.warnings) + ([cl.warning] if cl.warning else [])
-    if est.detected and not cl.detected:
+    if est.detected and not cl.detected and not cl.below_scan(est.depth):
         warnings.append(CodedWarning(f"the echo-like residual (prewhitened statistic {cl.z:.3g}) lies within the "
                                      f"medium's own clutter (threshold {cl.threshold:.3g}): not reported as an "
                                      "object", "echo_in_clutter"))
@@ -409,9 +411,8 @@ def _estimate_in_medium(sig, vi, *, table, exponent, noise, false_alarm, thresho
 
 
 def _vi_judged(est: Estimate, vi: float | None, fit: MediumFit) -> Estimate:
-    """``est`` with ``vi_source`` saying where the fitted medium's vᵢ came from: "fitted" (none given),
-    "given" (the head wave's fit agrees with it) or "replaced" (with a warning: the head wave contradicts it
-    beyond its uncertainty). ``vi`` and ``fit.vi`` are in the record's units."""
+    """``est`` with ``vi_source`` "fitted" (none given), "given" (the head wave's fit agrees with it) or
+    "replaced" (with a warning: the head wave contradicts it). ``vi``, ``fit.vi``: the record's units."""
     if vi is None:
         return replace(est, vi_source="fitted")
     if not vi_contradicted(float(vi), fit.vi, fit.sigma_vi):
