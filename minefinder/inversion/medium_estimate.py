@@ -1,7 +1,5 @@
-"""Estimate in a fitted medium: fit the medium from the head wave, run the simulator-in-the-loop estimate
-in it, detect in the medium's clutter and carry the medium's uncertainty into the depth intervals.
-
-:func:`estimate_in_medium` is :func:`~minefinder.inversion.estimate` with ``medium="fit"``:
+"""Estimate in a fitted medium (:func:`estimate_in_medium`, ``estimate(..., medium="fit")``): fit the medium
+from the head wave, estimate in it, detect in its clutter and carry its uncertainty into the depth intervals:
 
 0. a constant baseline seen in the record's median (:func:`~.headwave.median_offset`) is removed, and what
    the fitted medium's pristine response shows of it too, before the medium is fitted again;
@@ -359,12 +357,14 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         ``estimate.noise_source`` says whether a given ``noise`` was used or, contradicted by the residual it
         left, replaced (:mod:`.noise_prior`).
     """
-    report_stage(progress, 0)
     sig = as_signal(signal)
+    runs = []
 
-    def run(sigma):
+    def run(sigma):    # the stages are told once: a run again with the residual's σ repeats none of them
+        runs.append(sigma)
         return _estimate_in_medium(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
-                                   threshold_factor=threshold_factor, fit=fit, ensemble=ensemble, progress=progress)
+                                   threshold_factor=threshold_factor, fit=fit, ensemble=ensemble,
+                                   progress=progress if len(runs) == 1 else None)
 
     res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
     return replace(res, estimate=with_noise_choice(res.estimate, choice))
