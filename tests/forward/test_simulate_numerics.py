@@ -285,6 +285,7 @@ def test_every_scene_uses_the_one_kernel_signature():
     assert K.cache_is_warm() is True
 
 
+@pytest.mark.slow   # 10 s idle: a compile from an empty cache in a fresh process
 def test_threads_preparing_the_kernel_at_once_compile_it_once(tmp_path):
     """The estimate's worker threads simulate at once; in a fresh process with an empty cache the second used
     to find compilation disabled by the first (``RuntimeError``). Run in a child with a cache of its own."""

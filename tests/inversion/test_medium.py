@@ -303,7 +303,8 @@ def test_two_objects_under_white_noise_are_not_called_scattering():
     assert not {"clutter_floor", "echo_below_floor"} & set(est.warning_codes)
 
 
-@pytest.mark.parametrize("factor, spread, depth", [(1.05, 0.03, 463), (1.03, 0.01, 788)])
+@pytest.mark.parametrize("factor, spread, depth", [(1.05, 0.03, 463),
+                                                   pytest.param(1.03, 0.01, 788, marks=pytest.mark.slow)])
 def test_a_stiffer_disordered_medium_read_with_the_table_stays_covered(factor, spread, depth):
     """A bulk a few % stiffer under disorder: the head wave cannot tell it from the table's (Bayes factor > 1),
     so the interval spans the head wave's own reading too; the echo's shape then differs from the model's and
