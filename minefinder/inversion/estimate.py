@@ -20,6 +20,7 @@ from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
+from .source import check_start
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
              noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
@@ -88,6 +89,8 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
         if medium == "fit":
             from .medium_estimate import estimate_in_medium    # the fitted medium runs the table path itself
 
+            sig = as_signal(signal)
+            check_start(sig.t, sig.v, noise or 0.0)     # a kick recorded at t = 0 is what the medium fit models
             return estimate_in_medium(signal, vi, table=table, exponent=exponent, noise=noise,
                                       false_alarm=false_alarm).result()
         if medium != "table":

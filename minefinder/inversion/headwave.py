@@ -18,6 +18,7 @@ from ..base.errors import EstimateError
 from .codes import CodedWarning
 from .scan import FLOOR_HEAD
 from .simmodel import RecordModel
+from .source import first_motion, first_speed
 
 #: Head-wave window (time units from the impulse) and the chain simulated for it.
 HEAD_END = 1.0
@@ -184,3 +185,17 @@ def head_window_samples(t_hi: float, t_end: float, ds: float, parameters: int) -
         raise EstimateError(f"the record ({t_end:.3g} time units) is shorter than the head-wave window "
                             f"({(need - 1) * ds:.3g})", parameter="signal")
     return m
+
+
+def start_speed(scene, t, v, vi=None):
+    """The first guess of the source's speed: ``vi`` when given; ``−v(0)`` for a record that starts at the kick;
+    for one that starts at rest (a striker or an instrument the medium ``scene`` describes), the scene's source
+    speed scaled to the record's head wave (:func:`~.source.first_speed`)."""
+    if vi is not None:
+        return float(vi)
+    if scene is None or not first_motion(t, v)[0]:
+        return -float(v[0])
+    s0 = float(scene.impulse.speed)
+    sel = t <= t[0] + HEAD_END
+    head = RecordModel(scene, s0, t[sel]).signal([], HEAD_GRAINS)
+    return first_speed(t[sel], v[sel], head, s0)

@@ -22,6 +22,7 @@ from .detection import FALSE_ALARM
 from .estimate import estimate, estimate_from_features
 from .known_medium import load_estimate_table
 from .result import Estimate, report_stage
+from .source import check_start, probe_medium
 
 if TYPE_CHECKING:
     from ..scene.schema import Scene
@@ -231,13 +232,16 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     if medium_model == "fit":
         from .medium_estimate import record_in_medium
 
+        check_start(t, v, mapping.to_table(None, noise)[1] or 0.0)   # the medium fit models a kick at t = 0
         est, mapping, t, v = record_in_medium(t, v, mapping.to_table(None, vi)[1], mapping, table=table,
                                               exponent=exponent, noise=mapping.to_table(None, noise)[1],
                                               false_alarm=false_alarm, progress=progress)
     else:
         report_stage(progress, 1)
+        # a scene's striker and instrument, mapped onto the table's medium, are the record model's own
+        probed = probe_medium(medium, tab.base_scene) if medium is not None else None
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
-                       noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm)
+                       noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm, medium=probed)
     tab = load_estimate_table(table, est.exponent)
     result = RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
     if medium_model == "fit" and refine_unexplained:

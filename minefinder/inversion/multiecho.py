@@ -38,6 +38,7 @@ from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
+from .source import check_start, probe_known
 from .result import CodedWarning, warning_codes
 
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
@@ -108,16 +109,18 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if abs(t[0]) > 0.5 * dt:
         raise RecordError(f"the record starts at t = {t[0]:g}, not at the impulse (t = 0)", parameter="signal")
     t = t - t[0]
-    vi0 = float(vi) if vi is not None else -float(v[0])
+    check_start(t, v, float(noise or 0.0), probe_known(medium))
+    vi0 = headwave.start_speed(medium, t, v, vi)
     if not vi0 > 0:
         raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
                           "start at the impulse", parameter="signal")
     # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's
     # median after the head wave, then refined as the residual's once the pristine model is known.
-    offset = headwave.median_offset(t, v, vi0)
+    # (a striker's or an instrument's tail is not a kick's: its median is no baseline test)
+    offset = headwave.median_offset(t, v, vi0) if not probe_known(medium) else 0.0
     if offset:
         v = v - offset
-        vi0 = float(vi) if vi is not None else -float(v[0])
+        vi0 = headwave.start_speed(medium, t, v, vi)
     sig_head = float(noise) if noise is not None else robust_sigma(v[t <= headwave.HEAD_END])
     if medium is not None:
         if table is None:
@@ -174,8 +177,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
             break
         v = v - rest
         offset += rest
-        if vi is None:
-            vi0 = -float(v[0])
+        vi0 = headwave.start_speed(medium, t, v, vi)
     warnings += head_warnings
     t_head = time.perf_counter() - clock
     if offset:

@@ -32,6 +32,7 @@ from ..echo.features import lead_time
 from ..tables.model import catmull_rom
 from . import runcache
 from .runcache import RUN_CACHE, RunCache, map_pairwise
+from .source import model_probe
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
 FINE_DS = 0.002
@@ -50,9 +51,11 @@ class RecordModel:
     Parameters
     ----------
     base_scene : minefinder.scene.Scene
-        The medium; its chain length, impurities, impulse, sensor and solver are replaced.
+        The medium; its chain length, impurities, sensor grid and solver are replaced, and its source's speed:
+        a striker (its mass and contact kept) or the kick; the sensor's instrument (quantity, response, delay,
+        gain) is kept.
     vi : float
-        Impulse velocity.
+        The source's speed: the kick's velocity, or the striker's speed.
     t : ndarray, shape (M,)
         The record's sample times (uniform, from 0).
     count : int
@@ -86,8 +89,8 @@ class RecordModel:
                                                      solver={"method": "srkn4", "dt": "auto"})
             dt = float(resolve_solver(probe)[1])
         self.dt = float(dt)
-        self._key = (repr(base_scene.chain), base_scene.units, self.vi, self.dt, self.fine, self.count,
-                     self.contact_ratios)
+        self._key = (repr(base_scene.chain), repr(base_scene.impulse.table()), repr(base_scene.sensor.table()),
+                     base_scene.units, self.vi, self.dt, self.fine, self.count, self.contact_ratios)
 
     def with_count(self, count):
         """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
@@ -106,10 +109,10 @@ class RecordModel:
     def _scene(self, objects, grains, duration):
         imps = tuple(self._impurity(d, m) for d, m in objects)
         dt = getattr(self, "dt", None)
-        return self.base_scene.with_(chain={"grains": int(grains)}, impurities=imps,
-                                     impulse={"velocity": self.vi},
-                                     sensor={"sample_interval": self.fine, "duration": float(duration),
-                                             "grains": (1,)},
+        impulse, sensor = model_probe(self.base_scene, self.vi)
+        return self.base_scene.with_(chain={"grains": int(grains)}, impurities=imps, impulse=impulse,
+                                     sensor=dict(sensor, sample_interval=self.fine, duration=float(duration),
+                                                 grains=(1,)),
                                      solver={"method": "srkn4", "dt": dt if dt is not None else "auto"})
 
     def _request(self, objects, grains, duration):

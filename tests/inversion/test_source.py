@@ -1,0 +1,124 @@
+"""Records whose source is a striker or whose instrument delays, filters or differentiates the motion.
+
+Without the bench such a record is refused with the reason (it starts at rest and moves later) and a code;
+with the bench (a scene) the record model simulates it and the objects are read as from a kick's record.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from minefinder.cli import run
+from minefinder.forward import simulate
+from minefinder.inversion import estimate, estimate_record
+from minefinder.inversion.simmodel import RecordModel
+from minefinder.inversion.source import LATE_START, LateStartError, first_motion, probe_medium
+from minefinder.io import write_signal
+from minefinder.scene import Impulse, Impurity, SensorResponse, paper_scene
+
+VI = 0.05
+
+
+def _bench(duration=3.0, **impulse):
+    base = paper_scene(depth=None, velocity=VI).with_(sensor={"duration": duration})
+    return replace(base, impulse=Impulse(**impulse)) if impulse else base
+
+
+def _striker(mass, duration=3.0):
+    return _bench(duration, striker_mass=mass, striker_speed=VI)
+
+
+def _record(scene, objects=()):
+    return simulate(scene.with_(impurities=[Impurity(depth=d, count=5, mass=m) for d, m in objects]))
+
+
+def _assert_found(est, objects):
+    assert len(est.echoes) == len(objects), est.summary()
+    for e, (d, _) in zip(est.echoes, sorted(objects)):
+        assert abs(e.depth - d) <= 1.0 and e.depth_interval[0] <= d <= e.depth_interval[1], est.summary()
+
+
+# -- refused without the bench ------------------------------------------------------------------------------
+def test_a_striker_record_is_refused_naming_its_first_motion():
+    r = _record(_striker(2.0, duration=1.5))
+    with pytest.raises(LateStartError) as info:
+        estimate((r.t, r.v))
+    err = info.value
+    assert err.code == LATE_START and err.parameter == "signal"
+    assert 0.0 < err.first_motion < 0.1
+    assert f"t = {err.first_motion:.3g}" in str(err) and "starts at rest" in str(err)
+
+
+def test_a_delayed_sensor_record_is_refused_with_the_delay_as_its_first_motion():
+    r = _record(_bench(1.5).with_(sensor={"delay": 0.3}))
+    at_rest, t_first = first_motion(r.t, r.v)
+    assert at_rest and abs(t_first - 0.3) <= r.t[1]
+    for medium in ("table", "fit"):
+        with pytest.raises(LateStartError) as info:
+            estimate((r.t, r.v), medium=medium)
+        assert abs(info.value.first_motion - 0.3) <= r.t[1]
+    with pytest.raises(LateStartError):                 # a given vi does not make it a kick's record
+        estimate((r.t, r.v), VI)
+
+
+def test_a_kick_record_does_not_start_at_rest():
+    r = _record(_bench(1.5))
+    assert first_motion(r.t, r.v) == (False, 0.0)
+
+
+def test_cli_refuses_a_striker_record_in_one_line(tmp_path, capsys):
+    r = _record(_striker(0.5, duration=1.5))
+    path = tmp_path / "striker.csv"
+    write_signal(path, r.t, r.v)
+    assert run(["estimate", str(path), "-q"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "first motion is at t = " in lines[0]
+
+
+# -- read with the bench ------------------------------------------------------------------------------------
+def test_the_record_model_keeps_the_scenes_striker_and_instrument():
+    scene = _striker(2.0, duration=1.0).with_(sensor={"response": SensorResponse(order=2, cutoff=4.0),
+                                                      "delay": 0.05, "gain": 2.0})
+    r = simulate(scene.with_(chain={"grains": 300}, solver={"method": "srkn4"}))
+    rm = RecordModel(scene, VI, r.t)
+    y = rm.signal([], 300)
+    assert np.max(np.abs(y - r.v)) < 1e-3 * np.max(np.abs(r.v))
+    kick = RecordModel(_bench(1.0), VI, r.t).signal([], 300)
+    assert np.max(np.abs(kick - r.v)) > 0.3 * np.max(np.abs(r.v))      # (and the kick is another record)
+
+
+def test_probe_medium_maps_the_striker_and_sensor_onto_the_table():
+    si = _striker(2.0).with_(sensor={"delay": 0.1}).converted("si")
+    table_scene = paper_scene(depth=None)
+    probed = probe_medium(si, table_scene)
+    assert probed.chain == table_scene.chain
+    assert probed.impulse.striker_mass == pytest.approx(2.0 * table_scene.chain.mass, rel=1e-9)
+    assert probed.impulse.striker_speed == pytest.approx(VI, rel=1e-9)
+    assert probed.sensor.delay == pytest.approx(0.1, rel=1e-9)
+    assert probe_medium(_bench(), table_scene) is None
+
+
+def test_a_striker_record_read_with_its_scene():
+    scene = _striker(2.0)
+    est = estimate_record((lambda r: (r.t, r.v))(_record(scene, [(60, 0.5)])), None, medium=scene).estimate
+    _assert_found(est, [(60, 0.5)])
+    assert est.vi == pytest.approx(VI, rel=1e-3)        # the striker's speed, fitted from the head wave
+
+
+BENCHES = {
+    "striker 2": lambda: _striker(2.0, duration=8.0),
+    "striker 0.5": lambda: _striker(0.5, duration=8.0),
+    # cutoff 4 attenuates the echo's leading peak by 19 % (light object at 200) and 16 % (heavy at 150)
+    "low-pass": lambda: _bench(8.0).with_(sensor={"response": SensorResponse(order=2, cutoff=4.0)}),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bench", sorted(BENCHES))
+@pytest.mark.parametrize("objects", [[(200, 0.5)], [(150, 2.0)]])
+def test_bench_records_read_with_their_scene(bench, objects):
+    scene = BENCHES[bench]()
+    r = _record(scene, objects)
+    est = estimate_record((r.t, r.v), None, medium=scene).estimate
+    _assert_found(est, objects)
