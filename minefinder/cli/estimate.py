@@ -4,7 +4,7 @@
 
     minefinder estimate SIGNAL [--vi 0.1] [--exponent 2.5 | --table TABLE.npz] [--json] [--plot out.png]
                         [--noise SIGMA] [--units program|si --scene MEDIUM.toml] [--false-alarm 1e-3]
-                        [--medium fit|table] [--refine]
+                        [--medium fit|table] [--source auto|kick|striker] [--refine]
     minefinder estimate --vr X --tr T --vi 0.1 [...]
 
 A SIGNAL is inverted with the simulator in the loop (every object, the bottom, warnings); features
@@ -23,6 +23,14 @@ from ._output import emit_json
 from .options import Units
 from .progress import stage_spinner
 from ..base.errors import EstimateError
+
+
+class Source(str, Enum):
+    """The record's source (without a scene)."""
+
+    auto = "auto"
+    kick = "kick"
+    striker = "striker"
 
 
 class MediumModel(str, Enum):
@@ -79,6 +87,10 @@ def estimate(
         metavar="<auto|TIME>", help="Record: the impulse's time in the file's time base, or auto to find it; "
                                     "earlier samples give the offset (removed) and are dropped. Needed when "
                                     "the record does not start at the impulse.")] = None,
+    source: Annotated[Source, typer.Option(
+        help="The record's source when no --scene describes it: kick (the paper's: a record that starts at rest is "
+             "refused), striker (a striker's mass and speed fitted to the head wave; --json gains a source block; "
+             "read in the table's medium), auto: a striker when the record starts at rest.")] = Source.auto,
     refine: Annotated[bool, typer.Option(
         "--refine", help="Then refine every object's depth and mass and the medium's stiffness scale, damping and "
                          "impulse jointly by least squares with the simulator in the loop (seconds per record); "
@@ -120,7 +132,7 @@ def estimate(
     with stage_spinner(not quiet) as progress:
         result, refinement = _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior,
                                        medium, time_column, value_column, scale, medium_model, trigger, refine,
-                                       progress)
+                                       progress, source.value)
     if plot is not None:
         _plot(plot, result)
     if as_json:
@@ -131,7 +143,7 @@ def estimate(
 
 
 def _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior, medium, time_column,
-              value_column, scale, medium_model, trigger, refine, progress):
+              value_column, scale, medium_model, trigger, refine, progress, source="auto"):
     """(RecordEstimate, Refinement or None) of the command's arguments, checked already."""
     from ..inversion import estimate_record, estimate_record_from_features
 
@@ -152,7 +164,7 @@ def _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, po
         common["units"] = uv or getattr(record, "units", None) or "program"
         model = (medium_model or (MediumModel.table if medium is not None else MediumModel.fit)).value
         result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, progress=progress,
-                                 **common)
+                                 source=source, **common)
     refinement = None
     if refine:
         from ..inversion.refine import refine_record

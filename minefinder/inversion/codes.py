@@ -37,6 +37,9 @@ WARNING_CODES = {
     "medium_disordered": WarningKind("note", "the head wave differs from every modelled ordered medium: the "
                                              "medium is read as disordered and the depth intervals carry its "
                                              "spread"),
+    "source_unresolved": WarningKind("warning", "the record's head wave does not resolve its source (a striker's "
+                                                "mass): the objects are read with the fitted source, which may be "
+                                                "wrong"),
     "table_stiffness": WarningKind("note", "the head wave's stiffness is consistent with the table's: the record "
                                            "is read with the table's stiffness, the intervals carry the spread"),
     # what was searched

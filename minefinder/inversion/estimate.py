@@ -20,11 +20,12 @@ from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
-from .source import check_start
+from .source import SOURCES, check_start, read_as_striker
+from .striker_fit import estimate_with_striker
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
              noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
-             echo_test=None) -> Estimate:
+             echo_test=None, source: str = "auto") -> Estimate:
     """Every buried object of a surface record (shallowest first), and the chain's bottom.
 
     The model of the record is the simulator (:mod:`.multiecho`): ``simulate(medium + objects, N, vᵢ)`` with
@@ -67,6 +68,11 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     echo_test : callable, optional
         Judges each fitted echo on the record minus every other object's model (see
         :func:`~.multiecho.invert`); the fitted medium's clutter test uses it.
+    source : {"auto", "kick", "striker"}
+        The record's source when no ``medium`` scene describes it: ``"kick"``, the paper's (a record that starts
+        at rest is refused, :class:`~.source.LateStartError`); ``"striker"``, a striker whose mass and speed are
+        fitted to the head wave (:mod:`.striker_fit`; the result's ``source`` block, ``vi`` its speed, the
+        table's medium); ``"auto"``: the striker when the record starts at rest, else the kick.
 
     Returns
     -------
@@ -85,16 +91,22 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     """
     if noise is not None:
         noise = number(noise, "noise", error=EstimateError, minimum=0.0, parameter="noise")
-    if isinstance(medium, str):
+    if source not in SOURCES:
+        raise EstimateError(f"source must be one of {', '.join(map(repr, SOURCES))}, got {source!r}",
+                            parameter="source")
+    if isinstance(medium, str) and medium not in ("fit", "table"):
+        raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
+    if medium is None or isinstance(medium, str):
+        sig = as_signal(signal)
+        if read_as_striker(sig.t, sig.v, source):
+            return estimate_with_striker(sig, vi, table=table, exponent=exponent, noise=noise,
+                                         false_alarm=false_alarm, echo_test=echo_test)
         if medium == "fit":
             from .medium_estimate import estimate_in_medium    # the fitted medium runs the table path itself
 
-            sig = as_signal(signal)
             check_start(sig.t, sig.v, noise or 0.0)     # a kick recorded at t = 0 is what the medium fit models
             return estimate_in_medium(signal, vi, table=table, exponent=exponent, noise=noise,
                                       false_alarm=false_alarm).result()
-        if medium != "table":
-            raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
         medium = None
     elif medium is not None and getattr(medium, "units", "program") != "program":
         # its SI times and velocities would be read as the table's program units: every echo would be misplaced

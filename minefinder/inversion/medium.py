@@ -22,7 +22,7 @@ from .detection import FALSE_ALARM
 from .estimate import estimate, estimate_from_features
 from .known_medium import load_estimate_table
 from .result import Estimate, report_stage
-from .source import check_start, probe_medium
+from .source import check_start, probe_medium, read_as_striker
 
 if TYPE_CHECKING:
     from ..scene.schema import Scene
@@ -122,6 +122,10 @@ class RecordMapping:
         if d.get("bottom"):
             d["bottom"] = dict(d["bottom"], arrival_time=d["bottom"]["arrival_time"] / self.time_factor,
                                multiples=[x / self.time_factor for x in d["bottom"].get("multiples") or []])
+        if d.get("source"):
+            vf = self.velocity_factor
+            d["source"] = dict(d["source"], speed=d["source"]["speed"] / vf,
+                               speed_interval=[x / vf for x in d["source"]["speed_interval"]])
         d["units"] = self.units
         return d
 
@@ -171,7 +175,7 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
                     units: str = "program",
                     medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
                     posterior: bool = False, medium_model: str = "table",
-                    refine_unexplained: bool = True, progress=None) -> RecordEstimate:
+                    refine_unexplained: bool = True, progress=None, source: str = "auto") -> RecordEstimate:
     """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
 
     Parameters
@@ -204,6 +208,9 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         With ``medium_model="fit"``: when a fitted object leaves a significant residual beside its echo, refine
         objects and medium jointly on the waveform and take the depths and masses from that refinement if it
         explains the record (:func:`~minefinder.inversion.refined.refine_if_unexplained`; seconds).
+    source : {"auto", "kick", "striker"}
+        The record's source when no ``medium`` describes it (see :func:`~minefinder.inversion.estimate`); a
+        record read as a striker's is read in the table's medium, not a fitted one.
     progress : callable, optional
         ``progress(stage, name)``, called as each stage begins with its index in
         :data:`~minefinder.inversion.result.ESTIMATE_STAGES` (increasing; stages that do not run are skipped).
@@ -229,10 +236,12 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     if sig.units != "program" and sig.units != units:
         raise EstimateError(f"the signal is in {sig.units!r} units, not {units!r}", parameter="units")
     t, v = mapping.to_table(sig.t, sig.v)
-    if medium_model == "fit":
+    # a record read as a striker's is read in the table's medium (the medium fit models a kick at t = 0)
+    striker = medium is None and read_as_striker(t, v, source)
+    if medium_model == "fit" and not striker:
         from .medium_estimate import record_in_medium
 
-        check_start(t, v, mapping.to_table(None, noise)[1] or 0.0)   # the medium fit models a kick at t = 0
+        check_start(t, v, mapping.to_table(None, noise)[1] or 0.0)
         est, mapping, t, v = record_in_medium(t, v, mapping.to_table(None, vi)[1], mapping, table=table,
                                               exponent=exponent, noise=mapping.to_table(None, noise)[1],
                                               false_alarm=false_alarm, progress=progress)
@@ -241,10 +250,11 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         # a scene's striker and instrument, mapped onto the table's medium, are the record model's own
         probed = probe_medium(medium, tab.base_scene) if medium is not None else None
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
-                       noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm, medium=probed)
+                       noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm, medium=probed,
+                       source=source)
     tab = load_estimate_table(table, est.exponent)
     result = RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
-    if medium_model == "fit" and refine_unexplained:
+    if medium_model == "fit" and refine_unexplained and not striker:
         from .refined import refine_if_unexplained
 
         report_stage(progress, 2)

@@ -158,6 +158,10 @@ class Estimate:
     noise_source : {"given", "measured", "replaced"}
         Where ``noise_sigma`` came from: the caller's σ (consistent with the record's own white noise), the
         record with none given, or the record replacing a given σ it contradicts.
+    source : dict or None
+        The source fitted to the head wave of a record that starts at rest (a striker): ``kind``,
+        ``mass_ratio`` (grain masses) and ``speed`` with 90 % intervals (``mass_ratio_interval``,
+        ``speed_interval``) and the head-wave fit's ``rchi2``; None for a kick.
     """
 
     detected: bool
@@ -198,6 +202,7 @@ class Estimate:
     medium: dict | None = None
     warning_codes: tuple = ()
     noise_source: str = "measured"
+    source: dict | None = None
 
     def __post_init__(self):
         warnings = tuple(map(coded, self.warnings))
@@ -233,8 +238,9 @@ class Estimate:
         d.pop("posterior_pdf")
         d.pop("timing")
         d.pop("curves")
-        if d["medium"] is None:
-            d.pop("medium")
+        for block in ("medium", "source"):
+            if d[block] is None:
+                d.pop(block)
         d["warnings"] = self.warning_items()
         d["warning_messages"] = [str(w) for w in self.warnings]
         if posterior and self.posterior_depth is not None:
@@ -255,7 +261,7 @@ class Estimate:
             kw = {f.name: _tuples(d[f.name]) for f in fields(cls) if f.name in d and f.name not in _NOT_READ}
             kw["echoes"] = tuple(_echo_from(e) for e in d.get("echoes") or ())
             kw["bottom"] = BottomEstimate(**_tuples(d["bottom"])) if d.get("bottom") else None
-            kw["medium"] = d.get("medium")
+            kw["medium"], kw["source"] = d.get("medium"), d.get("source")
             kw["warnings"] = tuple(_warning_from(w, kw["echoes"]) for w in d.get("warnings") or ())
             if d.get("posterior"):
                 kw["posterior_depth"] = np.asarray(d["posterior"]["depth"], float)
@@ -328,7 +334,7 @@ class Estimate:
 
 
 #: Fields :meth:`Estimate.from_dict` builds itself, or never reads (not written by :meth:`Estimate.to_dict`).
-_NOT_READ = ("echoes", "bottom", "medium", "warnings", "posterior_depth", "posterior_pdf", "timing", "curves")
+_NOT_READ = ("echoes", "bottom", "medium", "source", "warnings", "posterior_depth", "posterior_pdf", "timing", "curves")
 
 
 def _tuples(x):

@@ -24,6 +24,10 @@ HEAD_SPAN = 2.0
 #: The first motion is the first sample beyond this fraction of that largest motion (and 5 noise σ).
 MOTION_FRACTION = 0.05
 
+#: The sources ``estimate(source=...)`` takes: the kick, a fitted striker, or the striker when the record starts
+#: at rest.
+SOURCES = ("auto", "kick", "striker")
+
 #: The code of :class:`LateStartError` (``error.code``; the command line's JSON error names it too).
 LATE_START = "record_starts_at_rest"
 
@@ -92,6 +96,15 @@ def check_start(t, v, sigma: float = 0.0, probe_known: bool = False) -> None:
             "low-pass response). Give the trigger time of the impulse, or the bench (a scene whose impulse is "
             "the striker and whose sensor has its response, delay, gain and quantity)",
             first_motion=t_first)
+
+
+def read_as_striker(t, v, source: str) -> bool:
+    """Whether a record without a bench scene is read as a striker's: ``source="striker"``, or ``"auto"`` and the
+    record starts at rest (:func:`first_motion`). An unknown ``source`` is an :class:`EstimateError`."""
+    if source not in SOURCES:
+        raise EstimateError(f"source must be one of {', '.join(map(repr, SOURCES))}, got {source!r}",
+                            parameter="source")
+    return source == "striker" or (source == "auto" and first_motion(t, v)[0])
 
 
 def probe_known(scene) -> bool:

@@ -4,11 +4,13 @@ Without the bench such a record is refused with the reason (it starts at rest an
 with the bench (a scene) the record model simulates it and the objects are read as from a kick's record.
 """
 
+import json
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from minefinder.base.errors import EstimateError
 from minefinder.cli import run
 from minefinder.forward import simulate
 from minefinder.inversion import estimate, estimate_record
@@ -40,10 +42,10 @@ def _assert_found(est, objects):
 
 
 # -- refused without the bench ------------------------------------------------------------------------------
-def test_a_striker_record_is_refused_naming_its_first_motion():
+def test_a_striker_record_read_as_a_kick_is_refused_naming_its_first_motion():
     r = _record(_striker(2.0, duration=1.5))
     with pytest.raises(LateStartError) as info:
-        estimate((r.t, r.v))
+        estimate((r.t, r.v), source="kick")
     err = info.value
     assert err.code == LATE_START and err.parameter == "signal"
     assert 0.0 < err.first_motion < 0.1
@@ -67,13 +69,13 @@ def test_a_kick_record_does_not_start_at_rest():
     assert first_motion(r.t, r.v) == (False, 0.0)
 
 
-def test_cli_refuses_a_striker_record_in_one_line(tmp_path, capsys):
-    r = _record(_striker(0.5, duration=1.5))
-    path = tmp_path / "striker.csv"
+def test_cli_refuses_a_delayed_record_in_one_line(tmp_path, capsys):
+    r = _record(_bench(1.5).with_(sensor={"delay": 0.2}))
+    path = tmp_path / "delayed.csv"
     write_signal(path, r.t, r.v)
     assert run(["estimate", str(path), "-q"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "first motion is at t = " in lines[0]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "first motion is at t = 0.2" in lines[0]
 
 
 # -- read with the bench ------------------------------------------------------------------------------------
@@ -122,3 +124,49 @@ def test_bench_records_read_with_their_scene(bench, objects):
     r = _record(scene, objects)
     est = estimate_record((r.t, r.v), None, medium=scene).estimate
     _assert_found(est, objects)
+
+
+# -- a striker fitted from the head wave ---------------------------------------------------------------------
+def test_cli_reads_a_striker_record_without_a_scene(tmp_path, capsys):
+    r = _record(_striker(2.0), [(60, 0.5)])
+    path = tmp_path / "striker.csv"
+    write_signal(path, r.t, r.v)
+    assert run(["estimate", str(path), "--json", "--exponent", "2.5", "-q"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    src = out["source"]
+    assert src["kind"] == "striker"
+    assert src["mass_ratio_interval"][0] <= 2.0 <= src["mass_ratio_interval"][1]
+    assert src["speed_interval"][0] <= VI <= src["speed_interval"][1] and src["speed"] == out["vi"]
+    (echo,) = out["echoes"]
+    assert abs(echo["depth"] - 60) <= 1.0 and echo["depth_interval"][0] <= 60 <= echo["depth_interval"][1]
+    with pytest.raises(EstimateError):
+        estimate((r.t, r.v), source="hammer")
+
+
+def _striker_family(seed):
+    """One record of the striker family: mass 0.25–8 (log-uniform), speed 0.03–0.1, one object (light or heavy)
+    at 50–250 grains (within the 10 time units recorded), white noise of 1e-3 of the speed; the speed given to
+    every other record."""
+    rng = np.random.default_rng(seed)
+    mass = float(np.exp(rng.uniform(np.log(0.25), np.log(8.0))))
+    speed = float(rng.uniform(0.03, 0.1))
+    depth, m = int(rng.integers(50, 250)), float(rng.choice([0.5, 2.0]))
+    scene = replace(paper_scene(depth=None, velocity=speed).with_(sensor={"duration": 10.0}),
+                    impulse=Impulse(striker_mass=mass, striker_speed=speed))
+    r = _record(scene, [(depth, m)])
+    v = r.v + rng.normal(0.0, 1e-3 * speed, r.v.size)
+    return (r.t, v), speed if seed % 2 else None, mass, [(depth, m)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(8))
+def test_striker_family_fitted_from_the_head_wave(seed):
+    record, vi, mass, objects = _striker_family(seed)
+    est = estimate(record, vi)
+    lo, hi = est.source["mass_ratio_interval"]
+    warned = any(w.severity == "warning" for w in est.warnings)
+    assert (lo <= mass <= hi) or "source_unresolved" in est.warning_codes, est.source
+    try:
+        _assert_found(est, objects)
+    except AssertionError:
+        assert warned, est.summary()
