@@ -30,7 +30,7 @@ import numpy as np
 
 from minefinder.base.errors import MinefinderError
 from minefinder.forward import simulate
-from minefinder.inversion import estimate
+from minefinder.inversion import estimate, estimate_record
 from minefinder.scene import Impulse, Impurity, Layer, SensorResponse, paper_scene
 
 A = 5657.0
@@ -93,13 +93,15 @@ def _outcome(est, truth):
     return "right" if right else ("warned" if warned else "silent")
 
 
-def run_one(family, rng, pristine):
+def run_one(family, rng, pristine, with_scene=False):
     sc, truth = _draw(family, rng, pristine)
     r = simulate(sc)
     clock = time.process_time()
     row = dict(family=family, truth=" ".join(map(str, truth)) or "pristine")
     try:
-        est = estimate((r.t, r.v), None)
+        # with_scene: the bench's striker and instrument are given (the scene without its objects)
+        est = estimate_record((r.t, r.v), None, medium=sc.pristine()).estimate if with_scene else \
+            estimate((r.t, r.v), None)
     except MinefinderError as exc:
         row.update(outcome="refused", found="", codes="", error=str(exc)[:90])
     else:
@@ -127,6 +129,7 @@ def main(argv=None):
     ap.add_argument("--records", type=int, default=8, help="records with an object per family (plus 1 pristine)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--families", default="all", help="comma-separated family names, or all")
+    ap.add_argument("--with-scene", action="store_true", help="read each record with its bench's scene")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/effects.csv"))
     args = ap.parse_args(argv)
     fams = FAMILIES if args.families == "all" else tuple(f.strip() for f in args.families.split(","))
@@ -134,7 +137,7 @@ def main(argv=None):
     rows = []
     for fam in fams:
         for k in range(args.records + 1):
-            row = run_one(fam, rng, pristine=(k == args.records))
+            row = run_one(fam, rng, pristine=(k == args.records), with_scene=args.with_scene)
             rows.append(row)
             print(json.dumps(row), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -170,3 +170,16 @@ def test_striker_family_fitted_from_the_head_wave(seed):
         _assert_found(est, objects)
     except AssertionError:
         assert warned, est.summary()
+
+
+def test_cli_reads_a_low_passed_record_with_its_scene(tmp_path, capsys):
+    scene = _bench(3.0).with_(sensor={"response": SensorResponse(order=2, cutoff=4.0), "delay": 0.1})
+    r = _record(scene, [(60, 2.0)])
+    path, bench = tmp_path / "lowpass.csv", tmp_path / "bench.toml"
+    write_signal(path, r.t, r.v)
+    bench.write_text(scene.to_toml())
+    assert run(["estimate", str(path), "--scene", str(bench), "--json", "-q"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (echo,) = out["echoes"]
+    assert abs(echo["depth"] - 60) <= 1.0 and echo["depth_interval"][0] <= 60 <= echo["depth_interval"][1]
+    assert abs(out["vi"] - VI) <= 1e-3 * VI and "source" not in out     # a kick: no fitted source
