@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..base.errors import MinefinderError
 from ..base.stats import Z90
 from ..echo.noise import robust_sigma
 from ..scene.probe import Impulse
@@ -97,21 +98,31 @@ def fit_striker(base_scene, t, v, sigma: float, iterations: int = 12) -> Striker
     """
     sel = t <= HEAD_END + 1e-9
     tt, vv = t[sel], v[sel]
-    dt = RecordModel(_with_striker(base_scene, 1.0, 0.05), 0.05, tt).dt
+    # One solver step for every trial (the model smooth in the parameters): the automatic step of the stiffest
+    # striker contact the fit may meet, the lightest striker at twice the record's largest head-wave speed.
+    fastest = 2.0 * max(float(np.max(np.abs(vv))), 1e-12)
+    dt = RecordModel(_with_striker(base_scene, 0.5 * MASS_GRID[0], fastest), fastest, tt).dt
 
     def model(p):
         mass, speed = math.exp(p[0]), p[1]
-        return RecordModel(_with_striker(base_scene, mass, speed), speed, tt, dt=dt).signal([], HEAD_GRAINS)
+        try:
+            return RecordModel(_with_striker(base_scene, mass, speed), speed, tt, dt=dt).signal([], HEAD_GRAINS)
+        except MinefinderError:          # beyond the step's stability (a trial far off): no fit there
+            return None
 
     def chi2(p):
+        y = model(p)
         var = sigma**2 + (FLOOR_HEAD * p[1]) ** 2
-        return float(np.sum((vv - model(p)) ** 2) / var)
+        return float(np.sum((vv - y) ** 2) / var) if y is not None else math.inf
 
     starts = []
     for mass in MASS_GRID:
-        s0 = 0.05
-        s1 = first_speed(tt, vv, model((math.log(mass), s0)), s0)
-        starts.append((math.log(mass), s1))
+        s0 = 0.5 * fastest
+        y0 = model((math.log(mass), s0))
+        if y0 is not None:
+            starts.append((math.log(mass), first_speed(tt, vv, y0, s0)))
+    if not starts:
+        return StrikerFit(math.nan, (0.0, math.inf), math.nan, (0.0, math.inf), math.inf, base_scene)
     p = np.array(min(starts, key=chi2), float)
     c, lam = chi2(p), 1e-3
     J = var = None
@@ -119,7 +130,10 @@ def fit_striker(base_scene, t, v, sigma: float, iterations: int = 12) -> Striker
         y = model(p)
         var = sigma**2 + (FLOOR_HEAD * p[1]) ** 2
         h = np.array([1e-3, 1e-4 * p[1]])
-        J = np.column_stack([(model(p + np.eye(2)[k] * h[k]) - y) / h[k] for k in range(2)])
+        shifted = [model(p + np.eye(2)[k] * h[k]) for k in range(2)]
+        if y is None or any(x is None for x in shifted):
+            break
+        J = np.column_stack([(shifted[k] - y) / h[k] for k in range(2)])
         A, g = J.T @ J / var, J.T @ (vv - y) / var
         while True:
             step = np.linalg.solve(A + lam * np.diag(np.diag(A)), g)
@@ -139,11 +153,12 @@ def fit_striker(base_scene, t, v, sigma: float, iterations: int = 12) -> Striker
     rchi2 = c / nu
     try:
         cov = np.linalg.inv(J.T @ J / var) * max(1.0, rchi2)
-    except np.linalg.LinAlgError:
+    except (np.linalg.LinAlgError, AttributeError):          # (no Jacobian: the first trial was unstable)
         cov = np.full((2, 2), np.inf)
     s_ln, s_v = (math.sqrt(x) if x >= 0 else math.inf for x in np.diag(cov))
     mass, speed = math.exp(float(p[0])), float(p[1])
-    return StrikerFit(mass_ratio=mass, mass_ratio_interval=(mass * math.exp(-Z90 * s_ln), mass * math.exp(Z90 * s_ln)),
+    spread = math.exp(min(Z90 * s_ln, 50.0))           # (an unconstrained mass: a factor beyond any striker)
+    return StrikerFit(mass_ratio=mass, mass_ratio_interval=(mass / spread, mass * spread),
                       speed=speed, speed_interval=(speed - Z90 * s_v, speed + Z90 * s_v), rchi2=float(rchi2),
                       scene=_with_striker(base_scene, mass, speed))
 

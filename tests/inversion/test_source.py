@@ -64,6 +64,15 @@ def test_a_delayed_sensor_record_is_refused_with_the_delay_as_its_first_motion()
         estimate((r.t, r.v), VI)
 
 
+@pytest.mark.parametrize("vi", [0.03, 0.1])
+def test_an_acceleration_record_without_its_scene_is_refused_with_the_reason(vi):
+    # no striker explains it either: the fit's trials beyond the solver's stability, or an unconstrained mass,
+    # must not surface as another error
+    r = _record(paper_scene(depth=None, velocity=vi).with_(sensor={"quantity": "acceleration", "duration": 1.5}))
+    with pytest.raises(LateStartError, match="no striker explains its head wave"):
+        estimate((r.t, r.v))
+
+
 def test_a_kick_record_does_not_start_at_rest():
     r = _record(_bench(1.5))
     assert first_motion(r.t, r.v) == (False, 0.0)
