@@ -13,7 +13,7 @@ import pytest
 from minefinder.base.errors import EstimateError
 from minefinder.cli import run
 from minefinder.forward import simulate
-from minefinder.inversion import estimate, estimate_record
+from minefinder.inversion import Estimate, estimate, estimate_record
 from minefinder.inversion.simmodel import RecordModel
 from minefinder.inversion.source import LATE_START, LateStartError, first_motion, probe_medium
 from minefinder.io import write_signal
@@ -192,3 +192,21 @@ def test_cli_reads_a_low_passed_record_with_its_scene(tmp_path, capsys):
     (echo,) = out["echoes"]
     assert abs(echo["depth"] - 60) <= 1.0 and echo["depth_interval"][0] <= 60 <= echo["depth_interval"][1]
     assert abs(out["vi"] - VI) <= 1e-3 * VI and "source" not in out     # a kick: no fitted source
+
+
+def test_an_unresolved_striker_mass_is_a_warning(monkeypatch):
+    from minefinder.inversion import striker_fit
+
+    real = striker_fit.fit_striker
+
+    def widened(*args, **kw):           # a head wave that left the mass within a factor 4 only
+        fit = real(*args, **kw)
+        return replace(fit, mass_ratio_interval=(fit.mass_ratio / 2.0, fit.mass_ratio * 2.0))
+
+    monkeypatch.setattr(striker_fit, "fit_striker", widened)
+    r = _record(_striker(2.0), [(60, 0.5)])
+    est = estimate((r.t, r.v), exponent=2.5)
+    assert "source_unresolved" in est.warning_codes and est.severity == "warning"
+    assert est.to_dict()["source"]["mass_ratio_interval"] == pytest.approx([est.source["mass_ratio"] / 2.0,
+                                                                            est.source["mass_ratio"] * 2.0])
+    assert Estimate.from_dict(est.to_dict()).source == est.to_dict()["source"]      # the block reads back
