@@ -85,7 +85,9 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
         If ``signal`` is not a valid record.
     EstimateError
         If an argument is out of range, the record does not start at the impulse, or a ``medium`` scene is not
-        in program units (``parameter="medium"``).
+        in program units (``parameter="medium"``). A record that starts at rest which neither a given bench
+        (``medium``) nor a striker explains is a :class:`~.source.LateStartError` (code
+        ``record_starts_at_rest``, with the time of its first motion).
     TableError
         If the table cannot be loaded.
     """
