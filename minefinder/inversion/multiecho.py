@@ -113,11 +113,9 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     check_start(t, v, float(noise or 0.0), probe_known(medium))
     vi0 = headwave.start_speed(medium, t, v, vi)
     if not vi0 > 0:
-        raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given: the record does not "
-                          "start at the impulse", parameter="signal")
-    # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's
-    # median after the head wave, then refined as the residual's once the pristine model is known.
-    # (a striker's or an instrument's tail is not a kick's: its median is no baseline test)
+        raise RecordError(f"v(0) = {v[0]:g} is not a downward impulse and no vi was given", parameter="signal")
+    # A constant baseline (a sensor's DC offset) is part of the record's model: first seen as the record's median
+    # after the head wave (not with a known striker or instrument: their tail is not a kick's), then the residual's.
     offset = headwave.median_offset(t, v, vi0) if not probe_known(medium) else 0.0
     if offset:
         v = v - offset
