@@ -158,9 +158,9 @@ def bottom_data(table):
 @functools.lru_cache(maxsize=None)
 def _shipped_chain(exponent: float) -> str:
     """The shipped table's chain (loading a table costs ~50 ms: it is compared once per process)."""
-    from ..tables.format import load_default_table
+    from ..tables.format import shipped_table
 
-    return repr(load_default_table(exponent).base_scene.chain)
+    return repr(shipped_table(exponent).base_scene.chain)
 
 
 @functools.lru_cache(maxsize=None)

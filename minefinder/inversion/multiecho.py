@@ -20,7 +20,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 
@@ -70,11 +69,10 @@ def shipped_tables():
     return {n: _shipped_table(n) for n in available_default_tables()}
 
 
-@functools.lru_cache(maxsize=None)
 def _shipped_table(exponent: float):
-    from ..tables.format import load_default_table
+    from ..tables.format import shipped_table
 
-    return load_default_table(exponent)
+    return shipped_table(exponent)
 
 
 def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=1e-3, medium=None, echo_test=None):

@@ -37,7 +37,7 @@ import os
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -415,6 +415,32 @@ def load_default_table(exponent: float = 2.5) -> Table:
     return load_table(default_table_path(exponent))
 
 
+def shipped_table(exponent: float = 2.5) -> Table:
+    """The shipped table for ``exponent``, loaded once per process and shared by every caller.
+
+    A :class:`Table`'s arrays are read-only, so one instance (and the interpolants cached on it,
+    :func:`~minefinder.tables.model.table_model`) serves every estimate; the file is read again only when it
+    changes on disk (its size or modification time). :func:`load_default_table` reads a fresh copy.
+
+    Raises
+    ------
+    TableError
+        No table ships for ``exponent`` (as :func:`default_table_path`), or it cannot be loaded.
+    """
+    path = default_table_path(exponent)
+    try:
+        st = os.stat(path)
+        stamp = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = None           # load_table names the problem
+    return _shipped_table(os.fspath(path), stamp)
+
+
+@lru_cache(maxsize=16)
+def _shipped_table(path: str, stamp) -> Table:
+    return load_table(path)
+
+
 def resolve_table(table=None, exponent: float | None = 2.5) -> Table:
     """The table to use, given a table, a path or nothing.
 
@@ -422,7 +448,8 @@ def resolve_table(table=None, exponent: float | None = 2.5) -> Table:
     ----------
     table : Table, path or None
         A :class:`Table` is used as is; a path (``str``, ``bytes`` or path-like) is loaded with
-        :func:`load_table`; None takes the shipped table of the paper's medium for ``exponent``.
+        :func:`load_table`; None takes the shipped table of the paper's medium for ``exponent`` (the one
+        instance :func:`shipped_table` shares).
     exponent : float or None
         The contact exponent asked for; None means not given (then a shipped table is that of n = 2.5, and a
         given table is not checked).
@@ -438,7 +465,7 @@ def resolve_table(table=None, exponent: float | None = 2.5) -> Table:
         given table's exponent differs from an ``exponent`` that was given.
     """
     if table is None:
-        return load_default_table(2.5 if exponent is None else exponent)
+        return shipped_table(2.5 if exponent is None else exponent)
     if isinstance(table, (str, bytes)) or hasattr(table, "__fspath__"):
         table = load_table(os.fsdecode(table))
     elif not isinstance(table, Table):
