@@ -20,6 +20,7 @@ from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
+from .runcache import single_threaded_blas
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
              noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
@@ -100,9 +101,11 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
                             "use estimate_record(signal, vi, units='si', medium=...) for an SI record",
                             parameter="medium")
     sig = as_signal(signal)
-    est, choice = with_noise_prior(
-        lambda sigma: estimate_known(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
-                                     medium=medium, echo_test=echo_test), noise, lambda e: model_residual(e, sig.v))
+    with single_threaded_blas():
+        est, choice = with_noise_prior(
+            lambda sigma: estimate_known(sig, vi, table=table, exponent=exponent, noise=sigma,
+                                         false_alarm=false_alarm, medium=medium, echo_test=echo_test),
+            noise, lambda e: model_residual(e, sig.v))
     return with_noise_choice(est, choice)
 
 

@@ -41,7 +41,7 @@ from .medium_select import choose_exponent, choose_stiffness
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage
-from .simmodel import map_pairwise
+from .runcache import map_pairwise, single_threaded_blas
 
 
 @dataclass(frozen=True)
@@ -364,7 +364,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         return _estimate_in_medium(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
                                    threshold_factor=threshold_factor, fit=fit, ensemble=ensemble, progress=progress)
 
-    res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
+    with single_threaded_blas():
+        res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
     return replace(res, estimate=with_noise_choice(res.estimate, choice))
 
 

@@ -52,6 +52,25 @@ def limited_threads(threads: int | None):
         _LIMIT.threads = previous
 
 
+@contextlib.contextmanager
+def single_threaded_blas():
+    """Within the block, numpy's and scipy's BLAS run on one thread.
+
+    An estimate's linear algebra is on small matrices (a few thousand rows by at most a few hundred columns),
+    while :func:`map_pairwise` keeps both cores busy with simulations: a second BLAS thread only waits
+    for a core, spinning, and on a loaded machine such spinning cost a fit-medium estimate a fifth of its CPU
+    time. The results are those of one thread (the same on every machine). threadpoolctl ships with
+    scikit-learn; without it the block runs unchanged.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:          # pragma: no cover - scikit-learn requires it
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 class RunCache:
     """A thread-safe least-recently-used store of simulated fine-grid signals.
 
