@@ -86,8 +86,9 @@ class RecordModel:
                                                      solver={"method": "srkn4", "dt": "auto"})
             dt = float(resolve_solver(probe)[1])
         self.dt = float(dt)
-        self._key = (repr(base_scene.chain), base_scene.units, self.vi, self.dt, self.fine, self.count,
-                     self.contact_ratios)
+        # a run without objects depends on the medium alone: models of other grain counts share it
+        self._key = (repr(base_scene.chain), base_scene.units, self.vi, self.dt, self.fine)
+        self._object_key = (self.count, self.contact_ratios)
 
     def with_count(self, count):
         """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
@@ -118,7 +119,7 @@ class RecordModel:
         objs = tuple(o for o in objs if o[0] + self.count - 1 < grains)
         n = int(round(duration / self.fine)) + 1
         run = math.ceil(duration / DURATION_QUANTUM + 1e-9) * DURATION_QUANTUM
-        return self._key + (objs, int(grains)), n, objs, run
+        return self._key + (self._object_key if objs else ()) + (objs, int(grains)), n, objs, run
 
     def _run(self, objs, grains, run):
         from ..forward import simulate

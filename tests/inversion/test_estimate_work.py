@@ -80,3 +80,20 @@ def test_the_estimate_runs_with_one_blas_thread(monkeypatch):
     with pytest.raises(Stop):
         E.estimate((t, np.where(t == 0, -0.05, 0.0)), 0.05)
     assert seen and all(n == 1 for n in seen[0])
+
+
+def test_models_of_other_grain_counts_share_the_run_without_objects():
+    """The count search refits one echo with eight grain counts; each re-simulated the same object-free chain."""
+    from minefinder.inversion.runcache import RunCache
+    from minefinder.inversion.simmodel import RecordModel
+    from minefinder.scene import paper_scene
+
+    t = np.arange(0.0, 4.0, 0.01)
+    cache = RunCache()
+    five = RecordModel(paper_scene(depth=None, grains=60), 0.1, t, count=5, dt=0.005, cache=cache)
+    y = five.fine_signal([], 60, 3.0)
+    three = five.with_count(3)
+    assert np.array_equal(three.fine_signal([], 60, 3.0), y) and three.n_sims == 0
+    # with an object the count matters: its own run
+    a, b = five.fine_signal([(20, 0.5)], 60, 3.0), three.fine_signal([(20, 0.5)], 60, 3.0)
+    assert three.n_sims == 1 and not np.array_equal(a, b)
