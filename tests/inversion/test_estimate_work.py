@@ -80,6 +80,12 @@ def test_the_estimate_runs_with_one_blas_thread(monkeypatch):
     with pytest.raises(Stop):
         E.estimate((t, np.where(t == 0, -0.05, 0.0)), 0.05)
     assert seen and all(n == 1 for n in seen[0])
+    # the fitted medium's estimate (the command line's default) too, from its head-wave fit on
+    M = importlib.import_module("minefinder.inversion.medium_estimate")
+    monkeypatch.setattr(M, "fit_medium", spy)
+    with pytest.raises(Stop):
+        E.estimate((t, np.where(t == 0, -0.05, 0.0)), 0.05, medium="fit")
+    assert len(seen) == 2 and all(n == 1 for n in seen[1])
 
 
 def test_models_of_other_grain_counts_share_the_run_without_objects():
