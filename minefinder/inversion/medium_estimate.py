@@ -39,7 +39,7 @@ from .medium_select import choose_exponent, choose_stiffness
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage
-from .simmodel import map_pairwise
+from .runcache import map_pairwise, single_threaded_blas
 
 
 @dataclass(frozen=True)
@@ -357,8 +357,7 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         ``estimate.noise_source`` says whether a given ``noise`` was used or, contradicted by the residual it
         left, replaced (:mod:`.noise_prior`).
     """
-    sig = as_signal(signal)
-    runs = []
+    sig, runs = as_signal(signal), []
 
     def run(sigma):    # the stages are told once: a run again with the residual's σ repeats none of them
         runs.append(sigma)
@@ -366,7 +365,8 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
                                    threshold_factor=threshold_factor, fit=fit, ensemble=ensemble,
                                    progress=progress if len(runs) == 1 else None)
 
-    res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
+    with single_threaded_blas():
+        res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
     return replace(res, estimate=with_noise_choice(res.estimate, choice))
 
 
