@@ -55,6 +55,8 @@ WARNING_CODES = {
     "bottom_unresolved": WarningKind("warning", "a wall alone does not explain the bottom's echo: the bottom and "
                                                 "objects just above it could not be separated"),
     "bottom_or_object": WarningKind("warning", "an echo taken for the bottom is fitted about as well by an object"),
+    "interface_suspected": WarningKind("warning", "an echo fitted as an object is fitted about as well by an "
+                                                  "interface (a change of grain mass and stiffness below a grain)"),
     "object_below_bottom": WarningKind("warning", "an echo first fitted as an object lies below the bottom found "
                                                   "later: it was dropped"),
     # each object's fit

@@ -14,7 +14,7 @@ from ..base.errors import EstimateError
 from ..base.validate import number, positive, probability
 from ..io.signal import as_signal
 from ..tables.model import table_model
-from .result import BottomEstimate, EchoEstimate, Estimate, warning_code
+from .result import BottomEstimate, EchoEstimate, Estimate, InterfaceEstimate, warning_code
 
 #: Fewest samples of a record that can be searched.
 MIN_SAMPLES = 8
@@ -72,7 +72,8 @@ def _to_estimate(res) -> Estimate:
                   exponent=res["exponent"], echoes=echoes, bottom=bottom, warnings=tuple(res["warnings"]),
                   searched_depths=tuple(res["searched_depths"]), vi_source=res["vi_source"],
                   notes=tuple(res["notes"]), timing=res["timing"], curves=res.get("curves", {}),
-                  warning_codes=tuple(res.get("warning_codes", ())))
+                  warning_codes=tuple(res.get("warning_codes", ())),
+                  interfaces=tuple(InterfaceEstimate(**i) for i in res.get("interfaces", ())))
     if not echoes:
         return Estimate(detected=False, snr=res["detection_statistic"], **_NOTHING, **common)
     e, raw = echoes[0], res["echoes"][0]

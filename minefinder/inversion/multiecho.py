@@ -36,6 +36,7 @@ from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
+from .interface import detect_with_interface
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
 from .result import CodedWarning, warning_codes
@@ -206,7 +207,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                                      "searched, and an echo from it would be fitted as an object",
                                      "bottom_not_modelled"))
     z_first = 0.0
-    objects, zs, bottom, N = S.detect_all(ctx, warnings, notes)
+    ctx, interface, (objects, zs, bottom, N) = detect_with_interface(ctx, warnings, notes, N_UNBOUNDED)
+    pristine = ctx["pristine"]
     rm = ctx["rm"]                 # the detection may have fitted the objects' grain count
     t_seq = time.perf_counter() - clock - t_head
 
@@ -260,6 +262,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
+                interfaces=[interface.report()] if interface is not None else [],
                 warning_codes=warning_codes(warnings),
                 offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
                 noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,

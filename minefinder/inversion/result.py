@@ -83,6 +83,22 @@ class BottomEstimate:
 
 
 @dataclass(frozen=True)
+class InterfaceEstimate:
+    """A change of the ground below grain ``depth``: the first grain of a layer whose grains are ``mass_ratio``
+    times the grains above and whose contacts are ``stiffness_ratio`` times as stiff (90 % intervals). An
+    interface is never an object: objects below it are read in the layered medium, their mass ratios to the
+    layer's grains."""
+
+    depth: float
+    depth_interval: tuple
+    mass_ratio: float
+    mass_ratio_interval: tuple
+    stiffness_ratio: float
+    stiffness_ratio_interval: tuple
+    kind: str = "interface"
+
+
+@dataclass(frozen=True)
 class Estimate:
     """Result of :func:`~minefinder.inversion.estimate` (or :func:`~minefinder.inversion.estimate_from_features`).
 
@@ -198,6 +214,7 @@ class Estimate:
     medium: dict | None = None
     warning_codes: tuple = ()
     noise_source: str = "measured"
+    interfaces: tuple = ()
 
     def __post_init__(self):
         warnings = tuple(map(coded, self.warnings))
@@ -255,6 +272,7 @@ class Estimate:
             kw = {f.name: _tuples(d[f.name]) for f in fields(cls) if f.name in d and f.name not in _NOT_READ}
             kw["echoes"] = tuple(_echo_from(e) for e in d.get("echoes") or ())
             kw["bottom"] = BottomEstimate(**_tuples(d["bottom"])) if d.get("bottom") else None
+            kw["interfaces"] = tuple(InterfaceEstimate(**_tuples(i)) for i in d.get("interfaces") or ())
             kw["medium"] = d.get("medium")
             kw["warnings"] = tuple(_warning_from(w, kw["echoes"]) for w in d.get("warnings") or ())
             if d.get("posterior"):
@@ -322,13 +340,18 @@ class Estimate:
         if self.bottom is not None:
             b = self.bottom
             lines.append(f"bottom at grain {b.depth:.2f} [{b.depth_interval[0]:.2f}, {b.depth_interval[1]:.2f}]")
+        for i in self.interfaces:
+            (lo, hi), (mlo, mhi), (klo, khi) = i.depth_interval, i.mass_ratio_interval, i.stiffness_ratio_interval
+            lines.append(f"interface at grain {i.depth:.2f} [{lo:.2f}, {hi:.2f}]: below it grains of mass "
+                         f"x{i.mass_ratio:.3g} [{mlo:.3g}, {mhi:.3g}], contacts of stiffness x{i.stiffness_ratio:.3g} "
+                         f"[{klo:.3g}, {khi:.3g}]")
         lines += [f"{w.severity} [{w.code}]: {w}" for w in self.warnings]
         lines += [f"note: {n}" for n in self.notes]
         return "".join("\n" + x for x in lines)
 
 
 #: Fields :meth:`Estimate.from_dict` builds itself, or never reads (not written by :meth:`Estimate.to_dict`).
-_NOT_READ = ("echoes", "bottom", "medium", "warnings", "posterior_depth", "posterior_pdf", "timing", "curves")
+_NOT_READ = ("echoes", "bottom", "interfaces", "medium", "warnings", "posterior_depth", "posterior_pdf", "timing", "curves")
 
 
 def _tuples(x):

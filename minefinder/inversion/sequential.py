@@ -154,6 +154,8 @@ def _object_fit(ctx, objects, T, a, N, sel, ladder=False, rival=math.inf):
     """Best single-object fit of the echo at ``T`` (amplitude ``a``), or None if it points at a fitted object;
     a first fit whose χ² is not below ``rival`` is kept as it is (no restarts from neighbouring depths)."""
     d0, m0 = table_guess(ctx["model"], ctx["vi"], T, a)
+    if "depth_map" in ctx:      # a medium other than the table's (a layered one): its depth of that arrival
+        d0 = ctx["depth_map"](d0)
     if abs(math.log(m0)) < MIN_LNM:
         # an echo weaker than the table's weakest: mass 1 (no object) is a stationary point of the fit
         m0 = math.exp(math.copysign(MIN_LNM, a))

@@ -86,8 +86,8 @@ class RecordModel:
                                                      solver={"method": "srkn4", "dt": "auto"})
             dt = float(resolve_solver(probe)[1])
         self.dt = float(dt)
-        self._key = (repr(base_scene.chain), base_scene.units, self.vi, self.dt, self.fine, self.count,
-                     self.contact_ratios)
+        self._key = (repr(base_scene.chain), repr(getattr(base_scene, "layers", ())), base_scene.units, self.vi,
+                     self.dt, self.fine, self.count, self.contact_ratios)
 
     def with_count(self, count):
         """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
