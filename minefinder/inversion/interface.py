@@ -23,8 +23,10 @@ import numpy as np
 
 from ..base.errors import SceneError
 from ..base.stats import Z90_4DP as Z90
-from ..scene.layers import Layer
+from ..physics.equilibrium import chain_travel_time
+from ..scene.layers import Layer, layered_contacts, layered_masses
 from .result import CodedWarning
+from .sequential import HOST_Z, WINDOW_AFTER, WINDOW_BEFORE, detect_all, dT_dd, weights
 from .simfit import LNM_FLOOR
 from .simmodel import RecordModel
 
@@ -36,12 +38,15 @@ RATIO_BOUNDS = (0.1, 10.0)
 FIRST_ITER, NEIGHBOUR_ITER = 8, 4
 #: Starting (μ, κ) tried at each depth of the coarse search (one simulation each): the best is refined.
 STARTS = ((0.7, 0.7), (1.5, 1.5), (0.7, 1.5), (1.5, 0.7), (1.0, 0.6), (1.0, 1.6), (0.8, 1.0), (1.6, 1.0))
-#: Grains above and below the object's depth the coarse search spans (an object's front lies near the interface).
-SPAN = (3, 5)
+#: Grains above and below the object's depth the coarse search spans: the objects fitted into an interface's
+#: echo lie near it, up to a dozen grains above (a heavy, stiff layer at 700 was read as objects at 689 and 696).
+SPAN = (4, 12)
 #: Smallest half-width of the depth interval (grains): the profile over integers resolves no finer.
 DEPTH_HALF_MIN = 1.0
 #: Model floor of ln μ and ln κ, added in quadrature to their spread (the objects' ln m floor).
 LN_RATIO_FLOOR = LNM_FLOOR
+#: Most objects (shallowest first) tried as interfaces in one record.
+MOST_TRIED = 3
 #: Reduced χ² of an object's fit at or below which the interface is not tried (the object explains its echo).
 SCREEN_RCHI2 = 1.5
 
@@ -78,6 +83,12 @@ class InterfaceFit:
     chi2: float
     n: int
     profile: dict
+
+    def host_like(self, z=HOST_Z) -> bool:
+        """Both ratios within ``z`` of their spreads (model floor included) of 1: no interface the record
+        can tell from the uniform medium."""
+        sd = np.hypot(np.sqrt(np.clip(np.diag(self.cov), 0.0, None)), LN_RATIO_FLOOR)
+        return bool(np.all(np.abs(self.log_ratios) <= z * sd))
 
     def layer(self, base_scene) -> Layer:
         """The fitted layer in ``base_scene``'s units."""
@@ -240,13 +251,16 @@ def fit_interface(rm, v, w, start0, grains, sel, others=()):
 
 
 def try_interface(ctx, objects, fits, N, warnings):
-    """Whether the shallowest fitted object is better explained as an interface.
+    """Whether one of the shallowest fitted objects is better explained as an interface.
+
+    The objects are tried shallowest first (at most :data:`MOST_TRIED`, only those whose fit leaves a reduced
+    χ² above :data:`SCREEN_RCHI2`); the first that an interface beats is returned.
 
     Parameters
     ----------
     ctx : dict
-        The inversion's context (:mod:`.multiecho`): ``rm``, ``v``, ``t``, ``z_th`` and the sequential fits'
-        weights are read.
+        The inversion's context (:mod:`.multiecho`): ``rm``, ``v``, ``t``, ``z_th`` and the noise and floors of
+        the weights are read; ``interface_trial`` is written (the two χ² of the winning trial).
     objects : list of (float, float)
         The detection's objects, shallowest first.
     fits : list of ObjectFit
@@ -259,45 +273,43 @@ def try_interface(ctx, objects, fits, N, warnings):
     Returns
     -------
     InterfaceFit or None
-        The interface, when it fits the object's window better by more than the detection threshold².
+        An interface that fits an object's window better than all the objects by more than the detection
+        threshold², and whose ratios are distinguishable from the host's.
     """
-    if not objects or not fits:
-        return None
-    fr = fits[0]
-    if fr.chi2 / max(fr.n - 2, 1) <= SCREEN_RCHI2:
-        return None
     rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
-    d_obj = fr.objects[fr.free[-1]][0]
-    T = fr.arrivals[fr.free[-1]]
-    from .sequential import WINDOW_AFTER, WINDOW_BEFORE, weights
-
     w = weights(ctx, None)
-    sel = (t >= T - WINDOW_BEFORE) & (t <= min(T + WINDOW_AFTER, t[-1]))
-    # the object's χ² on the same window and weights
-    y_obj = rm.signal([(int(round(d_obj)), fr.objects[fr.free[-1]][1])], N, sel)
-    c_obj = float(np.sum((v[sel] - y_obj) ** 2 * w[sel]))
-    fi = fit_interface(rm, v, w, int(round(d_obj)), N, sel)
-    if fi is None:
-        return None
-    ctx["interface_trial"] = dict(object_chi2=c_obj, interface_chi2=fi.chi2, n=fi.n)
     z2 = ctx["z_th"] ** 2
-    if fi.chi2 < c_obj - z2:
-        return fi
-    if fi.chi2 < c_obj + z2:
-        warnings.append(CodedWarning(f"the echo at t = {T:.3f} was fitted as an object at depth {d_obj:.1f}, but an "
-                                     f"interface at grain {fi.depth:.1f} (mass x{math.exp(fi.log_ratios[0]):.3g}, "
-                                     f"stiffness x{math.exp(fi.log_ratios[1]):.3g} below) fits it about as well",
-                                     "interface_suspected", depth=d_obj))
+    cfg = [(int(round(d)), m) for d, m in objects]
+    tried = 0
+    for fr in fits:
+        if tried >= MOST_TRIED:
+            break
+        if fr.chi2 / max(fr.n - 2, 1) <= SCREEN_RCHI2:
+            continue
+        tried += 1
+        d_obj = fr.objects[fr.free[-1]][0]
+        T = fr.arrivals[fr.free[-1]]
+        sel = (t >= T - WINDOW_BEFORE) & (t <= min(T + WINDOW_AFTER, t[-1]))
+        # the objects' χ² on the same window and weights, every object in the model
+        c_obj = float(np.sum((v[sel] - rm.signal(cfg, N, sel)) ** 2 * w[sel]))
+        fi = fit_interface(rm, v, w, int(round(d_obj)), N, sel)
+        if fi is None or fi.host_like():
+            continue
+        if fi.chi2 < c_obj - z2:
+            ctx["interface_trial"] = dict(object_chi2=c_obj, interface_chi2=fi.chi2, n=fi.n, object_depth=d_obj)
+            return fi
+        if fi.chi2 < c_obj + z2:
+            warnings.append(CodedWarning(f"the echo at t = {T:.3f} was fitted as an object at depth {d_obj:.1f}, "
+                                         f"but an interface at grain {fi.depth:.1f} (mass x"
+                                         f"{math.exp(fi.log_ratios[0]):.3g}, stiffness x"
+                                         f"{math.exp(fi.log_ratios[1]):.3g} below) fits it about as well",
+                                         "interface_suspected", depth=d_obj))
     return None
 
 
 def layered_context(ctx, fi, N_unbounded):
     """The inversion's context with the interface ``fi`` in the medium: its model, pristine record and travel
     times (so the detection run in it finds objects below the interface with the layer's travel time)."""
-    from ..physics.equilibrium import chain_travel_time
-    from ..scene.layers import layered_contacts, layered_masses
-    from .sequential import dT_dd
-
     rm = layered_model(ctx["rm"], fi.layer(ctx["rm"].base_scene))
     ch = rm.base_scene.chain
     n = 4000
@@ -311,8 +323,17 @@ def layered_context(ctx, fi, N_unbounded):
         """The layered medium's depth whose linear travel time is the host's at depth ``d``."""
         return float(np.interp(np.interp(d, grains, tt_host), tt, grains))
 
+    wall = ctx["wall"]
+
+    def layered_wall(T):
+        """The table's wall lookup (chain length, echo peak) at arrival ``T``, its length the layered one:
+        the layers change the bottom echo's arrival; its amplitude (transmitted twice through an interface
+        of at most twice the impedance, ≥ 0.89 of it) is left as the host's."""
+        nb, peak = wall(T)
+        return (None, None) if nb is None else (depth_map(nb), peak)
+
     out = dict(ctx)
-    out.update(rm=rm, pristine=rm.signal([], N_unbounded), dT_dd=dT_dd(tt), depth_map=depth_map)
+    out.update(rm=rm, pristine=rm.signal([], N_unbounded), dT_dd=dT_dd(tt), depth_map=depth_map, wall=layered_wall)
     return out
 
 
@@ -329,8 +350,6 @@ def detect_with_interface(ctx, warnings, notes, N_unbounded):
     reading : tuple
         ``(objects, zs, bottom, N)`` as :func:`~.sequential.detect_all` returns them.
     """
-    from .sequential import detect_all
-
     n_warn, n_note = len(warnings), len(notes)
     reading = detect_all(ctx, warnings, notes)
     fi = try_interface(ctx, reading[0], ctx.get("sequential_fits", []), reading[3], warnings)
@@ -338,7 +357,7 @@ def detect_with_interface(ctx, warnings, notes, N_unbounded):
         return ctx, None, reading
     del warnings[n_warn:], notes[n_note:]
     trial = ctx["interface_trial"]
-    notes.append(f"the echo first fitted as an object at depth {reading[0][0][0]:.1f} is an interface at grain "
+    notes.append(f"the echo first fitted as an object at depth {trial['object_depth']:.1f} is an interface at grain "
                  f"{fi.depth:.1f} (chi2 {trial['interface_chi2']:.4g} against the object's "
                  f"{trial['object_chi2']:.4g}): the record was read again in the layered medium")
     ctx = layered_context(ctx, fi, N_unbounded)
