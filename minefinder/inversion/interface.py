@@ -6,7 +6,7 @@ the object's front reflection but no back one of opposite sign five grains later
 below it takes the layer's time. The record model of an interface is the same simulator
 (:class:`~.simmodel.RecordModel`) whose base scene holds a :class:`~minefinder.scene.layers.Layer`.
 
-:func:`try_interface` takes the shallowest object the sequential detection found, fits an interface to the same
+:func:`try_interface` takes the objects the sequential detection fitted worst, fits an interface to each one's
 window (a χ² profile over the integer ``L`` around the object's depth, Gauss–Newton in ``(ln μ, ln κ)`` at each,
 the simulator in the loop) and compares the two fits' χ²: the interface wins when it is lower by more than the
 detection threshold² (the rule that chooses the bottom against an object); a near tie keeps the object with the
@@ -38,6 +38,12 @@ RATIO_BOUNDS = (0.1, 10.0)
 FIRST_ITER, NEIGHBOUR_ITER = 8, 4
 #: Starting (μ, κ) tried at each depth of the coarse search (one simulation each): the best is refined.
 STARTS = ((0.7, 0.7), (1.5, 1.5), (0.7, 1.5), (1.5, 0.7), (1.0, 0.6), (1.0, 1.6), (0.8, 1.0), (1.6, 1.0))
+#: Time units from the window's start the coarse search fits (the window starts 0.6 before the echo).
+COARSE_SPAN = 1.2
+#: Levenberg–Marquardt iterations at each depth of the coarse search (early window).
+QUICK_ITER = 2
+#: Depths of the coarse search (the best by χ²) whose best start is refined.
+REFINED = 4
 #: Grains above and below the object's depth the coarse search spans: the objects fitted into an interface's
 #: echo lie near it, up to a dozen grains above (a heavy, stiff layer at 700 was read as objects at 689 and 696).
 SPAN = (4, 12)
@@ -45,7 +51,7 @@ SPAN = (4, 12)
 DEPTH_HALF_MIN = 1.0
 #: Model floor of ln μ and ln κ, added in quadrature to their spread (the objects' ln m floor).
 LN_RATIO_FLOOR = LNM_FLOOR
-#: Most objects (shallowest first) tried as interfaces in one record.
+#: Most objects tried as interfaces in one record.
 MOST_TRIED = 3
 #: Reduced χ² of an object's fit at or below which the interface is not tried (the object explains its echo).
 SCREEN_RCHI2 = 1.5
@@ -214,15 +220,31 @@ def fit_interface(rm, v, w, start0, grains, sel, others=()):
     try:
         start0 = int(start0)
         # coarse: every starting ratio at every depth of the search span (one simulation each)
-        coarse = [(_chi2(rm, vv, ww, tq, s, np.log(q0), others, grains, duration), s, np.log(q0))
+        # on the window's first COARSE_SPAN time units only: there the front reflection, which the depth moves
+        # and the ratios only scale, dominates; later the layer's travel time, sharp in κ, would hide the depth
+        early = tq <= tq[0] + COARSE_SPAN
+        coarse = [(_chi2(rm, vv[early], ww[early], tq[early], s, np.log(q0), others, grains, duration), s,
+                   np.log(q0))
                   for s in range(max(2, start0 - SPAN[0]), min(grains - 2, start0 + SPAN[1]) + 1) for q0 in STARTS]
-        _, s0, q0 = min(coarse, key=lambda x: x[0])
-        fits[s0] = _fit_at(rm, vv, ww, tq, s0, q0, others, grains, duration, FIRST_ITER)
+        # the landscape is rough (a grain off misaligns the whole echo): the best start of each of the
+        # REFINED best depths is refined, not only the overall best
+        best_start = {}
+        for c, s, q in sorted(coarse, key=lambda x: x[0]):
+            best_start.setdefault(s, q)
+        # a few Levenberg–Marquardt steps at every depth on the early window, then the best REFINED on it all
+        quick = {s: _fit_at(rm, vv[early], ww[early], tq[early], s, q, others, grains, duration, QUICK_ITER)
+                 for s, q in best_start.items()}
+        depths = {s: quick[s][0] for s in sorted(quick, key=lambda k: quick[k][1])[:REFINED]}
+        for s, q in depths.items():
+            fits[s] = _fit_at(rm, vv, ww, tq, s, q, others, grains, duration, FIRST_ITER)
+        s0 = min(fits, key=lambda k: fits[k][1])
         # then the integer profile, downhill from there, each depth started from the best fit so far
         for direction in (-1, 1):
             s = s0
             while abs(s + direction - s0) <= 6 and 2 <= s + direction < grains - 1:
                 s += direction
+                if s in fits:
+                    continue
                 base = min(fits.values(), key=lambda f: f[1])[0]
                 fits[s] = _fit_at(rm, vv, ww, tq, s, base, others, grains, duration, NEIGHBOUR_ITER)
                 if fits[s][1] > fits[s - direction][1]:
@@ -251,10 +273,10 @@ def fit_interface(rm, v, w, start0, grains, sel, others=()):
 
 
 def try_interface(ctx, objects, fits, N, warnings):
-    """Whether one of the shallowest fitted objects is better explained as an interface.
+    """Whether one of the fitted objects is better explained as an interface.
 
-    The objects are tried shallowest first (at most :data:`MOST_TRIED`, only those whose fit leaves a reduced
-    χ² above :data:`SCREEN_RCHI2`); the first that an interface beats is returned.
+    The objects whose fit leaves a reduced χ² above :data:`SCREEN_RCHI2` are tried, the worst fitted first (at
+    most :data:`MOST_TRIED`); the first that an interface beats is returned.
 
     Parameters
     ----------
@@ -280,16 +302,16 @@ def try_interface(ctx, objects, fits, N, warnings):
     w = weights(ctx, None)
     z2 = ctx["z_th"] ** 2
     cfg = [(int(round(d)), m) for d, m in objects]
-    tried = 0
-    for fr in fits:
-        if tried >= MOST_TRIED:
-            break
-        if fr.chi2 / max(fr.n - 2, 1) <= SCREEN_RCHI2:
-            continue
-        tried += 1
+    rchi2 = [fr.chi2 / max(fr.n - 2, 1) for fr in fits]
+    arrivals = [float(fr.arrivals[fr.free[-1]]) for fr in fits]
+    # the worst-fitted first: an interface's echo, fitted as objects, leaves the largest misfit
+    order = [i for i in np.argsort(rchi2)[::-1] if rchi2[i] > SCREEN_RCHI2][:MOST_TRIED]
+    for fr in (fits[i] for i in order):
         d_obj = fr.objects[fr.free[-1]][0]
         T = fr.arrivals[fr.free[-1]]
-        sel = (t >= T - WINDOW_BEFORE) & (t <= min(T + WINDOW_AFTER, t[-1]))
+        # the window ends before the next fitted echo (an object below an interface is no part of its echo)
+        later = [a - 0.3 for a in arrivals if a > T + 0.5]
+        sel = (t >= T - WINDOW_BEFORE) & (t <= min([T + WINDOW_AFTER, t[-1]] + later))
         # the objects' χ² on the same window and weights, every object in the model
         c_obj = float(np.sum((v[sel] - rm.signal(cfg, N, sel)) ** 2 * w[sel]))
         fi = fit_interface(rm, v, w, int(round(d_obj)), N, sel)
