@@ -384,3 +384,23 @@ def detect_with_interface(ctx, warnings, notes, N_unbounded):
                  f"{trial['object_chi2']:.4g}): the record was read again in the layered medium")
     ctx = layered_context(ctx, fi, N_unbounded)
     return ctx, fi, detect_all(ctx, warnings, notes)
+
+
+def widened_below(echoes, fi):
+    """``echoes`` (the inversion's echo dicts) with the depth intervals of those below the interface ``fi``
+    widened by the layer's travel-time uncertainty: the grains below it are counted at a speed known to
+    ½·(σ ln μ ⊕ σ ln κ) (linear chain: the time per grain goes as √(μ/κ)), so a depth ``d`` is uncertain by
+    that fraction of ``d − L`` (its standard error, with the model floors, added in quadrature to the depth's;
+    the interval widens by the difference)."""
+    if fi is None:
+        return echoes
+    sd = np.hypot(np.sqrt(np.clip(np.diag(fi.cov), 0.0, None)), LN_RATIO_FLOOR)
+    rel = 0.5 * math.hypot(*sd)
+    for e in echoes:
+        below = e["depth"] - fi.depth
+        if below > 0:
+            sigma = math.hypot(e["depth_sigma"], rel * below)
+            extra = Z90 * (sigma - e["depth_sigma"])
+            e["depth_sigma"] = sigma
+            e["depth_interval"] = (e["depth_interval"][0] - extra, e["depth_interval"][1] + extra)
+    return echoes

@@ -36,7 +36,7 @@ from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import TemplateBank, threshold
-from .interface import detect_with_interface
+from .interface import detect_with_interface, widened_below
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
 from .result import CodedWarning, warning_codes
@@ -221,7 +221,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         Nb, depth, sig, c2_b = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
         bottom.update(N=Nb, depth=depth, sigma=sig, rchi2=min(c2_b.values()) / max(int(sel_b.sum()) - 1, 1))
     echoes = []
-    for e in _echoes(ctx, fits, zs, warnings, N):
+    for e in widened_below(_echoes(ctx, fits, zs, warnings, N), interface):
         if e["host_like"]:          # indistinguishable from a host grain: the fit absorbed a neighbour's tail
             notes.append(f"a fit at depth {e['depth']:.1f} has a mass ratio consistent with the host's "
                          f"({e['mass_ratio']:.4g}): not an object, dropped")

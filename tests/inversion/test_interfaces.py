@@ -2,6 +2,7 @@
 reported in ``interfaces`` (never as an object), and objects below it are read with the layer's travel time."""
 
 import json
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 from minefinder.forward import simulate
 from minefinder.inversion import estimate
 from minefinder.inversion.codes import WARNING_CODES
-from minefinder.inversion.interface import fit_interface, layered_model
+from minefinder.inversion.interface import InterfaceFit, fit_interface, layered_model, widened_below
 from minefinder.inversion.multiecho import shipped_tables
 from minefinder.inversion.result import Estimate, InterfaceEstimate
 from minefinder.inversion.runcache import RunCache
@@ -68,6 +69,19 @@ def test_an_interface_is_fitted_within_a_grain_from_a_few_grains_off(start, mass
     assert rep["kind"] == "interface"
 
 
+def test_depths_below_an_interface_carry_the_layers_travel_time_uncertainty():
+    fi = InterfaceFit(start=400, depth=400.0, depth_sigma=0.1, log_ratios=np.log([1.5, 0.7]),
+                      cov=np.diag([0.01 ** 2, 0.02 ** 2]), chi2=1.0, n=100, profile={})
+    echoes = [dict(depth=300.0, depth_sigma=0.01, depth_interval=(299.98, 300.02)),
+              dict(depth=700.0, depth_sigma=0.01, depth_interval=(699.98, 700.02))]
+    above, below = widened_below(echoes, fi)
+    assert above["depth_interval"] == (299.98, 300.02)
+    # 300 grains counted at a speed known to ½·(0.01 ⊕ 0.02), each with the 0.003 floor: ±5.6 grains at 90 %
+    rel = 0.5 * math.hypot(math.hypot(0.01, 0.003), math.hypot(0.02, 0.003))
+    assert below["depth_sigma"] == pytest.approx(math.hypot(0.01, 300 * rel), rel=1e-6)
+    assert below["depth_interval"][0] < 698.5 and below["depth_interval"][1] > 701.5
+
+
 def test_interfaces_are_in_the_estimates_json_and_text_and_read_back():
     iface = InterfaceEstimate(depth=400.0, depth_interval=(399.0, 401.0), mass_ratio=1.5,
                               mass_ratio_interval=(1.49, 1.51), stiffness_ratio=0.7, stiffness_ratio_interval=(0.69, 0.71))
@@ -106,14 +120,21 @@ def test_a_layer_without_an_object_is_one_interface_and_no_object(start, mass, s
 
 
 @pytest.mark.slow
-def test_an_object_below_an_interface_is_found_with_the_layers_travel_time():
-    r = simulate(_layered(400, 1.5, 0.7, objects=[(700, 2.0)]))
+@pytest.mark.parametrize("start, mass, stiffness, depth, object_mass, vi", [
+    (400, 1.5, 0.7, 700, 2.0, VI),
+    (415, 0.7215, 1.72, 520, 0.5, 0.0746),       # the stiffer, lighter layer of the effects bench's first record
+])
+def test_an_object_below_an_interface_is_found_with_the_layers_travel_time(start, mass, stiffness, depth,
+                                                                            object_mass, vi):
+    sc = _layered(start, mass, stiffness, objects=[(depth, object_mass)]).with_(impulse={"velocity": vi})
+    r = simulate(sc)
     est = estimate((r.t, r.v), None)
-    _check_interface(est, 400)
-    assert len(est.echoes) == 1
-    e = est.echoes[0]
-    assert abs(e.depth - 700) <= 1.0 and e.depth_interval[0] <= 700 <= e.depth_interval[1]
-    assert e.mass_ratio == pytest.approx(2.0 / 1.5, rel=0.05)       # a ratio to the layer's grains
+    _check_interface(est, start)
+    objects = [e for e in est.echoes if e.depth > start]      # (a stiff layer's record may hold step phantoms above)
+    assert len(objects) == 1
+    e = objects[0]
+    assert abs(e.depth - depth) <= 1.0 and e.depth_interval[0] <= depth <= e.depth_interval[1]
+    assert e.mass_ratio == pytest.approx(object_mass / mass, rel=0.05)       # a ratio to the layer's grains
 
 
 @pytest.mark.slow
