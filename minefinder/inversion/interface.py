@@ -6,9 +6,9 @@ the object's front reflection but no back one of opposite sign five grains later
 below it takes the layer's time. The record model of an interface is the same simulator
 (:class:`~.simmodel.RecordModel`) whose base scene holds a :class:`~minefinder.scene.layers.Layer`.
 
-:func:`try_interface` takes the objects the sequential detection fitted worst, fits an interface to each one's
-window (a χ² profile over the integer ``L`` around the object's depth, Gauss–Newton in ``(ln μ, ln κ)`` at each,
-the simulator in the loop) and compares the two fits' χ²: the interface wins when it is lower by more than the
+:func:`try_interface` takes the poorly fitted objects of the sequential detection, shallowest first, fits an
+interface to each one's window (a χ² profile over the integer ``L`` around the object's depth, Levenberg–Marquardt
+in ``(ln μ, ln κ)`` at each, the simulator in the loop) and compares the two fits' χ²: the interface wins when it is lower by more than the
 detection threshold² (the rule that chooses the bottom against an object); a near tie keeps the object with the
 warning ``interface_suspected``. When the interface wins, the caller runs the detection again in the layered
 medium, so objects below it are found with the layer's travel time.
@@ -32,8 +32,9 @@ from .simmodel import RecordModel
 
 #: Step of the numerical derivatives in ln μ and ln κ.
 H_LN = 0.02
-#: Ratios an interface fit may reach (the scene's supported range of a layer's ratios).
-RATIO_BOUNDS = (0.1, 10.0)
+#: Ratios an interface fit may reach; a fit at a bound is no interface (ground of ×0.25 to ×4 the host's mass
+#: or stiffness is searched, twice the ranges the inversion is asked to read).
+RATIO_BOUNDS = (0.25, 4.0)
 #: Levenberg–Marquardt iterations at the best coarse depth, and at each neighbour of the profile.
 FIRST_ITER, NEIGHBOUR_ITER = 8, 4
 #: Starting (μ, κ) tried at each depth of the coarse search (one simulation each): the best is refined.
@@ -52,7 +53,7 @@ DEPTH_HALF_MIN = 1.0
 #: Model floor of ln μ and ln κ, added in quadrature to their spread (the objects' ln m floor).
 LN_RATIO_FLOOR = LNM_FLOOR
 #: Most objects tried as interfaces in one record.
-MOST_TRIED = 3
+MOST_TRIED = 5
 #: Reduced χ² of an object's fit at or below which the interface is not tried (the object explains its echo).
 SCREEN_RCHI2 = 1.5
 
@@ -95,6 +96,11 @@ class InterfaceFit:
         can tell from the uniform medium."""
         sd = np.hypot(np.sqrt(np.clip(np.diag(self.cov), 0.0, None)), LN_RATIO_FLOOR)
         return bool(np.all(np.abs(self.log_ratios) <= z * sd))
+
+    def at_bound(self) -> bool:
+        """A ratio at :data:`RATIO_BOUNDS` (within 2 %): the fit ran out of the layers it may explain."""
+        lo, hi = (math.log(b) for b in RATIO_BOUNDS)
+        return bool(np.any((self.log_ratios <= lo + 0.02) | (self.log_ratios >= hi - 0.02)))
 
     def layer(self, base_scene) -> Layer:
         """The fitted layer in ``base_scene``'s units."""
@@ -275,8 +281,8 @@ def fit_interface(rm, v, w, start0, grains, sel, others=()):
 def try_interface(ctx, objects, fits, N, warnings):
     """Whether one of the fitted objects is better explained as an interface.
 
-    The objects whose fit leaves a reduced χ² above :data:`SCREEN_RCHI2` are tried, the worst fitted first (at
-    most :data:`MOST_TRIED`); the first that an interface beats is returned.
+    The objects whose fit leaves a reduced χ² above :data:`SCREEN_RCHI2` are tried, shallowest first (at most
+    :data:`MOST_TRIED`); the first that an interface beats is returned.
 
     Parameters
     ----------
@@ -296,7 +302,7 @@ def try_interface(ctx, objects, fits, N, warnings):
     -------
     InterfaceFit or None
         An interface that fits an object's window better than all the objects by more than the detection
-        threshold², and whose ratios are distinguishable from the host's.
+        threshold², whose ratios are distinguishable from the host's and inside :data:`RATIO_BOUNDS`.
     """
     rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
     w = weights(ctx, None)
@@ -304,8 +310,8 @@ def try_interface(ctx, objects, fits, N, warnings):
     cfg = [(int(round(d)), m) for d, m in objects]
     rchi2 = [fr.chi2 / max(fr.n - 2, 1) for fr in fits]
     arrivals = [float(fr.arrivals[fr.free[-1]]) for fr in fits]
-    # the worst-fitted first: an interface's echo, fitted as objects, leaves the largest misfit
-    order = [i for i in np.argsort(rchi2)[::-1] if rchi2[i] > SCREEN_RCHI2][:MOST_TRIED]
+    # shallowest first: below an interface every echo is misread (phantoms fitted worse than its own echo)
+    order = [i for i in range(len(fits)) if rchi2[i] > SCREEN_RCHI2][:MOST_TRIED]
     for fr in (fits[i] for i in order):
         d_obj = fr.objects[fr.free[-1]][0]
         T = fr.arrivals[fr.free[-1]]
@@ -315,7 +321,7 @@ def try_interface(ctx, objects, fits, N, warnings):
         # the objects' χ² on the same window and weights, every object in the model
         c_obj = float(np.sum((v[sel] - rm.signal(cfg, N, sel)) ** 2 * w[sel]))
         fi = fit_interface(rm, v, w, int(round(d_obj)), N, sel)
-        if fi is None or fi.host_like():
+        if fi is None or fi.host_like() or fi.at_bound():
             continue
         if fi.chi2 < c_obj - z2:
             ctx["interface_trial"] = dict(object_chi2=c_obj, interface_chi2=fi.chi2, n=fi.n, object_depth=d_obj)
