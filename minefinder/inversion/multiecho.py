@@ -36,6 +36,7 @@ from . import scan as SC
 from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import threshold
+from .interface import detect_with_interface, widened_below
 from .reach import DepthReach, round_trip_table
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
 from .simmodel import N_UNBOUNDED, RecordModel
@@ -212,7 +213,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                                      "searched, and an echo from it would be fitted as an object",
                                      "bottom_not_modelled"))
     z_first = 0.0
-    objects, zs, bottom, N = S.detect_all(ctx, warnings, notes)
+    ctx, interface, (objects, zs, bottom, N) = detect_with_interface(ctx, warnings, notes, N_UNBOUNDED)
+    pristine = ctx["pristine"]
     rm = ctx["rm"]                 # the detection may have fitted the objects' grain count
     t_seq = time.perf_counter() - clock - t_head
 
@@ -225,7 +227,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
         Nb, depth, sig, c2_b = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
         bottom.update(N=Nb, depth=depth, sigma=sig, rchi2=min(c2_b.values()) / max(int(sel_b.sum()) - 1, 1))
     echoes = []
-    for e in _echoes(ctx, fits, zs, warnings, N):
+    for e in widened_below(_echoes(ctx, fits, zs, warnings, N), interface):
         if e["host_like"]:          # indistinguishable from a host grain: the fit absorbed a neighbour's tail
             notes.append(f"a fit at depth {e['depth']:.1f} has a mass ratio consistent with the host's "
                          f"({e['mass_ratio']:.4g}): not an object, dropped")
@@ -266,7 +268,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     cfg = [(int(round(d)), m) for d, m in objects]
     curves = dict(pristine=pristine, model=lambda: rm.signal(cfg, N))
     return dict(echoes=echoes, bottom=b_out, curves=curves, warnings=warnings, notes=notes, searched_depths=searched,
-                round_trip_per_grain=reach.round_trip_per_grain,
+                round_trip_per_grain=reach.round_trip_per_grain, interfaces=[interface.report()] if interface else [],
                 warning_codes=warning_codes(warnings),
                 offset=offset, exponent=float(n_used), vi=vi_used, vi_source=vi_source,
                 noise_sigma=sigma, model_floor=SC.MODEL_FLOOR * vi_used,
