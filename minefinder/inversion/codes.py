@@ -32,6 +32,8 @@ WARNING_CODES = {
                                                 "another exponent fits clearly better; that one was used"),
     "noise_contradicted": WarningKind("warning", "a given noise σ is contradicted by the white noise of the "
                                                  "record's residual; the measured one was used"),
+    "noise_coloured": WarningKind("note", "the record's noise is coloured or its baseline drifts: the drift was "
+                                          "removed and detection and intervals use the echo band's noise"),
     "head_wave_misfit": WarningKind("warning", "the head wave fits worse than the noise allows: the medium may "
                                                "differ from the table's"),
     "medium_disordered": WarningKind("note", "the head wave differs from every modelled ordered medium: the "

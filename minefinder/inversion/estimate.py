@@ -18,6 +18,7 @@ from ..tables.model import table_model
 from .detection import FALSE_ALARM
 from .posterior import AMPLITUDE_MODEL_ERROR, TIME_MODEL_ERROR, posterior
 from .known_medium import estimate_known, load_estimate_table
+from .noise_model import with_noise_model
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
 
@@ -100,6 +101,12 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
                             "use estimate_record(signal, vi, units='si', medium=...) for an SI record",
                             parameter="medium")
     sig = as_signal(signal)
+    coloured = with_noise_model(
+        sig, vi, lambda t, v, sigma: estimate_known((t, v), vi, table=table, exponent=exponent, noise=sigma,
+                                                    false_alarm=false_alarm, medium=medium, echo_test=echo_test),
+        table=table, exponent=exponent)
+    if coloured is not None:
+        return coloured
     est, choice = with_noise_prior(
         lambda sigma: estimate_known(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
                                      medium=medium, echo_test=echo_test), noise, lambda e: model_residual(e, sig.v))

@@ -1,0 +1,179 @@
+"""Coloured noise and baseline drift in the record's model: chosen by evidence, off when the record is white.
+
+The estimate's likelihood is white noise of σ measured from first differences. A sensor's slow baseline drift and
+a noise whose power falls with frequency (1/f, 1/f², AR) break it twice: the head wave no longer fits (the record
+is refused), and the white σ of the differences is far below the noise an echo competes with (phantom echoes
+everywhere). Here the record's noise model gains two components (:mod:`minefinder.echo.coloured`):
+
+1. **Drift.** A cubic B-spline with knots every few time units (or a constant), fitted robustly to the record
+   minus its model; subtracted from the record before the estimate. It is fitted first against the table's
+   pristine response (no object yet), then once more against the whole model the estimate found, its echoes
+   included: the drift and the echo amplitudes are profiled out of one least squares by alternation.
+2. **Colour.** An AR(p) model of what the drift leaves. The estimate then runs with the white σ that gives the
+   matched filter of an echo the variance it has in the detrended residual (:func:`echo_sigma`, measured by
+   filtering the residual with the table's echo templates, the largest over its depths: the broadest echo sees
+   the most of a red noise), so the detection threshold keeps its false-alarm rate and the intervals their
+   coverage. This is the coloured likelihood projected on the echo's band, not a full prewhitening of every
+   fit.
+
+Both are chosen by BIC on the record minus the table's pristine response after the head wave, and kept only
+where they matter (:func:`needs_noise_model`): a white record is estimated exactly as without this module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..echo.coloured import NoiseModel, fit_noise_model
+from ..echo.noise import MAD_TO_SIGMA, robust_sigma
+from ..tables.model import table_model
+from .codes import CodedWarning
+from .headwave import HEAD_END
+from .known_medium import load_estimate_table
+from .noise_prior import model_residual
+
+#: A coloured model is used when the echo's white-equivalent σ exceeds the differences' white σ this many times.
+COLOUR_RATIO = 1.5
+#: A drift is removed when its largest excursion after the head wave exceeds this many noise σ.
+DRIFT_SIGMAS = 4.0
+#: Neither matters below this level per unit impulse (the table's pristine interpolation error is ~1e-5·vᵢ).
+NOISE_MODEL_FLOOR = 1e-4
+#: Depths (fractions of the table's range) whose echo templates set the white-equivalent σ.
+TEMPLATE_FRACTIONS = (0.1, 0.5, 0.9)
+
+
+def _pristine_residual(t, v, vi, model):
+    """``v`` minus the table's pristine response where the table holds it (shape (M,))."""
+    r = np.array(v, float)
+    keep = t <= model.pristine_t_end
+    r[keep] -= model.pristine(vi, t[keep])[0]
+    return r
+
+
+def _late(t):
+    return t > HEAD_END
+
+
+def _templates(model, vi, dt):
+    """Echo templates (light, mass 0.5) at :data:`TEMPLATE_FRACTIONS` of the table's depths, sampled every
+    ``dt``: list of ndarray."""
+    lo, hi = float(model.depth[0]), float(model.depth[-1])
+    out = []
+    for f in TEMPLATE_FRACTIONS:
+        t0, step, y = model.echo_waveform(vi, lo + f * (hi - lo), min(max(0.5, float(model.mass[0])),
+                                                                     float(model.mass[-1])))
+        tq = np.arange(t0, t0 + step * (y.size - 1), dt)
+        out.append(np.interp(tq, t0 + step * np.arange(y.size), y))
+    return out
+
+
+def echo_sigma(residual, model, vi: float, dt: float) -> float:
+    """The white σ an estimate uses for the detrended ``residual`` (shape (M,), velocity units): for each of the
+    table's echo templates, the robust σ of the residual's matched-filter output per unit template norm (what
+    a white noise of that σ gives the filter); the largest of them. White noise gives its own σ; a red noise
+    the larger σ of the echo's band."""
+    from scipy.signal import fftconvolve
+
+    e = np.asarray(residual, float)
+    out = 0.0
+    for h in _templates(model, vi, dt):
+        if h.size >= e.size // 2:
+            h = h[: max(e.size // 2, 1)]
+        y = fftconvolve(e, h[::-1], mode="valid") / max(float(np.linalg.norm(h)), 1e-300)
+        out = max(out, MAD_TO_SIGMA * float(np.median(np.abs(y - np.median(y)))))
+    return out
+
+
+def fit_record_noise(t, r) -> NoiseModel:
+    """:func:`fit_noise_model` of a residual ``r`` (record minus model, shape (M,)), the head wave included: a
+    drift is there too, and the residual against the model's head wave holds it."""
+    return fit_noise_model(t, r)
+
+
+def looks_coloured(r, model, vi: float, dt: float) -> bool:
+    """Whether the residual ``r`` (shape (M,)) may hold colour or drift: its echo-band σ about its median
+    (:func:`echo_sigma`) exceeds :data:`COLOUR_RATIO` times the white σ of its differences and the floor. A
+    cheap screen (three FFT filters) before the evidence is weighed."""
+    sigma = echo_sigma(r - np.median(r), model, vi, dt)
+    return sigma > max(COLOUR_RATIO * robust_sigma(r), NOISE_MODEL_FLOOR * vi)
+
+
+def needs_noise_model(nm: NoiseModel, t, r, vi: float, sigma_echo: float) -> bool:
+    """Whether the drift or colour of ``nm`` matters for the residual ``r`` (shape (M,)) at impulse ``vi``: a
+    white model and no drift otherwise (see :data:`COLOUR_RATIO`, :data:`DRIFT_SIGMAS`)."""
+    late = _late(t)
+    white = robust_sigma(r[late])
+    floor = NOISE_MODEL_FLOOR * vi
+    coloured = nm.coloured and sigma_echo > max(COLOUR_RATIO * white, floor)
+    excursion = float(np.max(np.abs(nm.baseline[late]))) if nm.has_drift else 0.0
+    drifting = excursion > max(DRIFT_SIGMAS * max(sigma_echo, white), floor)
+    return coloured or drifting
+
+
+def noise_note(nm: NoiseModel, sigma_echo: float) -> CodedWarning:
+    """The note (``noise_coloured``) of what the noise model held."""
+    parts = []
+    if nm.has_drift:
+        what = "a constant" if nm.spacing is None else f"a spline with knots every {nm.spacing:g} time units"
+        parts.append(f"a baseline drift ({what}, largest {np.max(np.abs(nm.baseline)):.3g}) was removed")
+    if nm.coloured:
+        phi = ", ".join(f"{-c:.3g}" for c in nm.ar[1:])
+        parts.append(f"the noise is coloured (AR({nm.ar.size - 1}) coefficients {phi}): detection and intervals "
+                     f"use the echo band's white-equivalent sigma {sigma_echo:.3g}")
+    return CodedWarning("; ".join(parts) or "the noise model is white", "noise_coloured")
+
+
+def with_noise_model(signal, vi, run, *, table=None, exponent=None):
+    """Run an estimate with the record's drift and coloured noise modelled, or None when the record is white.
+
+    Parameters
+    ----------
+    signal : Signal
+        The record (``t`` from the impulse, table units).
+    vi : float or None
+        The impulse (``None``: ``−v(0)`` after the drift is removed).
+    run : callable
+        ``run(t, v, sigma)`` → Estimate of the record ``(t, v)`` with white noise ``sigma``.
+    table, exponent
+        As for :func:`~minefinder.inversion.estimate` (the table whose pristine response the first residual is
+        taken against; its templates set the white-equivalent σ).
+
+    Returns
+    -------
+    Estimate or None
+        With the ``noise_coloured`` note; None when neither drift nor colour matters (the caller estimates as
+        for a white record).
+    """
+    t = np.asarray(signal.t, float) - float(signal.t[0])
+    v = np.asarray(signal.v, float)
+    if t.size < 64:
+        return None
+    model = table_model(load_estimate_table(table, 2.5 if exponent is None and table is None else exponent))
+    vi0 = float(vi) if vi is not None else -float(v[0])
+    if not vi0 > 0:
+        return None
+    dt = float(t[1] - t[0])
+    r = _pristine_residual(t, v, model.check_vi(vi0) if vi is not None else vi0, model)
+    # a white record without drift has the white σ of its differences in the echo's band too: nothing to fit
+    if not looks_coloured(r, model, vi0, dt):
+        return None
+    nm = fit_record_noise(t, r)
+    sigma = echo_sigma(r - nm.baseline, model, vi0, dt)
+    if not needs_noise_model(nm, t, r, vi0, sigma):
+        return None
+    est = run(t, v - nm.baseline, sigma if nm.coloured else None)
+    # the drift again against the whole model found (its echoes included), and the estimate once more
+    res = model_residual(est, v - nm.baseline)
+    if res is not None:
+        nm2 = fit_record_noise(t, res + nm.baseline)
+        sigma2 = echo_sigma(res + nm.baseline - nm2.baseline, model, vi0, dt)
+        if needs_noise_model(nm2, t, res + nm.baseline, vi0, sigma2):
+            nm, sigma = nm2, sigma2
+            est = run(t, v - nm.baseline, sigma if nm.coloured else None)
+    note = noise_note(nm, sigma)
+    from .result import warning_codes
+
+    warnings = tuple(est.warnings) + (note,)
+    return replace(est, warnings=warnings, warning_codes=warning_codes(warnings))
