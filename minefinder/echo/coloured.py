@@ -27,6 +27,8 @@ from .noise import MAD_TO_SIGMA
 DRIFT_SPACINGS = (None, 40.0, 20.0, 10.0, 6.0, 4.0, 3.0, 2.0)
 #: Highest AR order fitted to the detrended residual.
 MAX_AR_ORDER = 4
+#: Longest correlation time (time units) of the AR noise: slower wandering is drift (an echo lasts ~1–2).
+MAX_CORRELATION_TIME = 0.5
 #: Tukey biweight tuning constant (in robust σ): an echo several σ out carries no weight in the drift fit.
 BIWEIGHT_C = 4.685
 
@@ -121,6 +123,15 @@ def ar_fit(x, order: int):
     return np.r_[1.0, -phi], math.sqrt(max(var, 1e-300))
 
 
+def correlation_time(a, dt: float) -> float:
+    """e-folding time (time units) of the slowest pole of the AR whitening filter ``a`` at sample interval ``dt``
+    (0 for white; ∞ for a unit or explosive root)."""
+    if len(a) < 2:
+        return 0.0
+    rho = float(np.max(np.abs(np.roots(a))))
+    return math.inf if rho >= 1.0 else (-dt / math.log(rho) if rho > 0 else 0.0)
+
+
 @dataclass(frozen=True)
 class NoiseModel:
     """A residual's noise: its drift (``baseline``, shape (M,)) and its AR whitening filter ``ar``.
@@ -167,8 +178,8 @@ def fit_noise_model(t, r, *, spacings=DRIFT_SPACINGS, max_order: int = MAX_AR_OR
     """The drift and colour of a residual ``r`` (record minus model, shape (M,)) chosen by BIC.
 
     The drift's knot spacing (or none) and the AR order are chosen jointly: each candidate's Gaussian
-    log-likelihood is that of its AR innovations on the detrended residual (robust σ, so echoes left in it do
-    not decide), penalised by ``k·ln M`` for its drift coefficients and AR order. With neither needed the model
+    log-likelihood is that of its AR innovations on the detrended residual (clipped at 4 robust σ, so echoes
+    left in it do not decide), penalised by ``k·ln M`` for its drift coefficients and AR order. With neither needed the model
     is white and drift-free.
     """
     from scipy.signal import lfilter
@@ -176,6 +187,7 @@ def fit_noise_model(t, r, *, spacings=DRIFT_SPACINGS, max_order: int = MAX_AR_OR
     t = np.asarray(t, float)
     r = np.asarray(r, float)
     n = r.size
+    dt = float(t[1] - t[0])
     best, best_bic = None, math.inf
     for spacing in ("off",) + tuple(spacings):
         if spacing == "off":
@@ -187,8 +199,10 @@ def fit_noise_model(t, r, *, spacings=DRIFT_SPACINGS, max_order: int = MAX_AR_OR
         ec = _clipped(e)
         for p in range(max_order + 1):
             a, _ = ar_fit(ec, p)
-            w = lfilter(a, [1.0], e)[p:]
-            s = MAD_TO_SIGMA * float(np.median(np.abs(w - np.median(w))))
+            if correlation_time(a, dt) > MAX_CORRELATION_TIME:
+                continue            # a near-unit root is a drift, and the spline's to model
+            w = lfilter(a, [1.0], ec)[p:]
+            s = float(np.sqrt(np.mean(w * w)))
             bic = w.size * math.log(max(s, 1e-300) ** 2) + (k_drift + p) * math.log(n)
             if bic < best_bic:
                 best_bic, best = bic, (spacing, k_drift, p, base, a, s)
