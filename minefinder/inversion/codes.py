@@ -34,6 +34,9 @@ WARNING_CODES = {
                                                  "record's residual; the measured one was used"),
     "noise_coloured": WarningKind("note", "the record's noise is coloured or its baseline drifts: the drift was "
                                           "removed and detection and intervals use the echo band's noise"),
+    "noise_floor": WarningKind("warning", "under the record's coloured noise the echo of a light object (mass "
+                                          "0.5) from part of the searched depths falls below the detection "
+                                          "threshold: such objects may be missed"),
     "head_wave_misfit": WarningKind("warning", "the head wave fits worse than the noise allows: the medium may "
                                                "differ from the table's"),
     "medium_disordered": WarningKind("note", "the head wave differs from every modelled ordered medium: the "

@@ -38,6 +38,7 @@ from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
 from .medium_select import choose_exponent, choose_stiffness
+from .noise_model import IN_MEDIUM, with_noise_model
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .multiecho import vi_contradicted, vi_warning
 from .result import Estimate, report_stage
@@ -333,37 +334,36 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
         Top-grain velocity from the impulse, in the table medium's program units.
     vi : float, optional
         Told impulse velocity (a start value: it is fitted); default ``-v(0)``.
-    table : Table, path or None
-        Calibration table; None: the shipped table of ``exponent``.
-    exponent : float, optional
-        Contact exponent; None (with no table) chooses among the shipped tables by head-wave misfit.
+    table, exponent : Table, path or None; float or None
+        Calibration table (None: the shipped table of ``exponent``; both None: chosen by head-wave misfit).
     noise : float, optional
         White-noise σ of the record, a prior: replaced, with a warning, when the residual it leaves
-        contradicts it.
-    false_alarm : float
-    threshold_factor : float
-        Of the clutter detector.
+        contradicts it; a coloured or drifting record is read with its own noise model (:mod:`.noise_model`).
+    false_alarm, threshold_factor : float
+        Of the detection, and of the clutter detector.
     fit : MediumFit, optional
         A medium fit already made (skips step 1).
     ensemble : int
-        Members of the disorder ensemble for a disordered medium's depth intervals (0: none, the ``σ_ln s``
-        rule only).
+        Disorder ensemble members for a disordered medium's intervals (0: none, the ``σ_ln s`` rule only).
     progress : callable, optional
         ``progress(stage, name)`` as each stage begins (:data:`~.result.ESTIMATE_STAGES`).
 
     Returns
     -------
     MediumEstimate
-        ``estimate.noise_source`` says whether a given ``noise`` was used or, contradicted by the residual it
-        left, replaced (:mod:`.noise_prior`).
+        ``estimate.noise_source``: a given ``noise`` used, or replaced (:mod:`.noise_prior`).
     """
     report_stage(progress, 0)
     sig = as_signal(signal)
 
-    def run(sigma):
-        return _estimate_in_medium(sig, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
+    def run(sigma, s=sig):
+        return _estimate_in_medium(s, vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm,
                                    threshold_factor=threshold_factor, fit=fit, ensemble=ensemble, progress=progress)
 
+    coloured = with_noise_model(sig, vi, lambda t, v, sigma: run(sigma, as_signal((t, v))), table=table,
+                                exponent=exponent, **IN_MEDIUM)
+    if coloured is not None:
+        return coloured
     res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
     return replace(res, estimate=with_noise_choice(res.estimate, choice))
 

@@ -125,7 +125,33 @@ def noise_note(nm: NoiseModel, sigma_echo: float) -> CodedWarning:
     return CodedWarning("; ".join(parts) or "the noise model is white", "noise_coloured")
 
 
-def with_noise_model(signal, vi, run, *, table=None, exponent=None):
+#: Mass ratio of the object whose echo a detection floor is stated for (the founding paper's light object).
+FLOOR_MASS = 0.5
+#: An echo whose ideal matched-filter statistic is within this factor of the threshold is not assured: the
+#: white-equivalent σ is the broadest template's, and a drift removed beside an echo takes part of it.
+FLOOR_MARGIN = 1.5
+
+
+def floor_warning(model, vi: float, dt: float, t_end: float, sigma: float, threshold: float):
+    """The ``noise_floor`` warning, or None: the shallowest table depth whose light echo (mass
+    :data:`FLOOR_MASS`, arriving before ``t_end``) a matched filter sees below ``threshold`` against the
+    white-equivalent ``sigma`` (its statistic ``‖h‖/σ`` on the record's samples every ``dt``) within
+    :data:`FLOOR_MARGIN` of ``threshold``."""
+    mass = min(max(FLOOR_MASS, float(model.mass[0])), float(model.mass[-1]))
+    for d in model.depth:
+        t0, step, y = model.echo_waveform(vi, float(d), mass)
+        if t0 + step * y.size > t_end:
+            break
+        z = float(np.linalg.norm(y)) * np.sqrt(step / dt) / sigma
+        if z < FLOOR_MARGIN * threshold:
+            return CodedWarning(f"under the record's coloured noise (echo-band sigma {sigma:.3g}) a light object of "
+                                f"mass {mass:g} deeper than about {float(d):.0f} grains has an echo at or below the "
+                                f"detection threshold (ideal statistic {z:.2g}, threshold {threshold:.2g}): such "
+                                "objects may be missed", "noise_floor")
+    return None
+
+
+def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=model_residual, annotate=None):
     """Run an estimate with the record's drift and coloured noise modelled, or None when the record is white.
 
     Parameters
@@ -133,16 +159,21 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None):
     signal : Signal
         The record (``t`` from the impulse, table units).
     vi : float or None
-        The impulse (``None``: ``−v(0)`` after the drift is removed).
+        The impulse (``None``: ``−v(0)``).
     run : callable
-        ``run(t, v, sigma)`` → Estimate of the record ``(t, v)`` with white noise ``sigma``.
+        ``run(t, v, sigma)`` → the estimate of the record ``(t, v)`` (shape (M,) each) with white noise
+        ``sigma`` used as it is (None: measured).
     table, exponent
         As for :func:`~minefinder.inversion.estimate` (the table whose pristine response the first residual is
         taken against; its templates set the white-equivalent σ).
+    residual : callable
+        ``residual(result, v)`` → the record ``v`` minus the result's whole model (shape (M,)), or None.
+    annotate : callable, optional
+        ``annotate(result, note)`` → the result carrying the note; default: an Estimate's warnings.
 
     Returns
     -------
-    Estimate or None
+    result or None
         With the ``noise_coloured`` note; None when neither drift nor colour matters (the caller estimates as
         for a white record).
     """
@@ -163,17 +194,32 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None):
     sigma = echo_sigma(r - nm.baseline, model, vi0, dt)
     if not needs_noise_model(nm, t, r, vi0, sigma):
         return None
-    est = run(t, v - nm.baseline, sigma if nm.coloured else None)
+    out = run(t, v - nm.baseline, sigma if nm.coloured else None)
     # the drift again against the whole model found (its echoes included), and the estimate once more
-    res = model_residual(est, v - nm.baseline)
+    res = residual(out, v - nm.baseline)
     if res is not None:
         nm2 = fit_record_noise(t, res + nm.baseline)
         sigma2 = echo_sigma(res + nm.baseline - nm2.baseline, model, vi0, dt)
         if needs_noise_model(nm2, t, res + nm.baseline, vi0, sigma2):
             nm, sigma = nm2, sigma2
-            est = run(t, v - nm.baseline, sigma if nm.coloured else None)
-    note = noise_note(nm, sigma)
+            out = run(t, v - nm.baseline, sigma if nm.coloured else None)
+    out = (annotate or with_note)(out, noise_note(nm, sigma))
+    est = out if annotate is None else out.estimate
+    if nm.coloured:
+        floor = floor_warning(model, vi0, dt, float(t[-1]), sigma, est.detection_threshold or 4.5)
+        out = (annotate or with_note)(out, floor) if floor is not None else out
+    return out
+
+
+def with_note(est, note):
+    """An Estimate ``est`` with the warning ``note`` added last."""
     from .result import warning_codes
 
     warnings = tuple(est.warnings) + (note,)
     return replace(est, warnings=warnings, warning_codes=warning_codes(warnings))
+
+
+#: The ``residual`` and ``annotate`` of :func:`with_noise_model` for a fitted medium's result (a
+#: :class:`~.medium_estimate.MediumEstimate`, whose model is in the table medium's mapped units).
+IN_MEDIUM = dict(residual=lambda r, v: model_residual(r.estimate, v, r.medium.time_factor),
+                 annotate=lambda r, note: replace(r, estimate=with_note(r.estimate, note)))

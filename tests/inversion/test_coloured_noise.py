@@ -98,8 +98,7 @@ def test_coloured_noise_family(capsys):
         est = estimate(_record(d, m, kind, snr, drift, seed=100 + k, phi=phi), VI)
         reading, phantoms = _reading(est, d)
         tally[reading] = tally.get(reading, 0) + 1
-        assert reading != "missed" or snr <= 1, (d, m, kind, snr, drift, est.warning_codes)
-        assert reading != "missed" or "noise_coloured" in est.warning_codes
+        assert reading != "missed", (d, m, kind, snr, drift, est.warning_codes)
         assert phantoms == 0 or _warned(est), (d, m, kind, snr, drift)
     with capsys.disabled():
         print(f"\ncoloured-noise family ({len(FAMILY)} records): {tally}")
