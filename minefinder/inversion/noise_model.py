@@ -16,12 +16,15 @@ everywhere). Here the record's noise model gains two components (:mod:`minefinde
    coverage. This is the coloured likelihood projected on the echo's band, not a full prewhitening of every
    fit.
 
-Both are chosen by BIC on the record minus the table's pristine response after the head wave, and kept only
-where they matter (:func:`needs_noise_model`): a white record is estimated exactly as without this module.
+Both are chosen by BIC on the record minus the table's pristine response, and kept only where they matter
+(:func:`looks_coloured`, :func:`needs_noise_model`): a white record is estimated exactly as without this module.
+In a fitted medium only the drift is modelled: its clutter scan already models a coloured residual (a
+disordered medium's scattering is one, and the two cannot be told apart from the record alone).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -41,7 +44,7 @@ DRIFT_SIGMAS = 4.0
 #: Neither matters below this level per unit impulse (the table's pristine interpolation error is ~1e-5·vᵢ).
 NOISE_MODEL_FLOOR = 1e-4
 #: Depths (fractions of the table's range) whose echo templates set the white-equivalent σ.
-TEMPLATE_FRACTIONS = (0.1, 0.5, 0.9)
+TEMPLATE_FRACTIONS = (0.1, 0.5, 0.9, 1.0)
 
 
 def _pristine_residual(t, v, vi, model):
@@ -82,8 +85,28 @@ def echo_sigma(residual, model, vi: float, dt: float) -> float:
         if h.size >= e.size // 2:
             h = h[: max(e.size // 2, 1)]
         y = fftconvolve(e, h[::-1], mode="valid") / max(float(np.linalg.norm(h)), 1e-300)
-        out = max(out, MAD_TO_SIGMA * float(np.median(np.abs(y - np.median(y)))))
+        sigma = MAD_TO_SIGMA * float(np.median(np.abs(y - np.median(y))))
+        out = max(out, sigma * _upper_factor(y))
     return out
+
+
+#: One-sided probability that the echo band's true σ exceeds the one used (its measurement's upper bound).
+SIGMA_UPPER_PROBABILITY = 0.05
+
+
+def _upper_factor(y) -> float:
+    """Upper bound (at :data:`SIGMA_UPPER_PROBABILITY`) of a σ measured from the filtered residual ``y`` per
+    unit σ: a red noise's filter output holds few independent samples (its integrated correlation time), and
+    a σ measured low would let its own wanderings through as echoes."""
+    from scipy.stats import chi2
+
+    z = y - np.mean(y)
+    acf = np.correlate(z, z, mode="full")[z.size - 1:] / max(float(z @ z), 1e-300) if z.size < 4096 else \
+        np.fft.irfft(np.abs(np.fft.rfft(z, 2 * z.size)) ** 2)[: z.size] / max(float(z @ z), 1e-300)
+    first_zero = int(np.argmax(acf <= 0)) if np.any(acf <= 0) else acf.size
+    tau = 1.0 + 2.0 * float(np.sum(acf[1:first_zero]))
+    dof = max(z.size / tau, 1.0)
+    return math.sqrt(dof / chi2.ppf(SIGMA_UPPER_PROBABILITY, dof))
 
 
 def fit_record_noise(t, r) -> NoiseModel:
@@ -151,7 +174,8 @@ def floor_warning(model, vi: float, dt: float, t_end: float, sigma: float, thres
     return None
 
 
-def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=model_residual, annotate=None):
+def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=model_residual, annotate=None,
+                     colour: bool = True):
     """Run an estimate with the record's drift and coloured noise modelled, or None when the record is white.
 
     Parameters
@@ -170,6 +194,9 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
         ``residual(result, v)`` → the record ``v`` minus the result's whole model (shape (M,)), or None.
     annotate : callable, optional
         ``annotate(result, note)`` → the result carrying the note; default: an Estimate's warnings.
+    colour : bool
+        Model a coloured noise (else only a drift: a fitted medium's clutter scan models the colour itself,
+        which a disordered medium's scattering has too).
 
     Returns
     -------
@@ -192,6 +219,8 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
         return None
     nm = fit_record_noise(t, r)
     sigma = echo_sigma(r - nm.baseline, model, vi0, dt)
+    if not colour:
+        nm = replace(nm, ar=np.ones(1))
     if not needs_noise_model(nm, t, r, vi0, sigma):
         return None
     out = run(t, v - nm.baseline, sigma if nm.coloured else None)
@@ -199,6 +228,7 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
     res = residual(out, v - nm.baseline)
     if res is not None:
         nm2 = fit_record_noise(t, res + nm.baseline)
+        nm2 = nm2 if colour else replace(nm2, ar=np.ones(1))
         sigma2 = echo_sigma(res + nm.baseline - nm2.baseline, model, vi0, dt)
         if needs_noise_model(nm2, t, res + nm.baseline, vi0, sigma2):
             nm, sigma = nm2, sigma2
@@ -222,4 +252,4 @@ def with_note(est, note):
 #: The ``residual`` and ``annotate`` of :func:`with_noise_model` for a fitted medium's result (a
 #: :class:`~.medium_estimate.MediumEstimate`, whose model is in the table medium's mapped units).
 IN_MEDIUM = dict(residual=lambda r, v: model_residual(r.estimate, v, r.medium.time_factor),
-                 annotate=lambda r, note: replace(r, estimate=with_note(r.estimate, note)))
+                 annotate=lambda r, note: replace(r, estimate=with_note(r.estimate, note)), colour=False)

@@ -8,6 +8,7 @@ import functools
 import numpy as np
 import pytest
 
+from minefinder.base.errors import MinefinderError
 from minefinder.echo.coloured import coloured_noise, smooth_drift
 from minefinder.forward import pristine_twin, simulate
 from minefinder.inversion import estimate
@@ -95,7 +96,10 @@ def test_coloured_noise_family(capsys):
     tally = {}
     for k, (d, m, kind, snr, drift) in enumerate(FAMILY):
         phi = 0.9 + 0.09 * ((k * 7) % 10) / 9
-        est = estimate(_record(d, m, kind, snr, drift, seed=100 + k, phi=phi), VI)
+        try:
+            est = estimate(_record(d, m, kind, snr, drift, seed=100 + k, phi=phi), VI)
+        except MinefinderError as e:
+            pytest.fail(f"{(d, m, kind, snr, drift, phi)} refused: {e}")
         reading, phantoms = _reading(est, d)
         tally[reading] = tally.get(reading, 0) + 1
         assert reading != "missed", (d, m, kind, snr, drift, est.warning_codes)
