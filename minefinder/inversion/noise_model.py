@@ -29,6 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..base.errors import EstimateError
 from ..echo.coloured import NoiseModel, fit_noise_model
 from ..echo.noise import MAD_TO_SIGMA, robust_sigma
 from ..tables.model import table_model
@@ -55,6 +56,28 @@ def _pristine_residual(t, v, vi, model):
     return r
 
 
+def _closest_pristine(t, v, vi, table):
+    """``(model, residual)``: the table (``table``, else the shipped one) whose pristine response is closest
+    to the record's first time unit, and the record minus it. A given exponent may be wrong (the estimate then
+    replaces it): a medium's difference from another is not to be read as drift."""
+    from .multiecho import shipped_tables
+
+    tabs = [load_estimate_table(table, None)] if table is not None else list(shipped_tables().values())
+    head = t <= HEAD_END
+    best = None
+    for tab in tabs:
+        model = table_model(tab)
+        try:
+            r = _pristine_residual(t[head], v[head], model.check_vi(vi), model)
+        except EstimateError:                # vᵢ outside this table's range: not its medium
+            continue
+        rms = float(np.sqrt(np.mean(r**2)))
+        if best is None or rms < best[0]:
+            best = (rms, model)
+    model = table_model(tabs[0]) if best is None else best[1]
+    return model, _pristine_residual(t, v, vi, model)
+
+
 def _late(t):
     return t > HEAD_END
 
@@ -72,11 +95,12 @@ def _templates(model, vi, dt):
     return out
 
 
-def echo_sigma(residual, model, vi: float, dt: float) -> float:
+def echo_sigma(residual, model, vi: float, dt: float, *, upper: bool = True) -> float:
     """The white σ an estimate uses for the detrended ``residual`` (shape (M,), velocity units): for each of the
     table's echo templates, the robust σ of the residual's matched-filter output per unit template norm (what
     a white noise of that σ gives the filter); the largest of them. White noise gives its own σ; a red noise
-    the larger σ of the echo's band."""
+    the larger σ of the echo's band. With ``upper``, each at the upper bound its few independent samples allow
+    (:func:`_upper_factor`)."""
     from scipy.signal import fftconvolve
 
     e = np.asarray(residual, float)
@@ -86,7 +110,7 @@ def echo_sigma(residual, model, vi: float, dt: float) -> float:
             h = h[: max(e.size // 2, 1)]
         y = fftconvolve(e, h[::-1], mode="valid") / max(float(np.linalg.norm(h)), 1e-300)
         sigma = MAD_TO_SIGMA * float(np.median(np.abs(y - np.median(y))))
-        out = max(out, sigma * _upper_factor(y))
+        out = max(out, sigma * (_upper_factor(y) if upper else 1.0))
     return out
 
 
@@ -101,8 +125,9 @@ def _upper_factor(y) -> float:
     from scipy.stats import chi2
 
     z = y - np.mean(y)
-    acf = np.correlate(z, z, mode="full")[z.size - 1:] / max(float(z @ z), 1e-300) if z.size < 4096 else \
-        np.fft.irfft(np.abs(np.fft.rfft(z, 2 * z.size)) ** 2)[: z.size] / max(float(z @ z), 1e-300)
+    from scipy.fft import irfft, next_fast_len, rfft
+
+    acf = irfft(np.abs(rfft(z, next_fast_len(2 * z.size))) ** 2)[: z.size] / max(float(z @ z), 1e-300)
     first_zero = int(np.argmax(acf <= 0)) if np.any(acf <= 0) else acf.size
     tau = 1.0 + 2.0 * float(np.sum(acf[1:first_zero]))
     dof = max(z.size / tau, 1.0)
@@ -119,7 +144,7 @@ def looks_coloured(r, model, vi: float, dt: float) -> bool:
     """Whether the residual ``r`` (shape (M,)) may hold colour or drift: its echo-band σ about its median
     (:func:`echo_sigma`) exceeds :data:`COLOUR_RATIO` times the white σ of its differences and the floor. A
     cheap screen (three FFT filters) before the evidence is weighed."""
-    sigma = echo_sigma(r - np.median(r), model, vi, dt)
+    sigma = echo_sigma(r - np.median(r), model, vi, dt, upper=False)
     return sigma > max(COLOUR_RATIO * robust_sigma(r), NOISE_MODEL_FLOOR * vi)
 
 
@@ -208,12 +233,11 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
     v = np.asarray(signal.v, float)
     if t.size < 64:
         return None
-    model = table_model(load_estimate_table(table, 2.5 if exponent is None and table is None else exponent))
     vi0 = float(vi) if vi is not None else -float(v[0])
     if not vi0 > 0:
         return None
     dt = float(t[1] - t[0])
-    r = _pristine_residual(t, v, model.check_vi(vi0) if vi is not None else vi0, model)
+    model, r = _closest_pristine(t, v, vi0, table)
     # a white record without drift has the white σ of its differences in the echo's band too: nothing to fit
     if not looks_coloured(r, model, vi0, dt):
         return None
