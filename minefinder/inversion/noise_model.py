@@ -247,7 +247,7 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
         nm = replace(nm, ar=np.ones(1))
     if not needs_noise_model(nm, t, r, vi0, sigma):
         return None
-    out = run(t, v - nm.baseline, sigma if nm.coloured else None)
+    out = run(t, v - nm.baseline, sigma)
     # the drift again against the whole model found (its echoes included), and the estimate once more
     res = residual(out, v - nm.baseline)
     if res is not None:
@@ -256,7 +256,7 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
         sigma2 = echo_sigma(res + nm.baseline - nm2.baseline, model, vi0, dt)
         if needs_noise_model(nm2, t, res + nm.baseline, vi0, sigma2):
             nm, sigma = nm2, sigma2
-            out = run(t, v - nm.baseline, sigma if nm.coloured else None)
+            out = run(t, v - nm.baseline, sigma)
     out = (annotate or with_note)(out, noise_note(nm, sigma))
     est = out if annotate is None else out.estimate
     if nm.coloured:
