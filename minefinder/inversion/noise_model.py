@@ -38,8 +38,9 @@ from .headwave import HEAD_END
 from .known_medium import load_estimate_table
 from .noise_prior import model_residual
 
-#: A coloured model is used when the echo's white-equivalent σ exceeds the differences' white σ this many times.
-COLOUR_RATIO = 1.5
+#: A coloured model is used when the echo band's σ exceeds the differences' white σ this many times (a white
+#: record's strong echo raises its echo-band σ about the median to ~1.5–2 times the white σ).
+COLOUR_RATIO = 3.0
 #: A drift is removed when its largest excursion after the head wave exceeds this many noise σ.
 DRIFT_SIGMAS = 4.0
 #: Neither matters below this level per unit impulse (the table's pristine interpolation error is ~1e-5·vᵢ).
