@@ -1,6 +1,6 @@
 """Every example runs end to end in its --quick mode (into a temporary directory) and writes what it promises.
 
-The two heaviest (custom_medium, lab_record) and the SI steel example run under ``-m slow``."""
+The heaviest (custom_medium, lab_record, detection_roc) and the SI steel example run under ``-m slow``."""
 
 import contextlib
 import importlib.util
@@ -87,7 +87,9 @@ def test_paper_figures(tmp_path, shipped, monkeypatch):
 
 
 # Every trial is two estimates per depth and SNR: the default run draws 4 noisy records per case, `slow` 12.
-@pytest.mark.parametrize("trials", [4, pytest.param(12, marks=pytest.mark.slow)])
+# both under -m slow: each trial is an estimate, and the clean records end at the bottom's echo, whose onset
+# the whole-record search fits (and tries as an interface) for minutes in all
+@pytest.mark.parametrize("trials", [pytest.param(4, marks=pytest.mark.slow), pytest.param(12, marks=pytest.mark.slow)])
 def test_detection_roc(tmp_path, shipped, trials, monkeypatch):
     before = committed_state()
     stdout = run_example_main("detection_roc.py", "--trials", trials, cwd=tmp_path, monkeypatch=monkeypatch)

@@ -54,8 +54,11 @@ DEPTH_HALF_MIN = 1.0
 LN_RATIO_FLOOR = LNM_FLOOR
 #: Most objects tried as interfaces in one record.
 MOST_TRIED = 5
-#: Reduced χ² of an object's fit at or below which the interface is not tried (the object explains its echo).
-SCREEN_RCHI2 = 1.5
+#: Reduced χ² of an object's fit at or below which the interface is not tried: the level at which the object
+#: model is said not to explain its echo (``multiecho.GROSS_RCHI2``, ``depth_unexplained``). An interface's
+#: one-sided reflection fitted as an object misses by the echo's own size; below that level a record's model
+#: error (another integrator's, a noiseless record's) would buy each object an ~11 s interface trial.
+SCREEN_RCHI2 = 100.0
 
 
 @dataclass

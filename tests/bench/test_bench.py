@@ -15,6 +15,7 @@ DOWNSTREAM = ("table_setting", "depth_error_median", "depth_error_max", "depth_e
               "calibration_seconds", "runs")
 
 
+@pytest.mark.slow   # 10 s idle; test_downstream_rows_tiny_grid keeps the bench in the default suite
 def test_accuracy_cost_tiny_writes_results(tmp_path, capsys):
     out = tmp_path / "results"
     code = run(["bench", "accuracy-cost", "--tiny", "--out", str(out), "--json", "--quiet"])

@@ -88,6 +88,7 @@ def test_import_compiles_nothing():
     assert out.split() == ["False", "False"]
 
 
+@pytest.mark.slow   # 11 s idle: two fresh processes, one compiling into an empty cache
 def test_second_cli_call_reuses_numba_cache(scene_file, tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     cmd = [sys.executable, "-m", "minefinder", "simulate", str(scene_file), "--out", str(tmp_path / "a.csv"),

@@ -96,7 +96,8 @@ def test_a_very_heavy_object_is_not_taken_for_the_bottom(medium):
 
 
 @pytest.mark.parametrize("case", [pytest.param("light 993", marks=pytest.mark.slow),
-                                  pytest.param("heavy 996", marks=pytest.mark.slow), "wall x10", "wall x0.1"])
+                                  pytest.param("heavy 996", marks=pytest.mark.slow), "wall x10",
+                                  pytest.param("wall x0.1", marks=pytest.mark.slow)])
 def test_the_bottom_is_covered_or_said_to_be_unresolved(case):
     """Objects on or just above the wall of a 1000-grain chain, and walls ten times stiffer or softer than the
     grains (the wall's stiffness is an unknown of the model): the bottom's interval covers the truth, and an
