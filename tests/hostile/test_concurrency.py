@@ -93,7 +93,8 @@ def test_concurrent_calibrate_same_out(tmp_path):
 
 def test_concurrent_resume_of_a_live_run_is_refused(tmp_path):
     """`--resume` of the same spec while the first run is still working must be refused, not join in."""
-    a = _spec_file(tmp_path, "a.toml", "0.5, 2.0")
+    # six mass ratios (378 points): the first run must outlive the second's start-up on a fast idle machine
+    a = _spec_file(tmp_path, "a.toml", "0.3, 0.5, 0.7, 1.5, 2.0, 3.0")
     out = tmp_path / "t.npz"
     parts = tmp_path / "t.npz.parts"
     pa = start_cli(cal("--spec", a, "--out", out), tmp_path)
