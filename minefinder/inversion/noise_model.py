@@ -36,7 +36,7 @@ from ..tables.model import table_model
 from .codes import CodedWarning
 from .headwave import HEAD_END
 from .known_medium import load_estimate_table
-from .multiecho import RecordError
+from .multiecho import RecordError, shipped_tables
 from .noise_prior import model_residual
 
 #: A coloured model is used when the echo band's σ exceeds the differences' white σ this many times (a white
@@ -58,27 +58,24 @@ def _pristine_residual(t, v, vi, model):
     return r
 
 
-def _closest_pristine(t, v, vis, table):
-    """``(model, vi, residual)``: the table (``table``, else a shipped one) and impulse (one of ``vis``) whose
-    pristine response is closest to the record's first time unit, and the record minus it. A given exponent or
-    vᵢ may be wrong (the estimate then replaces it): a medium's or an impulse's difference is not drift."""
-    from .multiecho import shipped_tables
-
+def _closest_pristine(t, v, vi, table):
+    """``(model, residual)``: the table (``table``, else the shipped one) whose pristine response is closest
+    to the record's first time unit, and the record minus it. A given exponent may be wrong (the estimate then
+    replaces it): a medium's difference from another is not to be read as drift."""
     tabs = [load_estimate_table(table, None)] if table is not None else list(shipped_tables().values())
     head = t <= HEAD_END
     best = None
     for tab in tabs:
         model = table_model(tab)
-        for vi in vis:
-            try:
-                r = _pristine_residual(t[head], v[head], model.check_vi(vi), model)
-            except EstimateError:                # vᵢ outside this table's range: not its medium
-                continue
-            rms = float(np.sqrt(np.mean(r**2)))
-            if best is None or rms < best[0]:
-                best = (rms, model, vi)
-    model, vi = (table_model(tabs[0]), vis[0]) if best is None else best[1:]
-    return model, vi, _pristine_residual(t, v, vi, model)
+        try:
+            r = _pristine_residual(t[head], v[head], model.check_vi(vi), model)
+        except EstimateError:                # vᵢ outside this table's range: not its medium
+            continue
+        rms = float(np.sqrt(np.mean(r**2)))
+        if best is None or rms < best[0]:
+            best = (rms, model)
+    model = table_model(tabs[0]) if best is None else best[1]
+    return model, _pristine_residual(t, v, vi, model)
 
 
 def _late(t):
@@ -236,11 +233,11 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
     v = np.asarray(signal.v, float)
     if t.size < 64:
         return None
-    vis = [float(vi) if vi is not None else -float(v[0])]
-    if not vis[0] > 0 or not _late(t).any():
+    vi0 = float(vi) if vi is not None else -float(v[0])
+    if not vi0 > 0 or not _late(t).any():
         return None
     dt = float(t[1] - t[0])
-    model, vi0, r = _closest_pristine(t, v, vis, table)
+    model, r = _closest_pristine(t, v, vi0, table)
     # a white record without drift has the white σ of its differences in the echo's band too: nothing to fit
     if not looks_coloured(r, model, vi0, dt):
         return None
