@@ -26,7 +26,8 @@ def _bomb_case(which, command):
 
 for _which in ("template", "pristine_v"):
     for _cmd in ("estimate", "table-show"):
-        case("c2", f"table-expands-{_which}-{_cmd}", _bomb_case(_which, _cmd), needs=("bombs",))
+        case("c2", f"table-expands-{_which}-{_cmd}", _bomb_case(_which, _cmd), needs=("bombs",),
+             slow=(_which, _cmd) == ("template", "estimate"))
 
 
 def _drop(*path):

@@ -82,7 +82,7 @@ def test_refining_objects_closer_than_their_length_neither_overlaps_nor_names_a_
     assert len(ref.depths) == 1 and abs(ref.depths[0] - 157) < 1.0
 
 
-@pytest.mark.parametrize("medium", ["table", "fit"])
+@pytest.mark.parametrize("medium", [pytest.param("table", marks=pytest.mark.slow), "fit"])
 def test_a_very_heavy_object_is_not_taken_for_the_bottom(medium):
     """Mass 20 at 500 reflects almost like a wall; the record holds what a wall's echo lacks (the object's
     own recoil and what it transmits), so the object fits it far better than the bottom does."""

@@ -115,8 +115,8 @@ def test_noisy_intervals_are_honest(tables, capsys, size):
     assert np.median(errs) <= 1.0
 
 
-@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5), (1.8, 5), (3.0, 5)] + [
-    pytest.param(m, c, marks=pytest.mark.slow) for m, c in ((0.5, 3), (0.5, 8), (2.5, 3))])
+@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5), (1.8, 5)] + [
+    pytest.param(m, c, marks=pytest.mark.slow) for m, c in ((3.0, 5), (0.5, 3), (0.5, 8), (2.5, 3))])
 def test_other_masses_and_counts(tables, mass, count):
     rng = np.random.default_rng(int(mass * 100) + count)
     for exponent in EXPONENTS:
@@ -177,6 +177,7 @@ def test_pristine_of_another_solver_is_not_detected(tables, noise):
     assert not est.detected and not est.echoes, (est.detection_statistic, est.detection_threshold, est.notes)
 
 
+@pytest.mark.slow
 def test_object_grain_count_is_fitted(tables):
     """A 3-grain heavy object (the table's objects have 5): the count is fitted, the depth is right and no
     spurious objects are reported beside it."""

@@ -303,7 +303,7 @@ def test_two_objects_under_white_noise_are_not_called_scattering():
     assert not {"clutter_floor", "echo_below_floor"} & set(est.warning_codes)
 
 
-@pytest.mark.parametrize("factor, spread, depth", [(1.05, 0.03, 463),
+@pytest.mark.parametrize("factor, spread, depth", [pytest.param(1.05, 0.03, 463, marks=pytest.mark.slow),
                                                    pytest.param(1.03, 0.01, 788, marks=pytest.mark.slow)])
 def test_a_stiffer_disordered_medium_read_with_the_table_stays_covered(factor, spread, depth):
     """A bulk a few % stiffer under disorder: the head wave cannot tell it from the table's (Bayes factor > 1),

@@ -46,8 +46,8 @@ def _check_line(result, indices):
     assert [j["record"] for j in jsonl] == [f"probe{i:02d}.csv" for i in indices]
 
 
-@pytest.mark.parametrize("backends", [("loky",), pytest.param(("loky", "dask"), marks=pytest.mark.slow)],
-                         ids=["loky", "loky+dask"])
+@pytest.mark.parametrize("backends", [(), pytest.param(("loky", "dask"), marks=pytest.mark.slow)],
+                         ids=["serial", "loky+dask"])
 def test_line_survey_resumes_after_ctrl_c_and_is_the_same_on_every_backend(line3, tmp_path, backends):
     paths, positions = line3
     out = tmp_path / "serial"
@@ -72,7 +72,7 @@ def test_line_survey_resumes_after_ctrl_c_and_is_the_same_on_every_backend(line3
                                          {"probe06.csv": {"noise": 1e-5}})]
     assert before == [r["key"] for r in serial.records]
     assert after[:2] == before[:2] and after[2] != before[2]
-    for backend in backends:    # a dask LocalCluster costs ~5 s to start: with loky under -m slow
+    for backend in backends:    # a worker pool costs seconds to start: the backends' leg runs under -m slow
         other = survey.run(paths, positions, tmp_path / backend, estimate_options=OPTIONS, backend=backend, n_jobs=2)
         assert _estimates(other) == _estimates(serial), backend
         assert other.objects == serial.objects
