@@ -188,15 +188,22 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     directory = target.parent
     stem = target.stem[:_MAX_PREFIX_STEM]
     mode = _target_mode(target)
+    # A ^C or SIGTERM between the file's creation and the cleanup's ``try`` would leave it behind: the signals
+    # wait until the name is held, and are raised (if they came meanwhile) inside the ``try``.
+    deferred = _defer_signals()
     try:
-        with tempfile.NamedTemporaryFile(
-            mode="wb", dir=directory, prefix=f".{stem}.", suffix=f".tmp{target.suffix}", delete=False
-        ) as handle:
-            tmp = Path(handle.name)
+        fd, name = tempfile.mkstemp(dir=directory, prefix=f".{stem}.", suffix=f".tmp{target.suffix}")
+        os.close(fd)
     except OSError as exc:
+        _restore_signals(deferred)
         raise _renamed(exc, target) from None
+    except BaseException:
+        _restore_signals(deferred)
+        raise
+    tmp = Path(name)
     try:
         try:
+            _restore_signals(deferred)
             yield tmp
             _fsync_file(tmp)  # before chmod: the final mode may be read-only
             with contextlib.suppress(OSError):  # chmod may be unsupported (some network file systems)
@@ -247,8 +254,12 @@ def atomic_paths(*paths: str | os.PathLike[str] | None) -> Iterator[tuple[Path |
                 temporaries.append(target)
                 continue
             manager = atomic_path(target)
-            temporaries.append(manager.__enter__())
-            managers.append(manager)
+            deferred = _defer_signals()     # a signal after the file's creation finds its manager listed
+            try:
+                temporaries.append(manager.__enter__())
+                managers.append(manager)
+            finally:
+                _restore_signals(deferred)
         yield tuple(temporaries)
     except BaseException:
         _abandon(managers)
@@ -259,6 +270,23 @@ def atomic_paths(*paths: str | os.PathLike[str] | None) -> Iterator[tuple[Path |
         except BaseException:
             _abandon(managers[i + 1:])
             raise
+
+
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+
+
+def _defer_signals():
+    """Block ``SIGINT`` and ``SIGTERM`` in this thread (POSIX); the previous mask, for :func:`_restore_signals`.
+    A signal that arrives meanwhile is held by the kernel and handled once the mask is restored."""
+    if not hasattr(signal, "pthread_sigmask"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+
+
+def _restore_signals(previous) -> None:
+    """Undo :func:`_defer_signals` (its return value ``previous``)."""
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _raise_interrupt(signum, frame):

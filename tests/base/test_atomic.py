@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import os
+import signal
 import stat
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 
-from minefinder.base.atomic import atomic_path, atomic_write_bytes, atomic_write_text, check_outputs
+from minefinder.base.atomic import atomic_path, atomic_paths, atomic_write_bytes, atomic_write_text, check_outputs
 from minefinder.base.errors import OutputError
 
 
@@ -173,3 +175,26 @@ def test_import_changes_no_process_state():
             "print(len(calls))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "0"
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+@pytest.mark.parametrize("nested", [False, True], ids=["one", "inside-atomic_paths"])
+def test_a_signal_right_after_the_temporary_is_made_leaves_no_file(tmp_path: Path, monkeypatch, nested) -> None:
+    """``^C`` (or SIGTERM made an interrupt) the instant the temporary exists: it is raised where the
+    cleanup sees it, so no temporary file stays behind (a fresh-clone CI run once found one)."""
+    real = tempfile.mkstemp
+
+    def mkstemp_then_interrupt(*args, **kwargs):
+        made = real(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGINT)        # delivered before the caller's next line runs
+        return made
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        if nested:
+            with atomic_paths(tmp_path / "a.csv", tmp_path / "b.png"):
+                pass
+        else:
+            with atomic_path(tmp_path / "a.csv"):
+                pass
+    assert list(tmp_path.iterdir()) == []
