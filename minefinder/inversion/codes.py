@@ -34,6 +34,9 @@ WARNING_CODES = {
                                                  "record's residual; the measured one was used"),
     "noise_coloured": WarningKind("note", "the record's noise is coloured or its baseline drifts: the drift was "
                                           "removed and detection and intervals use the echo band's noise"),
+    "medium_unresolved": WarningKind("note", "under the record's coloured noise the head wave does not establish "
+                                             "a medium other than the table's (evidence): read in the table's "
+                                             "medium, the depth intervals carrying the stiffness left open"),
     "noise_floor": WarningKind("warning", "under the record's coloured noise the echo of a light object (mass "
                                           "0.5) from part of the searched depths falls below the detection "
                                           "threshold: such objects may be missed"),

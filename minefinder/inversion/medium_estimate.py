@@ -9,13 +9,14 @@ from the head wave, estimate in it, detect in its clutter and carry its uncertai
 2. :func:`~minefinder.inversion.estimate` on the record mapped onto the table's medium by the exact
    similarity ``t·f``, ``v·f`` (``f = s^(1/(2p))``), with the mapped fitted medium
    (:meth:`MediumFit.mapped_scene`: the table's, with dashpot ``γ/f``) as the simulator's medium;
-3. :func:`~minefinder.inversion.clutter.clutter_scan` on the record minus the fitted ordered medium's own
-   pristine response, mapped the same way: a detection stands only if the prewhitened statistic also exceeds the clutter
-   threshold, and a disordered medium gets the warning of what its scattering hides; there every echo must
-   also reach that threshold on its own, on the record minus the other objects (:class:`ClutterEchoTest`);
-4. every depth interval is combined in quadrature with ``1.645·|∂d/∂ln s|·σ_ln s`` (``d ∝ s^0.4`` for Hertz
-   at a fixed arrival time); in a disordered medium with the larger of that and the RMS reading error of an
-   ensemble of seeded disordered chains at the fitted disorder level (:func:`disorder_ensemble`).
+3. :func:`~minefinder.inversion.clutter.clutter_scan` on the record minus the fitted medium's pristine response:
+   a detection stands only above the clutter threshold; in a disordered medium every echo must reach it on its
+   own, on the record minus the other objects (:class:`ClutterEchoTest`), and the warning says what it hides;
+4. every depth interval is combined in quadrature with ``1.645·|∂d/∂ln s|·σ_ln s`` (in a disordered medium the
+   larger of that and a seeded disorder ensemble's RMS reading error, :func:`disorder_ensemble`).
+
+A coloured record is read in the table's medium when its head wave does not establish another
+(:mod:`.medium_evidence`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from .detection import FALSE_ALARM
 from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
 from .medium_fit import MediumFit, fit_medium, pristine_background
+from .medium_evidence import read_coloured
 from .medium_select import choose_exponent, choose_stiffness
 from .noise_model import IN_MEDIUM, with_noise_model
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
@@ -53,7 +55,8 @@ class MediumEstimate:
         Intervals widened by the medium's uncertainty; the clutter's verdict and warning applied.
     medium : MediumFit
         The fitted medium (``clutter_level`` set).
-    clutter : ClutterResult
+    clutter : ClutterResult or None
+        None for a coloured record read in the table's medium (:mod:`.medium_evidence`) whose fit failed.
     ensemble : DisorderEnsemble or None
         A disordered medium's ensemble (when an object was detected).
     offset : float
@@ -211,9 +214,7 @@ class ClutterEchoTest:
     own depth (:meth:`ClutterResult.z_at`), with a leading peak no weaker than the clutter lets through there
     (:meth:`ClutterResult.detectable_at`). A weak fit on the shoulder of a far stronger echo (within
     :data:`SHOULDER_SPAN` of its depth, a quarter of its ``|ln m|`` or less) is dropped first: the ordered
-    model's echo shape differs from a disordered (or disordered and damped) medium's, and the inversion fits the
-    difference as a neighbour (mass 1 %, dashpot 0.5, object at 500: "light" 0.969 and 0.978 at 481.7 and 487.9
-    beside 0.67 at 499.8).
+    model's echo shape differs from a disordered medium's, and the inversion fits the difference as a neighbour.
 
     Parameters
     ----------
@@ -361,13 +362,21 @@ def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent:
                                    threshold_factor=threshold_factor, fit=fit, ensemble=ensemble,
                                    progress=progress if len(runs) == 1 else None)
 
-    with single_threaded_blas():
+    def fitted():
         coloured = with_noise_model(sig, vi, lambda t, v, sigma: run(sigma, as_signal((t, v))), table=table,
                                     exponent=exponent, **IN_MEDIUM)
         if coloured is not None:
             return coloured
         res, choice = with_noise_prior(run, noise, lambda r: model_residual(r.estimate, sig.v, r.medium.time_factor))
-    return replace(res, estimate=with_noise_choice(res.estimate, choice))
+        return replace(res, estimate=with_noise_choice(res.estimate, choice))
+
+    def in_table():   # the table's medium under the record's coloured noise model, as estimate() reads it
+        return with_noise_model(sig, vi, lambda t, v, sigma: estimate_known(
+            (t, v), vi, table=table, exponent=exponent, noise=sigma, false_alarm=false_alarm), table=table,
+            exponent=exponent)
+
+    with single_threaded_blas():
+        return read_coloured(sig, vi, fitted, in_table, MediumEstimate, table=table, exponent=exponent)
 
 
 def _estimate_in_medium(sig, vi, *, table, exponent, noise, false_alarm, threshold_factor, fit, ensemble,
@@ -467,26 +476,12 @@ def _clutter_without_objects(cl: ClutterResult, est: Estimate, fit: MediumFit, t
 
 def record_in_medium(t, v, vi, mapping, *, table=None, exponent=None, noise=None, false_alarm=FALSE_ALARM,
                      progress=None):
-    """:func:`estimate_in_medium` of a record already in the table's units, for :func:`estimate_record`.
+    """:func:`estimate_in_medium` of a record ``t, v`` (shape (M,)) already in the table's units (``vi``,
+    ``noise`` too) through the unit ``mapping``, for :func:`estimate_record`.
 
-    Parameters
-    ----------
-    t, v : ndarray, shape (M,)
-        The record in the table's units (through ``mapping``).
-    vi, noise : float or None
-        In the table's units.
-    mapping : RecordMapping
-        The record's unit mapping onto the table.
-    table, exponent, false_alarm, progress
-        As for :func:`estimate_in_medium`.
-
-    Returns
-    -------
-    (Estimate, RecordMapping, ndarray, ndarray)
-        The estimate with its ``medium`` block; the mapping composed with the fitted medium's similarity
-        (its factors times :attr:`MediumFit.time_factor`, so results convert back to the record's units); and
-        the record mapped onto the table's medium, its baseline removed (what the estimate's times and
-        velocities refer to).
+    Returns ``(Estimate, RecordMapping, ndarray, ndarray)``: the estimate with its ``medium`` block; the mapping
+    composed with the fitted medium's similarity (times :attr:`MediumFit.time_factor`, so results convert back
+    to the record's units); the record mapped onto the table's medium, its baseline removed.
     """
     res = estimate_in_medium((t, v), vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
                              progress=progress)

@@ -199,6 +199,38 @@ def floor_warning(model, vi: float, dt: float, t_end: float, sigma: float, thres
     return None
 
 
+def record_noise_model(signal, vi, *, table=None, colour: bool = True):
+    """The record's noise model when its drift or colour matters, else None (white: nothing to model).
+
+    Returns
+    -------
+    tuple or None
+        ``(t, v, vi, dt, model, nm, sigma)``: the record from ``t = 0`` (shape (M,) each), the impulse, the
+        sample interval, the table model whose pristine response the residual was taken against, the
+        :class:`~minefinder.echo.coloured.NoiseModel` (white when not ``colour``) and the echo band's
+        white-equivalent σ (:func:`echo_sigma`).
+    """
+    t = np.asarray(signal.t, float) - float(signal.t[0])
+    v = np.asarray(signal.v, float)
+    if t.size < 64:
+        return None
+    vi0 = float(vi) if vi is not None else -float(v[0])
+    if not vi0 > 0 or not _late(t).any():
+        return None
+    dt = float(t[1] - t[0])
+    model, r = _closest_pristine(t, v, vi0, table)
+    # a white record without drift has the white σ of its differences in the echo's band too: nothing to fit
+    if not looks_coloured(r, model, vi0, dt):
+        return None
+    nm = fit_record_noise(t, r)
+    sigma = echo_sigma(r - nm.baseline, model, vi0, dt)
+    if not colour:
+        nm = replace(nm, ar=np.ones(1))
+    if not needs_noise_model(nm, t, r, vi0, sigma):
+        return None
+    return t, v, vi0, dt, model, nm, sigma
+
+
 def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=model_residual, annotate=None,
                      colour: bool = True):
     """Run an estimate with the record's drift and coloured noise modelled, or None when the record is white.
@@ -229,24 +261,10 @@ def with_noise_model(signal, vi, run, *, table=None, exponent=None, residual=mod
         With the ``noise_coloured`` note; None when neither drift nor colour matters (the caller estimates as
         for a white record).
     """
-    t = np.asarray(signal.t, float) - float(signal.t[0])
-    v = np.asarray(signal.v, float)
-    if t.size < 64:
+    found = record_noise_model(signal, vi, table=table, colour=colour)
+    if found is None:
         return None
-    vi0 = float(vi) if vi is not None else -float(v[0])
-    if not vi0 > 0 or not _late(t).any():
-        return None
-    dt = float(t[1] - t[0])
-    model, r = _closest_pristine(t, v, vi0, table)
-    # a white record without drift has the white σ of its differences in the echo's band too: nothing to fit
-    if not looks_coloured(r, model, vi0, dt):
-        return None
-    nm = fit_record_noise(t, r)
-    sigma = echo_sigma(r - nm.baseline, model, vi0, dt)
-    if not colour:
-        nm = replace(nm, ar=np.ones(1))
-    if not needs_noise_model(nm, t, r, vi0, sigma):
-        return None
+    t, v, vi0, dt, model, nm, sigma = found
     try:
         out = run(t, v - nm.baseline, sigma)
     except RecordError:

@@ -64,6 +64,17 @@ def test_ar_noise_and_a_drift_ten_times_the_echo():
     assert "noise_coloured" in est.warning_codes and not _warned(est)
 
 
+def test_ar_noise_in_the_fitted_medium_is_not_read_as_a_medium():
+    """Under the default fitted medium the free head-wave fit chased this noise (n = 4, s = 680, then refused with
+    its impulse outside the table); its head wave does not establish a medium other than the table's."""
+    t, v = _record(300, 0.5, "ar1", 5, 10, seed=11, phi=0.95)
+    est = estimate((t, v), VI, medium="fit")
+    assert _reading(est, 300) == ("covered", 0) and not _warned(est)
+    assert "medium_unresolved" in est.warning_codes and est.medium["stiffness_basis"] == "table"
+    lo, hi = est.medium["stiffness_scale_interval"]
+    assert lo < 0.95 and hi > 1.05        # the stiffness the head wave leaves open stays in the intervals
+
+
 def test_a_heavy_object_under_pink_noise_and_drift():
     t, v = _record(150, 2.0, "pink", 5, 10, seed=12)
     assert _reading(estimate((t, v), VI), 150) == ("covered", 0)
@@ -106,6 +117,24 @@ def test_coloured_noise_family(capsys):
         assert phantoms == 0 or _warned(est), (d, m, kind, snr, drift)
     with capsys.disabled():
         print(f"\ncoloured-noise family ({len(FAMILY)} records): {tally}")
+
+
+@pytest.mark.slow
+def test_coloured_noise_family_in_the_fitted_medium(capsys):
+    """The family read as ``minefinder estimate`` reads by default (the medium fitted): the same standard."""
+    tally = {}
+    for k, (d, m, kind, snr, drift) in enumerate(FAMILY[::2]):
+        phi = 0.9 + 0.09 * ((k * 7) % 10) / 9
+        try:
+            est = estimate(_record(d, m, kind, snr, drift, seed=300 + k, phi=phi), VI, medium="fit")
+        except MinefinderError as e:
+            pytest.fail(f"{(d, m, kind, snr, drift, phi)} refused: {e}")
+        reading, phantoms = _reading(est, d)
+        tally[reading] = tally.get(reading, 0) + 1
+        assert reading != "missed", (d, m, kind, snr, drift, est.warning_codes)
+        assert phantoms == 0 or _warned(est), (d, m, kind, snr, drift)
+    with capsys.disabled():
+        print(f"\ncoloured-noise family in the fitted medium ({len(FAMILY[::2])} records): {tally}")
 
 
 @pytest.mark.slow
