@@ -99,6 +99,35 @@ def test_detection_roc(tmp_path, shipped, trials, monkeypatch):
     assert "AUC" in stdout and "empty records above the threshold" in stdout
 
 
+def test_bench_effects_figure(tmp_path, monkeypatch):
+    """The kick/striker, ideal/low-pass figure: a quick run without --out writes into a new temporary folder
+    (here redirected under tmp_path), never over the committed picture, and measures what the README states."""
+    import tempfile
+
+    committed = REPO / "docs" / "figures" / "bench_effects.png"
+    assert is_png(committed) and committed.stat().st_size < 200_000
+    before = committed_state()
+
+    def mkdtemp(prefix=""):
+        folder = tmp_path / f"{prefix}quick"
+        folder.mkdir()
+        return str(folder)
+
+    monkeypatch.setattr(tempfile, "mkdtemp", mkdtemp)
+    stdout = run_example_main("bench_effects_figure.py", cwd=tmp_path, monkeypatch=monkeypatch)
+    assert committed_state() == before                          # docs/figures/bench_effects.png untouched
+    out = Path(re.search(r"wrote (.+\.png) in", stdout).group(1))
+    assert is_png(out) and tmp_path in out.parents and out.stat().st_size < 200_000
+    # the low-pass takes a fifth to a third off the echo's leading peak, and delays it
+    attenuation = int(re.search(r"leading echo peak attenuated by (\d+) % and \+([0-9.]+)", stdout).group(1))
+    assert 20 <= attenuation <= 30
+    # each striker's echo starts before the kick's; a heavy striker's second dip is as deep as its first
+    onsets = [float(x) for x in re.findall(r"striker, mass \d, speed [0-9.]+: onset ([-+][0-9.]+)", stdout)]
+    assert len(onsets) == 2 and all(x < 0 for x in onsets)
+    ratios = [float(x) for x in re.findall(r"second/first ([0-9.]+)", stdout)]
+    assert len(ratios) == 3 and ratios[0] < 0.5 and ratios[2] > 0.9
+
+
 def test_python_api(tmp_path, shipped):
     stdout = run_example("python_api.py", "--out", tmp_path / "api", cwd=tmp_path)
     for name in ("report.png", "echo_and_posterior.png"):
