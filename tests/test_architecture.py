@@ -493,6 +493,7 @@ CONCEPTS = (
     "INTEGRATORS", "METHODS", "UNIT_SYSTEMS",                             # scene/schema
     "HEAD_GRAINS", "FLOOR_HEAD", "MODEL_FLOOR", "CLUTTER_FLOOR",          # inversion/headwave, scan, clutter
     "bracket", "hermite_slopes", "hermite_eval",                          # tables/interp
+    "BadSamples", "refuse_bad_samples", "check_samples",                  # io/checks
 )
 #: Names too vague to define at all (two different floors once shared the name).
 VAGUE_NAMES = ("FLOOR",)

@@ -1,13 +1,14 @@
 """Validation and one-line messages shared by :class:`~minefinder.io.signal.Signal` and its file formats.
 
-Private to :mod:`minefinder.io.signal`, :mod:`minefinder.io.csv`, :mod:`minefinder.io.npz` and
-:mod:`minefinder.io.lammps_record`.
+Private to :mod:`minefinder.io.signal`, :mod:`minefinder.io.csv`, :mod:`minefinder.io.npz`,
+:mod:`minefinder.io.lammps_record` and :mod:`minefinder.io.records`.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -62,6 +63,27 @@ class BadSamples(Exception):
         super().__init__(problem)
         self.problem = problem
         self.row = row
+
+
+@contextmanager
+def refuse_bad_samples(error: Callable[[str], SignalError],
+                       position: Callable[[int], str] = "index {}".format) -> Iterator[None]:
+    """Turn a :class:`BadSamples` raised in the ``with`` block into the one-line error that `error` builds.
+
+    Parameters
+    ----------
+    error : callable
+        ``error(text) -> SignalError`` for the problem's `text`: the problem, followed by ``" at <position>"``
+        when it names a sample (``functools.partial(fail, name)`` for a file `name`).
+    position : callable
+        ``position(row) -> str``: where sample `row` (0-based) stands in what was checked, e.g. ``"line 12"``
+        of a file; default ``"index <row>"``.
+    """
+    try:
+        yield
+    except BadSamples as bad:
+        where = "" if bad.row is None else f" at {position(bad.row)}"
+        raise error(bad.problem + where) from None
 
 
 # --------------------------------------------------------------------------------------------------

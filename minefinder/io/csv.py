@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import io
 from collections.abc import Iterator
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from ..base.atomic import atomic_path
-from .checks import UNITS_COMMENT, BadSamples, check_name, check_samples, fail, printable, quote, resolve_units
+from .checks import (UNITS_COMMENT, check_name, check_samples, fail, printable, quote, refuse_bad_samples,
+                     resolve_units)
 from ..base.errors import SignalError
 
 
@@ -116,11 +118,8 @@ def read_csv(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
         raise _diagnose_rows(name, body, header_lineno, names, None)
 
     columns = {col: data[:, j] for j, col in enumerate(names)}
-    try:
+    with refuse_bad_samples(partial(fail, name), lambda row: f"line {_row_to_line(body, header_lineno, row)}"):
         check_samples(columns)
-    except BadSamples as bad:
-        where = "" if bad.row is None else f" at line {_row_to_line(body, header_lineno, bad.row)}"
-        raise fail(name, bad.problem + where) from None
     return columns, resolved_units
 
 
@@ -163,10 +162,8 @@ def _parse_header(name: str, header: str, lineno: int) -> tuple[list[str], str |
             raise fail(name, f"duplicated column name {quote(col)} in header {shown}")
         seen.add(col)
         if col not in ("t", "v"):
-            try:
+            with refuse_bad_samples(lambda text: fail(name, f"{text} in header {shown} (line {lineno})")):
                 check_name(col)
-            except BadSamples as bad:
-                raise fail(name, f"{bad.problem} in header {shown} (line {lineno})") from None
     return names, header_units
 
 

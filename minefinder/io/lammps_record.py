@@ -27,11 +27,12 @@ from __future__ import annotations
 import io
 import itertools
 import re
+from functools import partial
 
 import numpy as np
 
 from ..base.limits import MAX_SIGNAL_SAMPLES
-from .checks import BadSamples, check_samples, fail, quote, resolve_units
+from .checks import check_samples, fail, quote, refuse_bad_samples, resolve_units
 
 __all__ = ["LAMMPS_SUFFIXES", "is_lammps_output", "read_lammps"]
 
@@ -94,11 +95,8 @@ def read_lammps(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.
     reader = _read_dump if text.lstrip().startswith("ITEM:") else _read_print
     columns, declared, line_of = reader(text, name)
     resolved = resolve_units(name, declared, units)
-    try:
+    with refuse_bad_samples(partial(fail, name), lambda row: f"line {line_of(row)}"):
         check_samples(columns)
-    except BadSamples as bad:
-        where = "" if bad.row is None else f" at line {line_of(bad.row)}"
-        raise fail(name, bad.problem + where) from None
     return columns, resolved
 
 

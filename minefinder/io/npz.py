@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import zipfile
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from numpy.lib import format as _npy_format
 from ..base.atomic import atomic_path
 from ..base.errors import SignalError
 from ..base.limits import MAX_SIGNAL_ARRAY_BYTES, members_bytes, npz_members, size_text
-from .checks import as_column, BadSamples, check_name, check_samples, exc_text, fail, quote, resolve_units
+from .checks import as_column, check_name, check_samples, exc_text, fail, quote, refuse_bad_samples, resolve_units
 
 
 ZIP_MAGIC = b"PK\x03\x04"
@@ -77,14 +78,11 @@ def read_npz(raw: bytes, name: str, units: str | None) -> tuple[dict[str, np.nda
                 declared.append(("array 'units'", str(value[()])))
     resolved_units = resolve_units(name, declared, units)
 
-    try:
+    with refuse_bad_samples(partial(fail, name)):
         columns = {"t": as_column("t", arrays.pop("t")), "v": as_column("v", arrays.pop("v"))}
         for key, value in arrays.items():
             columns[check_name(key)] = as_column(key, value)
         check_samples(columns)
-    except BadSamples as bad:
-        where = "" if bad.row is None else f" at index {bad.row}"
-        raise fail(name, bad.problem + where) from None
     return columns, resolved_units
 
 

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checks import UNITS, BadSamples, check_samples, quote
+from .checks import UNITS, check_samples, quote, refuse_bad_samples
 from ..base.limits import MAX_SIGNAL_BYTES, MAX_SIGNAL_SAMPLES, read_regular
 from ..base.validate import number
 from ..base.errors import SignalError
@@ -205,11 +205,8 @@ def read_record(path: str | os.PathLike[str], *, time_column: str | int | None =
     t, regular = _uniform_times(t, name)
     with np.errstate(over="ignore"):    # an overflow is refused by name just below
         v = raw * gain
-    try:
+    with refuse_bad_samples(lambda text: SignalError(f"record {name}: {text}"), "sample {}".format):
         check_samples({"t": t, "v": v})
-    except BadSamples as bad:
-        where = "" if bad.row is None else f" at sample {bad.row}"
-        raise SignalError(f"record {name}: {bad.problem}{where}") from None
     return _locate_impulse(t, v, trigger, remove_offset, name,
                            dict(meta, path=os.fspath(p), units=units, scale=gain, times_regularised=regular))
 

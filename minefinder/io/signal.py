@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from .checks import (MIN_SAMPLES, UNIFORM_RTOL, UNITS, BadSamples, as_column, check_magnitudes, check_name,
-                     check_program_interval, check_samples, check_units, fail, printable, quote)
+                     check_program_interval, check_samples, check_units, fail, printable, quote, refuse_bad_samples)
 from .csv import header_comment_lines, read_csv, write_csv
 from .lammps_record import is_lammps_output, read_lammps
 from .npz import EMPTY_ZIP_MAGIC, ZIP_MAGIC, read_npz, write_npz
@@ -99,7 +99,7 @@ class Signal:
     units: str = "program"
 
     def __post_init__(self) -> None:
-        try:
+        with refuse_bad_samples(lambda text: SignalError(f"invalid signal: {text}")):
             units = check_units(self.units)
             extra_in = {} if self.extra is None else self.extra
             if not isinstance(extra_in, Mapping):
@@ -108,9 +108,6 @@ class Signal:
             for name, values in extra_in.items():
                 columns[check_name(name)] = as_column(name, values)
             check_samples(columns)
-        except BadSamples as bad:
-            where = "" if bad.row is None else f" at index {bad.row}"
-            raise SignalError(f"invalid signal: {bad.problem}{where}") from None
         extra = {k: c for k, c in columns.items() if k not in ("t", "v")}
         object.__setattr__(self, "t", columns["t"])
         object.__setattr__(self, "v", columns["v"])
@@ -205,12 +202,9 @@ def as_signal(obj: Any) -> Signal:
         sig = Signal(obj[0], obj[1])
     else:
         raise SignalError(f"expected a Signal, a SimulationResult or a (t, v) pair, got {type(obj).__name__}")
-    try:
+    with refuse_bad_samples(lambda text: SignalError(f"the record cannot be inverted: {text}")):
         check_magnitudes({"t": sig.t, "v": sig.v})
         check_program_interval(sig.t, sig.units)
-    except BadSamples as bad:
-        where = "" if bad.row is None else f" at index {bad.row}"
-        raise SignalError(f"the record cannot be inverted: {bad.problem}{where}") from None
     return sig
 
 
@@ -251,10 +245,8 @@ def read_signal(path: str | os.PathLike[str], *, units: str | None = None) -> Si
     p = Path(os.fspath(path))
     name = quote(os.fspath(p), 200)
     if units is not None:
-        try:
+        with refuse_bad_samples(lambda text: SignalError(f"read_signal: {text}")):
             check_units(units)
-        except BadSamples as bad:
-            raise SignalError(f"read_signal: {bad.problem}") from None
     raw = _read_bytes(p, name)
     if not raw:
         raise fail(name, "file is empty")
