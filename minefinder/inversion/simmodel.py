@@ -32,7 +32,7 @@ from ..echo.features import lead_time
 from ..tables.model import catmull_rom
 from . import runcache
 from .runcache import RUN_CACHE, RunCache, map_pairwise
-from .source import model_probe
+from .source import instrument_key, model_probe
 
 #: Finest sample interval of the model (record times are interpolated from it, cubic).
 FINE_DS = 0.002
@@ -89,9 +89,10 @@ class RecordModel:
                                                      solver={"method": "srkn4", "dt": "auto"})
             dt = float(resolve_solver(probe)[1])
         self.dt = float(dt)
-        # a run without objects depends on the medium, source and instrument alone: other grain counts share it
+        # a run without objects depends on the medium, source and instrument alone: other grain counts share it;
+        # of the sensor only its instrument counts (the model sets its grains and grid)
         self._key = (repr(base_scene.chain), repr(base_scene.layers), repr(base_scene.impulse.table()),
-                     repr(base_scene.sensor.table()), base_scene.units, self.vi, self.dt, self.fine)
+                     instrument_key(base_scene.sensor), base_scene.units, self.vi, self.dt, self.fine)
         self._object_key = (self.count, self.contact_ratios)
 
     def with_count(self, count):

@@ -12,6 +12,8 @@ impulse is a striker or whose sensor is not ideal) the record model simulates it
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 
 from ..base.errors import EstimateError
@@ -27,6 +29,10 @@ MOTION_FRACTION = 0.05
 #: The sources ``estimate(source=...)`` takes: the kick, a fitted striker, or the striker when the record starts
 #: at rest.
 SOURCES = ("auto", "kick", "striker")
+
+#: The sensor fields a record model sets itself (:func:`model_probe` and the model's grid): the recorded grain,
+#: the sample interval, the duration and the striker's trace.
+MODEL_SENSOR_FIELDS = ("grains", "sample_interval", "duration", "record_striker")
 
 #: The code of :class:`LateStartError` (``error.code``; the command line's JSON error names it too).
 LATE_START = "record_starts_at_rest"
@@ -119,6 +125,15 @@ def model_probe(scene, speed: float):
     striker's own trace off."""
     impulse = {"striker_speed": float(speed)} if scene.impulse.has_striker else {"velocity": float(speed)}
     return impulse, {"record_striker": False}
+
+
+def instrument_key(sensor) -> tuple:
+    """The part of ``sensor`` a record model of it simulates, as a short hashable tuple of ``(field, value)``
+    pairs: every field but :data:`MODEL_SENSOR_FIELDS` (the instrument: quantity, response, delay, gain).
+
+    Sensors with equal keys give the same model record whatever grains, grid or duration they list, so the
+    key stays a few values long however many grains a sensor records."""
+    return tuple((f.name, getattr(sensor, f.name)) for f in fields(sensor) if f.name not in MODEL_SENSOR_FIELDS)
 
 
 def probe_medium(record_scene, table_scene):

@@ -65,6 +65,28 @@ def test_a_model_uses_the_cache_it_is_given():
     assert np.array_equal(again.fine_signal([], 60, 3.0), y) and again.n_sims == 0      # served by the cache
 
 
+def test_sensors_share_runs_unless_their_instruments_differ():
+    """The model sets the sensor's grains, grid and duration itself: sensors differing only there share a run (the
+    run is the one each would simulate); a different instrument is a different run."""
+    t = np.arange(0.0, 4.0, 0.01)
+    base = paper_scene(depth=None, grains=60)
+    own = RunCache()
+
+    def model(cache=own, **sensor):
+        return RecordModel(base.with_(sensor=sensor), 0.1, t, count=1, dt=0.005, cache=cache)
+
+    y = model().fine_signal([], 60, 3.0)
+    listing = {"grains": list(range(1, 61)), "sample_interval": 0.01, "duration": 7.0}
+    wide = model(**listing)
+    assert np.array_equal(wide.fine_signal([], 60, 3.0), y) and wide.n_sims == 0 and len(own) == 1
+    assert np.array_equal(model(cache=RunCache(), **listing).fine_signal([], 60, 3.0), y)   # what it would simulate
+    for instrument in ({"gain": 2.0}, {"delay": 0.25}, {"quantity": "displacement"},
+                       {"response": {"kind": "butterworth", "order": 2, "cutoff": 5.0}}):
+        other = model(**instrument)
+        assert not np.array_equal(other.fine_signal([], 60, 3.0), y) and other.n_sims == 1, instrument
+    assert len(own) == 5
+
+
 def test_map_pairwise_keeps_order():
     assert map_pairwise(lambda x: x * x, range(7)) == [x * x for x in range(7)]
     assert map_pairwise(lambda x: -x, range(3), threads=1) == [0, -1, -2]
