@@ -15,7 +15,8 @@ innovation):
   ``vᵢ`` (and the exponent when none was given).
 
 When both report the same objects the fitted medium's reading stands (a disordered medium's scattering is
-coloured too, and its clutter model says what it hides). Otherwise, BIC: ``M1`` is kept when
+coloured too, and its clutter model says what it hides), with the floor the record's noise sets
+(``noise_floor``), which holds in either medium. Otherwise, BIC: ``M1`` is kept when
 ``χ²(M0) − χ²(M1) > Δk·ln N`` (``N`` whitened samples, ``Δk`` the extra parameters),
 else the table's medium is read, and each depth interval widened by the stiffness the head wave leaves open:
 ``σ_ln s`` of the table exponent's head-wave fit (correlation-inflated) combined with the prior
@@ -120,7 +121,11 @@ def read_coloured(signal, vi, fitted, table_reading, build, *, table=None, expon
             raise failure
         return res
     if res is not None and readings_agree(res.estimate, est0):
-        return res          # the medium's choice changes nothing the record says
+        # the medium's choice changes nothing the record says; the floor its noise sets holds in either medium
+        floors = [w for w in est0.warnings if getattr(w, "code", None) == "noise_floor"]
+        if floors and "noise_floor" not in res.estimate.warning_codes:
+            return replace(res, estimate=with_note(res.estimate, floors[0]))
+        return res
     chi0, n = whitened_head_chi2(r0, t, nm)
     if res is not None:
         r1 = model_residual(res.estimate, vd - res.offset, res.medium.time_factor)
