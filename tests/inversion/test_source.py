@@ -78,6 +78,16 @@ def test_a_kick_record_does_not_start_at_rest():
     assert first_motion(r.t, r.v) == (False, 0.0)
 
 
+@pytest.mark.parametrize("offset", [0.5, 0.8, 1.0, 1.3])
+def test_a_kick_under_a_baseline_of_the_impulses_size_does_not_start_at_rest(offset):
+    """A sensor's drift as large as the impulse leaves |v(0)| small; the kick is still the head wave's lowest
+    sample (a coloured-noise record with such a drift was refused as starting at rest)."""
+    r = _record(_bench(2.5))
+    assert first_motion(r.t, r.v + offset * VI) == (False, 0.0)
+    delayed = np.concatenate([np.zeros(50), r.v[:-50]]) + offset * VI     # at rest first, then the kick
+    assert first_motion(r.t, delayed)[0] is True
+
+
 def test_cli_refuses_a_delayed_record_in_one_line(tmp_path, capsys):
     r = _record(_bench(1.5).with_(sensor={"delay": 0.2}))
     path = tmp_path / "delayed.csv"
