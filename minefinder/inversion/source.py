@@ -18,9 +18,12 @@ import numpy as np
 
 from ..base.errors import EstimateError
 
+#: A record "starts at rest" when its first sample is below this fraction of the head wave's largest motion
+#: (a kicked grain's first sample is its largest: −vᵢ, up to noise) and not its lowest (:data:`KICK_LOWEST`).
+REST_FRACTION = 0.5
 #: Time units from the start in which the head wave's largest motion is sought.
 HEAD_SPAN = 2.0
-#: The first motion is the first sample this fraction of the head span's range from v(0) (and 5 noise σ).
+#: The first motion is the first sample beyond this fraction of that largest motion (and 5 noise σ).
 MOTION_FRACTION = 0.05
 #: A kick's first sample lies within this fraction of its head wave's range above the head wave's lowest value.
 KICK_LOWEST = 0.02
@@ -69,21 +72,25 @@ def first_motion(t, v, sigma: float = 0.0):
     Returns
     -------
     at_rest : bool
-        ``v(0)`` is not the lowest value within :data:`HEAD_SPAN` of the start (within :data:`KICK_LOWEST` of
-        that span's range): a kicked grain's first sample is (−vᵢ, up to noise and the sensor's baseline).
+        ``|v(0)|`` is below :data:`REST_FRACTION` of the largest ``|v|`` within :data:`HEAD_SPAN` of the start,
+        and ``v(0)`` is not that span's lowest value (within :data:`KICK_LOWEST` of its range).
     t_first : float
-        Time of the first sample whose ``|v − v(0)|`` exceeds :data:`MOTION_FRACTION` of that range and
+        Time of the first sample whose ``|v|`` exceeds :data:`MOTION_FRACTION` of that largest motion and
         5 σ (``t[0]`` for a record that does not start at rest).
     """
     t, v = np.asarray(t, float), np.asarray(v, float)
     span = v[t <= t[0] + HEAD_SPAN]
-    # A kick gives the top grain its fastest downward motion at t = 0: the record's first sample is its head
-    # wave's lowest whatever baseline the sensor adds (a drift of the impulse's size leaves |v(0)| small).
-    # A record at rest (a striker, a delay, a low-pass or acceleration sensor) moves away from v(0) instead.
-    lo, hi = float(np.min(span)), float(np.max(span))
-    if not hi > lo or v[0] - lo <= KICK_LOWEST * (hi - lo):
+    head = np.abs(span)
+    peak = float(np.max(head))
+    if not peak > 0 or abs(v[0]) >= REST_FRACTION * peak:
         return False, float(t[0])
-    moving = np.flatnonzero(np.abs(span - v[0]) > max(MOTION_FRACTION * (hi - lo), 5.0 * sigma))
+    # A kick gives the top grain its fastest downward motion at t = 0: its first sample is the head wave's
+    # lowest whatever baseline the sensor adds (a drift of the impulse's size leaves |v(0)| small). A record at
+    # rest (a striker, a delay, a low-pass or acceleration sensor) moves away from v(0) instead.
+    lo, hi = float(np.min(span)), float(np.max(span))
+    if v[0] - lo <= KICK_LOWEST * (hi - lo):
+        return False, float(t[0])
+    moving = np.flatnonzero(head > max(MOTION_FRACTION * peak, 5.0 * sigma))
     return True, float(t[moving[0]]) if moving.size else float(t[0])
 
 
