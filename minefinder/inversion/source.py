@@ -18,15 +18,16 @@ import numpy as np
 
 from ..base.errors import EstimateError
 
-#: A record "starts at rest" when its first sample is below this fraction of the head wave's largest motion
-#: (a kicked grain's first sample is its largest: −vᵢ, up to noise) and not its lowest (:data:`KICK_LOWEST`).
+#: A record "starts at rest" unless its first sample lies this fraction of the head wave's largest motion below
+#: the sensor's baseline (a kicked grain's first sample is its largest: −vᵢ, up to noise).
 REST_FRACTION = 0.5
 #: Time units from the start in which the head wave's largest motion is sought.
 HEAD_SPAN = 2.0
 #: The first motion is the first sample beyond this fraction of that largest motion (and 5 noise σ).
 MOTION_FRACTION = 0.05
-#: A kick's first sample lies within this fraction of its head wave's range above the head wave's lowest value.
-KICK_LOWEST = 0.02
+#: Time units after the first motion from which the head span's baseline is fitted (a kick's top grain moves
+#: at ~0.015·vᵢ by then).
+BASELINE_FROM = 0.3
 
 #: The sources ``estimate(source=...)`` takes: the kick, a fitted striker, or the striker when the record starts
 #: at rest.
@@ -59,6 +60,16 @@ class LateStartError(EstimateError):
         self.first_motion = float(first_motion)
 
 
+def _head_baseline(t, v, start: float) -> np.ndarray:
+    """The sensor's slow baseline under the head span (shape (M,)): a quadratic fitted from ``start`` (the
+    first motion plus :data:`BASELINE_FROM`, where a kick's head wave has settled to a few thousandths of vᵢ),
+    extrapolated to the start; zero when the span holds too few samples for it."""
+    late = t >= start
+    if np.count_nonzero(late) < 8:
+        return np.zeros_like(v)
+    return np.polyval(np.polyfit(t[late], v[late], 2), t)
+
+
 def first_motion(t, v, sigma: float = 0.0):
     """Whether the record starts at rest, and the time of its first significant motion.
 
@@ -72,26 +83,24 @@ def first_motion(t, v, sigma: float = 0.0):
     Returns
     -------
     at_rest : bool
-        ``|v(0)|`` is below :data:`REST_FRACTION` of the largest ``|v|`` within :data:`HEAD_SPAN` of the start,
-        and ``v(0)`` is not that span's lowest value (within :data:`KICK_LOWEST` of its range).
+        ``v(0)`` is not :data:`REST_FRACTION` of the largest motion within :data:`HEAD_SPAN` of the start below
+        the record's baseline there (:func:`_head_baseline`, a drift of the impulse's size included).
     t_first : float
-        Time of the first sample whose ``|v|`` exceeds :data:`MOTION_FRACTION` of that largest motion and
-        5 σ (``t[0]`` for a record that does not start at rest).
+        Time of the first sample that differs from ``v(0)`` by :data:`MOTION_FRACTION` of the span's largest
+        difference and 5 σ (``t[0]`` for a record that does not start at rest).
     """
     t, v = np.asarray(t, float), np.asarray(v, float)
-    span = v[t <= t[0] + HEAD_SPAN]
-    head = np.abs(span)
-    peak = float(np.max(head))
-    if not peak > 0 or abs(v[0]) >= REST_FRACTION * peak:
+    keep = t <= t[0] + HEAD_SPAN
+    tt, vv = t[keep] - t[0], v[keep]
+    dev = np.abs(vv - vv[0])
+    moving = np.flatnonzero(dev > max(MOTION_FRACTION * float(np.max(dev)), 5.0 * sigma))
+    t_move = float(tt[moving[0]]) if moving.size else 0.0
+    span = vv - _head_baseline(tt, vv, t_move + BASELINE_FROM)
+    peak = float(np.max(np.abs(span)))
+    # a kick is the top grain's fastest downward motion, at t = 0, far below the level the record then keeps
+    if not peak > 0 or span[0] <= -REST_FRACTION * peak:
         return False, float(t[0])
-    # A kick gives the top grain its fastest downward motion at t = 0: its first sample is the head wave's
-    # lowest whatever baseline the sensor adds (a drift of the impulse's size leaves |v(0)| small). A record at
-    # rest (a striker, a delay, a low-pass or acceleration sensor) moves away from v(0) instead.
-    lo, hi = float(np.min(span)), float(np.max(span))
-    if v[0] - lo <= KICK_LOWEST * (hi - lo):
-        return False, float(t[0])
-    moving = np.flatnonzero(head > max(MOTION_FRACTION * peak, 5.0 * sigma))
-    return True, float(t[moving[0]]) if moving.size else float(t[0])
+    return True, float(t[0]) + t_move
 
 
 def check_start(t, v, sigma: float = 0.0, probe_known: bool = False) -> None:

@@ -84,6 +84,7 @@ def test_a_kick_under_a_baseline_of_the_impulses_size_does_not_start_at_rest(off
     sample (a coloured-noise record with such a drift was refused as starting at rest)."""
     r = _record(_bench(2.5))
     assert first_motion(r.t, r.v + offset * VI) == (False, 0.0)
+    assert first_motion(r.t, r.v - offset * VI * r.t) == (False, 0.0)     # a drift falling as fast
     delayed = np.concatenate([np.zeros(50), r.v[:-50]])        # at rest first, then the kick
     assert first_motion(r.t, delayed)[0] is True
 
