@@ -484,7 +484,7 @@ def _searched(ctx, vi, bottom, warnings):
     an object's length above the bottom."""
     reach, rm = ctx["reach"], ctx["rm"]
     first = float(reach.model.depth[0])
-    t_hi = ctx["t_hi"] if bottom is None else min(ctx["t_hi"], bottom["T"] - 0.4)
+    t_hi = ctx["t_hi"] if bottom is None else min(ctx["t_hi"], bottom.get("searched_to", bottom["T"] - 0.4))
     T0 = float(reach.features(vi, first, 0.5)[0])
     if t_hi <= T0:
         warnings.append(CodedWarning(f"the record ends (t = {ctx['t'][-1]:.3g}) before an echo from the shallowest "

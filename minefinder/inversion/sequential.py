@@ -37,6 +37,7 @@ from .scan import MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, ech
 __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
+from .near_bottom import joint_bottom_fit, truncated_wall_start
 from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
 from .result import CodedWarning
 
@@ -244,6 +245,8 @@ def detect_all(ctx, warnings, notes):
             masks.append((T - 0.3, T + 1.0))
             notes.append(f"a wall-like echo at t = {T:.3f} after the bottom's was left unexplained")
             continue
+        if not wall_like and bottom is None and truncated_wall_start(ctx, T) is not None:
+            nb, wall_like = truncated_wall_start(ctx, T), True      # the rise of a wall echo the record's end cuts
         if len(objects) >= MAX_OBJECTS:
             warnings.append(CodedWarning(f"stopped after {MAX_OBJECTS} objects with significant echoes left "
                                          f"(t = {T:.3f})", "objects_limit"))
@@ -264,7 +267,15 @@ def detect_all(ctx, warnings, notes):
             nb = _align_bottom(ctx, objects, best[0].objects[-1][0], N, sel)
             Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
+        joint = None
         if wall_like:
+            # the wall with an object whose echo overlaps its own (:mod:`.near_bottom`)
+            joint = joint_bottom_fit(ctx, objects, (Nb, depth, sig, c2), sel,
+                                     lambda o, T1, a1, n1, s1, c1: _object_fit(ctx, o, T1, a1, n1, s1, rival=c1), BOTTOM_STEPS)
+            if joint is not None and not host_like(joint["fit"], floor=ctx["host_floor"]):
+                Nb, depth, sig, c_bot = joint["N"], joint["depth"], joint["sigma"], joint["chi2"]
+            else:
+                joint = None
             c_obj = best[0].chi2 if best else np.inf
             at_bound = best is not None and best[0].objects[-1][1] >= 0.9 * MASS_BOUNDS[1]
             if c_obj < c_bot - ctx["z_th"] ** 2 and not at_bound:
@@ -289,7 +300,14 @@ def detect_all(ctx, warnings, notes):
                     _drop_below(objects, zs, fits, N, rm.count, warnings)
                     if Nb == N_old:
                         break
-                bottom = dict(N=Nb, depth=depth, sigma=sig, T=float(T), z=float(z))
+                if joint is not None:
+                    d_j = joint["fit"].objects[-1]
+                    objects.append(d_j)
+                    zs.append((d_j[0], joint["z"]))
+                    fits.append(joint["fit"])
+                    _sort_by_depth(objects, zs, fits)
+                # the objects were searched down to the wall: the window's end bounds the searched depths
+                bottom = dict(N=Nb, depth=depth, sigma=sig, T=float(T), z=float(z), searched_to=float(t[sel][-1]))
                 continue
         if best is None:
             masks.append((T - 0.3, T + 0.3))
@@ -322,12 +340,15 @@ def detect_all(ctx, warnings, notes):
         objects.append((d1, m1))
         zs.append((d1, float(z)))
         fits.append(fr)
-        order = np.argsort([o[0] for o in objects])
-        objects[:] = [objects[i] for i in order]
-        zs[:] = [zs[i] for i in order]
-        fits[:] = [fits[i] for i in order]
+        _sort_by_depth(objects, zs, fits)
     ctx["sequential_fits"] = fits
     return objects, zs, bottom, N
+
+
+def _sort_by_depth(objects, zs, fits):
+    order = np.argsort([o[0] for o in objects])
+    for a in (objects, zs, fits):
+        a[:] = [a[i] for i in order]
 
 
 def _align_bottom(ctx, objects, nb, N, sel):
