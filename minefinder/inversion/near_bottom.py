@@ -28,13 +28,20 @@ import math
 import numpy as np
 
 from ..base.errors import SceneError
-from .scan import echo_floor, fitted_statistic
+from .scan import CLUSTER, echo_floor, fitted_statistic
 from .simfit import fit_objects, profile_bottom
 
 #: Rounds of profiling the chain length and refitting the object above the wall, in turn.
 JOINT_ROUNDS = 3
 #: Chain lengths (grains from the wall alone's) beside whose wall the object above it is first fitted.
 LENGTH_OFFSETS = (0, 1, -1, 2, -2)
+#: Reduced χ² of the object's fit beside the wall up to which its start from the residual's strongest echo
+#: stands; beyond it starts on a grid (:func:`_grid_start`) are simulated too.
+GOOD_RCHI2 = 3.0
+#: Grains above the wall, their step, and the mass ratios of the grid of starts.
+GRID_SPAN, GRID_STEP, GRID_MASSES = 24, 2, (0.5, 2.0)
+#: Time units after the joint window's start from which its residual is scanned (an echo's rise to its peak).
+SCAN_AFTER = 0.6
 #: Time units before a record's end within which a candidate may be the rise of a wall echo cut by the end
 #: (the wall echo's leading lobe rises over ~0.5 time units from onset to peak on the shipped media).
 TAIL_SPAN = 0.8
@@ -74,18 +81,24 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
         detection threshold².
     """
     rm, v, t = ctx["rm"], ctx["v"], ctx["t"]
-    N0, _, _, c2 = bottom_fit
-    c_alone = min(c2.values())
+    N0 = bottom_fit[0]
     z_th2 = ctx["z_th"] ** 2
     w = ctx["w"]
-    tq = t[sel]
+    # The scan's earliest-echo rule passes over an object's echo up to CLUSTER before the wall's (far weaker
+    # than the wall's, it is taken for its precursor): the joint fit's window starts that much earlier.
+    ext = sel | ((t >= t[sel][0] - CLUSTER) & (t <= t[sel][0]))
+    in_sel = sel[ext]
+    tq = t[ext]
     # The wall alone is read a grain or so off by the object's echo inside its own, and the object fitted
     # beside a misplaced wall takes a wrong mass: the object is fitted beside walls of neighbouring lengths.
     got, z, N = None, 0.0, N0
     for dn in LENGTH_OFFSETS:
         n = N0 + dn
         cur = rm.signal(_cfg(objects), n)
-        res = ctx["obank"].scan(v - cur, w, echo_floor(ctx, cur - ctx["pristine"]), float(tq[0]), float(tq[-1]))
+        if dn == 0:
+            c_alone = float(np.sum((v - cur)[ext] ** 2 * w[ext]))
+        res = ctx["obank"].scan(v - cur, w, echo_floor(ctx, cur - ctx["pristine"]), float(tq[0]) + SCAN_AFTER,
+                                float(tq[-1]))
         if res is None or not res["z"].size:
             continue
         i = int(np.argmax(np.abs(res["z"])))
@@ -93,11 +106,22 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
             continue
         rival = got[0].chi2 if got is not None else math.inf
         try:
-            f = fit_one(list(objects), float(res["t"][i]), float(res["a"][i]), n, sel, rival)
+            f = fit_one(list(objects), float(res["t"][i]), float(res["a"][i]), n, ext, rival)
         except SceneError:
             continue
         if f is not None and f[0].chi2 < rival:
             got, z, N = f, float(res["z"][i]), n
+    if got is None or got[0].chi2 > GOOD_RCHI2 * got[0].n:
+        # An object a dozen grains above the wall echoes inside the wall's leading lobe, where the residual's
+        # strongest peak is the misplaced wall's: its start is sought on a grid of simulated objects instead.
+        start = _grid_start(ctx, objects, N0, ext)
+        try:
+            f = None if start is None else fit_objects(rm, v, w, list(objects) + [start[1:]], [len(objects)],
+                                                       start[0], ext)
+        except SceneError:
+            f = None
+        if f is not None and (got is None or f.chi2 < got[0].chi2):
+            got, z, N = (f, start[1]), None, start[0]
     if got is None:
         return None
     fr = got[0]
@@ -105,9 +129,9 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
     k = len(objs) - 1
     depth, sigma = float(N), 1.0
     for _ in range(JOINT_ROUNDS):
-        N_new, depth, sigma, _ = profile_bottom(rm, v, w, objs, N, sel, max_steps=steps)
+        N_new, depth, sigma, _ = profile_bottom(rm, v, w, objs, N, ext, max_steps=steps)
         try:
-            fr = fit_objects(rm, v, w, objs, [k], N_new, sel)
+            fr = fit_objects(rm, v, w, objs, [k], N_new, ext)
         except SceneError:          # the profile left the object no room above the wall
             return None
         objs = list(fr.objects)
@@ -118,10 +142,42 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
         return None
     # the object's echo on the record minus the model of everything else (the wall included)
     rest = rm.at(rm.fine_signal(_cfg(objs[:k]), N, float(tq[-1]) + 4 * rm.fine), tq)
-    z_fit = fitted_statistic(ctx, v[sel] - rest, fr.model - rest, w[sel], float(fr.arrivals[k]))
+    # confirmed at the single-trial level with the wall's echo in the amplitude floor (its model error too)
+    walled = dict(ctx, floor_now=echo_floor(ctx, rm.signal(_cfg(objs), N) - ctx["pristine"]))
+    z_fit = fitted_statistic(walled, v[ext] - rest, fr.model - rest, w[ext], float(fr.arrivals[k]))
     if abs(z_fit) <= ctx["z_one"]:
         return None
-    return dict(N=int(N), depth=float(depth), sigma=float(sigma), chi2=float(fr.chi2), fit=fr, z=z)
+    # compared with the rival hypotheses on their own samples
+    chi2 = float(np.sum((v[sel] - fr.model[in_sel]) ** 2 * w[sel]))
+    return dict(N=int(N), depth=float(depth), sigma=float(sigma), chi2=chi2, fit=fr, z=z_fit if z is None else z)
+
+
+def _grid_start(ctx, objects, N0, ext):
+    """(chain length, depth, mass ratio) of least χ² over ``ext`` among simulated objects at every
+    :data:`GRID_STEP`-th depth within :data:`GRID_SPAN` grains above the wall, of the masses :data:`GRID_MASSES`,
+    beside walls within a grain of the length the wall alone (``N0`` grains) implies behind such an object;
+    None when no depth is free."""
+    rm, v, w = ctx["rm"], ctx["v"], ctx["w"]
+    tq = ctx["t"][ext]
+    dur = float(tq[-1]) + 4 * rm.fine
+    cfg = _cfg(objects)
+    depths = [d for d in range(N0 - GRID_SPAN, N0 - rm.count - 1, GRID_STEP)
+              if d >= 1 and all(abs(d - o) >= rm.count + 1 for o, _ in cfg)]
+    # The wall alone is read later behind a heavy object, earlier behind a light one: by the object's extra
+    # transit time, about count·(√m − 1) grains' worth (2 grains for 5 grains of mass 2, −1.5 for 0.5).
+    reqs = [(cfg + [(d, m)], n + int(round(N0 - rm.count * (math.sqrt(m) - 1.0))), dur)
+            for n in (-1, 0, 1) for d in depths for m in GRID_MASSES]
+    rm.prefetch(reqs)
+    best = None
+    for c, n, _ in reqs:
+        try:
+            y = rm.at(rm.fine_signal(c, n, dur), tq)
+        except SceneError:
+            continue
+        chi2 = float(np.sum((v[ext] - y) ** 2 * w[ext]))
+        if best is None or chi2 < best[0]:
+            best = (chi2, n, float(c[-1][0]), float(c[-1][1]))
+    return None if best is None else best[1:]
 
 
 def truncated_wall_start(ctx, T):

@@ -267,12 +267,12 @@ def detect_all(ctx, warnings, notes):
             nb = _align_bottom(ctx, objects, best[0].objects[-1][0], N, sel)
             Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
-        joint = None
+        joint, fl = None, ctx["host_floor"]
         if wall_like:
             # the wall with an object whose echo overlaps its own (:mod:`.near_bottom`)
-            joint = joint_bottom_fit(ctx, objects, (Nb, depth, sig, c2), sel,
-                                     lambda o, T1, a1, n1, s1, c1: _object_fit(ctx, o, T1, a1, n1, s1, rival=c1), BOTTOM_STEPS)
-            if joint is not None and not host_like(joint["fit"], floor=ctx["host_floor"]):
+            joint = joint_bottom_fit(ctx, objects, (Nb, depth, sig, c2), sel, lambda o, T1, a1, n1, s1, c1:
+                                     _object_fit(ctx, o, T1, a1, n1, s1, rival=c1), BOTTOM_STEPS)
+            if joint is not None and joint["chi2"] < c_bot and not host_like(joint["fit"], floor=fl):
                 Nb, depth, sig, c_bot = joint["N"], joint["depth"], joint["sigma"], joint["chi2"]
             else:
                 joint = None
