@@ -180,6 +180,17 @@ def _grid_start(ctx, objects, N0, ext):
     return None if best is None else best[1:]
 
 
+def add_by_depth(objects, zs, fits, obj, z, fit):
+    """Append an object ``(depth, mass)``, its detection statistic and its fit to the three parallel lists,
+    which are kept shallowest first."""
+    objects.append(tuple(obj))
+    zs.append((float(obj[0]), float(z)))
+    fits.append(fit)
+    order = np.argsort([o[0] for o in objects])
+    for a in (objects, zs, fits):
+        a[:] = [a[i] for i in order]
+
+
 def truncated_wall_start(ctx, T):
     """Chain length whose wall echo peaks :data:`TAIL_LEAD` after the record's end, when the candidate at ``T``
     lies within :data:`TAIL_SPAN` of that end and may be the rise of a wall echo the end cuts; else None."""

@@ -37,7 +37,7 @@ from .scan import MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, ech
 __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
-from .near_bottom import joint_bottom_fit, truncated_wall_start
+from .near_bottom import add_by_depth, joint_bottom_fit, truncated_wall_start
 from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
 from .result import CodedWarning
 
@@ -245,7 +245,8 @@ def detect_all(ctx, warnings, notes):
             masks.append((T - 0.3, T + 1.0))
             notes.append(f"a wall-like echo at t = {T:.3f} after the bottom's was left unexplained")
             continue
-        if not wall_like and bottom is None and truncated_wall_start(ctx, T) is not None:
+        cut = not wall_like and bottom is None and truncated_wall_start(ctx, T) is not None
+        if cut:
             nb, wall_like = truncated_wall_start(ctx, T), True      # the rise of a wall echo the record's end cuts
         if len(objects) >= MAX_OBJECTS:
             warnings.append(CodedWarning(f"stopped after {MAX_OBJECTS} objects with significant echoes left "
@@ -276,6 +277,8 @@ def detect_all(ctx, warnings, notes):
                 Nb, depth, sig, c_bot = joint["N"], joint["depth"], joint["sigma"], joint["chi2"]
             else:
                 joint = None
+            wall_like = not cut or c_bot < chi_before - ctx["z_th"] ** 2   # a wall past the end must explain the tail
+        if wall_like:
             c_obj = best[0].chi2 if best else np.inf
             at_bound = best is not None and best[0].objects[-1][1] >= 0.9 * MASS_BOUNDS[1]
             if c_obj < c_bot - ctx["z_th"] ** 2 and not at_bound:
@@ -301,11 +304,7 @@ def detect_all(ctx, warnings, notes):
                     if Nb == N_old:
                         break
                 if joint is not None:
-                    d_j = joint["fit"].objects[-1]
-                    objects.append(d_j)
-                    zs.append((d_j[0], joint["z"]))
-                    fits.append(joint["fit"])
-                    _sort_by_depth(objects, zs, fits)
+                    add_by_depth(objects, zs, fits, joint["fit"].objects[-1], joint["z"], joint["fit"])
                 # the objects were searched down to the wall: the window's end bounds the searched depths
                 bottom = dict(N=Nb, depth=depth, sigma=sig, T=float(T), z=float(z), searched_to=float(t[sel][-1]))
                 continue
@@ -337,18 +336,9 @@ def detect_all(ctx, warnings, notes):
             notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) fits only a host-like mass ratio ({m1:.4g} at "
                          f"{d1:.1f}); masked")
             continue
-        objects.append((d1, m1))
-        zs.append((d1, float(z)))
-        fits.append(fr)
-        _sort_by_depth(objects, zs, fits)
+        add_by_depth(objects, zs, fits, (d1, m1), float(z), fr)
     ctx["sequential_fits"] = fits
     return objects, zs, bottom, N
-
-
-def _sort_by_depth(objects, zs, fits):
-    order = np.argsort([o[0] for o in objects])
-    for a in (objects, zs, fits):
-        a[:] = [a[i] for i in order]
 
 
 def _align_bottom(ctx, objects, nb, N, sel):
