@@ -40,6 +40,9 @@ LENGTH_OFFSETS = (0, 1, -1, 2, -2)
 GOOD_RCHI2 = 3.0
 #: Grains above the wall, their step, and the mass ratios of the grid of starts.
 GRID_SPAN, GRID_STEP, GRID_MASSES = 24, 2, (0.5, 2.0)
+#: Fraction of the wall alone's χ² the joint fit must come below: an object beside the wall is taken only when it
+#: explains most of what the wall alone leaves (an object on the wall, which neither model holds, gained < 3×).
+EXPLAINED = 0.1
 #: Time units after the joint window's start from which its residual is scanned (an echo's rise to its peak).
 SCAN_AFTER = 0.6
 #: Time units before a record's end within which a candidate may be the rise of a wall echo cut by the end
@@ -138,8 +141,8 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
         if N_new == N:
             break
         N = N_new
-    if not fr.chi2 < c_alone - z_th2:
-        return None
+    if not fr.chi2 < min(c_alone - z_th2, EXPLAINED * c_alone):
+        return None         # no object beside the wall explains its echo (one on the wall, a softer wall): no gain
     # the object's echo on the record minus the model of everything else (the wall included)
     rest = rm.at(rm.fine_signal(_cfg(objs[:k]), N, float(tq[-1]) + 4 * rm.fine), tq)
     # confirmed at the single-trial level with the wall's echo in the amplitude floor (its model error too)

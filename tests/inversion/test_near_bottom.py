@@ -35,9 +35,8 @@ def _warned(est):
 
 
 def _check_object_read(est, depth, mass):
-    """The object within 1 grain and covered, of the right kind, the bottom covering 1000 — or a warning."""
-    if _warned(est):
-        return
+    """The object within 1 grain and covered, of the right kind, and the bottom covering 1000, whatever the
+    warnings (the issue allows a severity-"warning" instead; the paper's medium is read right everywhere)."""
     assert len(est.echoes) == 1, est.summary()
     e = est.echoes[0]
     assert abs(e.depth - depth) <= 1.0 and e.depth_interval[0] <= depth <= e.depth_interval[1], est.summary()
@@ -92,7 +91,7 @@ def test_only_a_candidate_near_the_records_end_may_be_a_cut_wall_echo():
 @pytest.mark.slow
 @pytest.mark.parametrize("mass", [0.5, 2.0])
 @pytest.mark.parametrize("depth", [950, 960, 970, 980])
-def test_objects_20_to_50_grains_above_the_bottom_are_read_or_warned(depth, mass):
+def test_objects_20_to_50_grains_above_the_bottom_are_read_right(depth, mass):
     _check_object_read(estimate(_record([(depth, mass)]), 0.1, medium="table"), depth, mass)
 
 
