@@ -183,7 +183,7 @@ def wall_stiffness_shifts(rm, objects, N, T, dT_dd, factor=WALL_STIFFNESS_RANGE,
         scene = replace(rm.base_scene, chain=replace(ch, wall_contact_coefficient=a_w * f))
         model = rm if f == 1.0 else RecordModel(scene, rm.vi, rm.t, count=rm.count, contact_ratios=rm.contact_ratios,
                                                 dt=rm.dt if f < 1.0 else None, cache=rm.cache)
-        e = model.fine_signal(cfg, N, dur) - model.fine_signal(cfg, unbounded, dur)
+        e = model.integer_signal(cfg, N, dur) - model.integer_signal(cfg, unbounded, dur)
         times.append(lead_time(e, model.fine))
     per_grain = float(dT_dd(N))
     return ((times[1] - times[0]) / per_grain, (times[2] - times[0]) / per_grain)

@@ -38,10 +38,11 @@ from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import threshold
 from .interface import detect_with_interface, widened_below
 from .reach import DepthReach, round_trip_table
-from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects, profile_bottom
+from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects
 from .simmodel import N_UNBOUNDED, RecordModel
 from .source import check_start, probe_known
 from .result import CodedWarning, warning_codes
+from .wall_arrival import profile_wall
 
 #: Added in quadrature (grains, ln m) when the object fit was still moving at its last iteration.
 UNCONVERGED_DEPTH, UNCONVERGED_LNM = 0.25, 0.1
@@ -214,8 +215,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
                                      "bottom_not_modelled"))
     z_first = 0.0
     ctx, interface, (objects, zs, bottom, N) = detect_with_interface(ctx, warnings, notes, N_UNBOUNDED)
-    pristine = ctx["pristine"]
-    rm = ctx["rm"]                 # the detection may have fitted the objects' grain count
+    pristine, rm = ctx["pristine"], ctx["rm"]      # the detection may have fitted the objects' grain count
     t_seq = time.perf_counter() - clock - t_head
 
     # final fit: joint where echoes interact, the sequential fits' windows otherwise
@@ -224,7 +224,7 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     if bottom is not None:
         w = SC.weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - pristine)
         sel_b = (t >= bottom["T"] - 0.6) & (t <= min(bottom["T"] + 1.5, t[-1]))
-        Nb, depth, sig, c2_b = profile_bottom(rm, v, w, objects, bottom["N"], sel_b)
+        Nb, depth, sig, c2_b = profile_wall(ctx, rm, v, w, objects, bottom["N"], sel_b)
         bottom.update(N=Nb, depth=depth, sigma=sig, rchi2=min(c2_b.values()) / max(int(sel_b.sum()) - 1, 1))
     echoes = []
     for e in widened_below(_echoes(ctx, fits, zs, warnings, N), interface):

@@ -37,8 +37,9 @@ from .scan import MODEL_FLOOR, FLOOR_HEAD, HEAD_FLOOR_END, KAPPA, candidate, ech
 __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "weights", "echo_floor",
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
-from .simfit import MASS_BOUNDS, fit_objects, profile_bottom
+from .simfit import MASS_BOUNDS, fit_objects
 from .result import CodedWarning
+from .wall_arrival import profile_wall
 
 #: Object-bank amplitude / the wall's above which the bottom hypothesis is also tried.
 WALL_TRY = 0.3
@@ -250,7 +251,7 @@ def detect_all(ctx, warnings, notes):
             break
         if wall_like:
             nb = _align_bottom(ctx, objects, nb, N, sel)
-            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
+            Nb, depth, sig, c2 = profile_wall(ctx, rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
         # Restarts escape depth-mass traps a grain or two from the optimum; for the object alternative of a
         # wall-like echo they are spent only on a rival of the bottom (first fit within RIVAL of its χ²).
@@ -262,7 +263,7 @@ def detect_all(ctx, warnings, notes):
             # below the amplitude that makes an echo wall-like. It is profiled as the bottom from the fit's depth.
             wall_like = True
             nb = _align_bottom(ctx, objects, best[0].objects[-1][0], N, sel)
-            Nb, depth, sig, c2 = profile_bottom(rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
+            Nb, depth, sig, c2 = profile_wall(ctx, rm, v, w, objects, nb, sel, max_steps=BOTTOM_STEPS)
             c_bot = min(c2.values())
         if wall_like:
             c_obj = best[0].chi2 if best else np.inf
@@ -284,7 +285,7 @@ def detect_all(ctx, warnings, notes):
                     # the bottom in the model: the chain length is profiled again with them
                     w = weights(ctx, rm.signal([(int(round(d)), m) for d, m in objects], N) - ctx["pristine"])
                     N_old = Nb
-                    Nb, depth, sig, _ = profile_bottom(rm, v, w, objects, Nb, sel, max_steps=BOTTOM_STEPS)
+                    Nb, depth, sig, _ = profile_wall(ctx, rm, v, w, objects, Nb, sel, max_steps=BOTTOM_STEPS)
                     N = Nb
                     _drop_below(objects, zs, fits, N, rm.count, warnings)
                     if Nb == N_old:

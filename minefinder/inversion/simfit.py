@@ -279,7 +279,7 @@ def profile_bottom(rm, v, w, objects, N0, sel, max_steps=12):
     def c2(N):
         N = max(N, lowest)
         if N not in chi2:
-            y = rm.at(rm.fine_signal(cfg, N, duration), tq)
+            y = rm.at(rm.integer_signal(cfg, N, duration), tq)
             chi2[N] = float(np.sum((vv - y) ** 2 * ww))
         return chi2[N]
 

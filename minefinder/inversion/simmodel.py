@@ -93,11 +93,15 @@ class RecordModel:
         self._key = (repr(base_scene.chain), repr(base_scene.layers), repr(base_scene.impulse.table()),
                      repr(base_scene.sensor.table()), base_scene.units, self.vi, self.dt, self.fine)
         self._object_key = (self.count, self.contact_ratios)
+        #: The bottom's arrival between integer chain lengths (:class:`~.wall_arrival.WallShift`), or None.
+        self.wall_shift = None
 
     def with_count(self, count):
-        """The same model with ``count`` grains per object (same medium, vᵢ, samples and solver step)."""
-        return RecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
-                           contact_ratios=self.contact_ratios, cache=self.cache)
+        """The same model with ``count`` grains per object (same medium, vᵢ, samples, solver step and bottom)."""
+        out = RecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
+                          contact_ratios=self.contact_ratios, cache=self.cache)
+        out.wall_shift = self.wall_shift
+        return out
 
     def _impurity(self, depth, mass):
         from ..scene.schema import Impurity
@@ -135,6 +139,10 @@ class RecordModel:
     def fine_signal(self, objects, grains, duration):
         """Top-grain velocity on the fine grid from t = 0 to ``duration``, shape (K,).
 
+        The chain of :attr:`wall_shift`'s length has its wall's echo (the run minus the unbounded chain's, the
+        objects in both) arriving ``wall_shift.tau`` later than the simulation's: a bottom between integer
+        lengths. Every other length is the simulation itself (:meth:`integer_signal`).
+
         Parameters
         ----------
         objects : sequence of (int, float)
@@ -144,6 +152,19 @@ class RecordModel:
         duration : float
             Time units.
         """
+        shift = self.wall_shift
+        if shift is None or int(grains) != shift.grains or shift.tau == 0.0:
+            return self.integer_signal(objects, grains, duration)
+        objects = [o for o in objects if int(o[0]) + self.count - 1 < int(grains)]
+        longer = float(duration) + abs(shift.tau) + 4 * self.fine
+        y = self.integer_signal(objects, grains, longer)
+        ref = self.integer_signal(objects, shift.unbounded, longer)
+        n = int(round(duration / self.fine)) + 1
+        k = min(y.size, ref.size)
+        return ref[:n] + self.at(y[:k] - ref[:k], np.arange(n) * self.fine - shift.tau)
+
+    def integer_signal(self, objects, grains, duration):
+        """:meth:`fine_signal` of the simulation itself: the wall right under grain ``grains``."""
         key, n, objs, run = self._request(objects, grains, duration)
         hit = self.cache.get(key, n)
         if hit is not None:
@@ -164,6 +185,11 @@ class RecordModel:
         overlapping another or the wall) is skipped here: its own :meth:`fine_signal` call raises.
         """
         todo = {}
+        shift = self.wall_shift
+        if shift is not None:         # a shifted bottom is read against the unbounded chain with the same objects
+            pad = abs(shift.tau) + 4 * self.fine
+            requests = [r for o, g, d in requests for r in
+                        (((o, g, d + pad), (o, shift.unbounded, d + pad)) if int(g) == shift.grains else ((o, g, d),))]
         for objects, grains, duration in requests:
             key, n, objs, run = self._request(objects, grains, duration)
             if self.cache.get(key, n) is None and (key not in todo or todo[key][2] < run):
