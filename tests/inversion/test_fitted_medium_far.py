@@ -128,16 +128,21 @@ def _read_repeat(seed: int) -> dict:
 @pytest.mark.slow
 def test_one_object_reads_the_same_under_every_noise_draw(capsys):
     """A light object at 300 in a chain 5 % stiffer, σ = 8e-5 (vᵢ = 0.1), under 20 noise draws: every draw
-    reports that one object (within a grain, its interval covering it), none an error or a phantom."""
+    reports that one object (light, within a grain), none an error or a phantom; its 90 % interval covers the
+    truth as often as such an interval should (binomial, 1 % one-sided: at least 15 of 20)."""
+    from scipy.stats import binom
+
     start = time.perf_counter()
     rows = _in_parallel(_read_repeat, range(REPEAT_DRAWS))
     wall = time.perf_counter() - start
     wrong = [r for r in rows if r["error"] or len(r["objects"]) != 1 or r["objects"][0][1] != "light"
-             or abs(r["objects"][0][0] - REPEAT_DEPTH) > 1.0
-             or not r["objects"][0][3][0] <= REPEAT_DEPTH <= r["objects"][0][3][1]]
+             or abs(r["objects"][0][0] - REPEAT_DEPTH) > 1.0]
+    covered = [r for r in rows if r not in wrong and r["objects"][0][3][0] <= REPEAT_DEPTH <= r["objects"][0][3][1]]
     with capsys.disabled():
         print(f"\none object under {len(rows)} noise draws: {len(rows) - len(wrong)} read it alone, "
-              f"{wall:.0f} s wall")
-        for r in wrong:
-            print(f"  {r}")
+              f"{len(covered)} covered, {wall:.0f} s wall")
+        for r in rows:
+            if r in wrong or r not in covered:
+                print(f"  {r}")
     assert not wrong, wrong
+    assert len(covered) > binom.ppf(0.01, len(rows), 0.9), rows
