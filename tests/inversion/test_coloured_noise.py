@@ -101,20 +101,27 @@ FAMILY = [(d, m, kind, snr, drift) for d, m in ((150, 0.5), (400, 2.0), (650, 0.
           for kind in ("pink", "brown", "ar1") for snr, drift in ((1, 0), (3, 20), (10, 5), (10, 20))]
 
 
-@pytest.mark.slow
-def test_coloured_noise_family(capsys):
-    """Every object within 1 grain and covered, or a severity-"warning"; no phantom without a warning."""
+def _family_tally(cases, seed0, **options):
+    """Read every case: each object within 1 grain and covered, or a severity-"warning"; no phantom without a
+    warning. Returns the tally of readings."""
     tally = {}
-    for k, (d, m, kind, snr, drift) in enumerate(FAMILY):
+    for k, (d, m, kind, snr, drift) in enumerate(cases):
         phi = 0.9 + 0.09 * ((k * 7) % 10) / 9
         try:
-            est = estimate(_record(d, m, kind, snr, drift, seed=100 + k, phi=phi), VI)
+            est = estimate(_record(d, m, kind, snr, drift, seed=seed0 + k, phi=phi), VI, **options)
         except MinefinderError as e:
             pytest.fail(f"{(d, m, kind, snr, drift, phi)} refused: {e}")
         reading, phantoms = _reading(est, d)
         tally[reading] = tally.get(reading, 0) + 1
         assert reading != "missed", (d, m, kind, snr, drift, est.warning_codes)
         assert phantoms == 0 or _warned(est), (d, m, kind, snr, drift)
+    return tally
+
+
+@pytest.mark.slow
+def test_coloured_noise_family(capsys):
+    """Every object within 1 grain and covered, or a severity-"warning"; no phantom without a warning."""
+    tally = _family_tally(FAMILY, 100)
     with capsys.disabled():
         print(f"\ncoloured-noise family ({len(FAMILY)} records): {tally}")
 
@@ -125,17 +132,7 @@ def test_coloured_noise_family(capsys):
                    "(mass_off_grid, a note) instead of the bottom at 1000; the other 23 records read right")
 def test_coloured_noise_family_in_the_fitted_medium(capsys):
     """The family read as ``minefinder estimate`` reads by default (the medium fitted): the same standard."""
-    tally = {}
-    for k, (d, m, kind, snr, drift) in enumerate(FAMILY[::2]):
-        phi = 0.9 + 0.09 * ((k * 7) % 10) / 9
-        try:
-            est = estimate(_record(d, m, kind, snr, drift, seed=300 + k, phi=phi), VI, medium="fit")
-        except MinefinderError as e:
-            pytest.fail(f"{(d, m, kind, snr, drift, phi)} refused: {e}")
-        reading, phantoms = _reading(est, d)
-        tally[reading] = tally.get(reading, 0) + 1
-        assert reading != "missed", (d, m, kind, snr, drift, est.warning_codes)
-        assert phantoms == 0 or _warned(est), (d, m, kind, snr, drift)
+    tally = _family_tally(FAMILY[::2], 300, medium="fit")
     with capsys.disabled():
         print(f"\ncoloured-noise family in the fitted medium ({len(FAMILY[::2])} records): {tally}")
 
