@@ -41,7 +41,7 @@ from .medium_select import choose_exponent, choose_stiffness
 from .noise_model import IN_MEDIUM, with_noise_model
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .multiecho import vi_contradicted, vi_warning
-from .result import Estimate, report_stage
+from .result import Estimate, report_stage, widened_depths
 from .runcache import map_pairwise, single_threaded_blas
 
 
@@ -283,15 +283,6 @@ class _Background:
         return self._out
 
 
-def _widen(interval, depth, sigma, shift=0.0):
-    """``interval`` combined in quadrature with ``±1.645·sigma``; with ``shift``, united with the same interval
-    moved by it (the reading in the head wave's own stiffness, when the table's was chosen)."""
-    lo, hi = interval
-    w = Z90 * sigma
-    lo, hi = depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w)
-    return (min(lo, lo + shift), max(hi, hi + shift))
-
-
 def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
                  ensemble: DisorderEnsemble | None = None) -> Estimate:
     """``est`` with the clutter's verdict and warning and depth intervals widened by the medium's ``σ_ln s``
@@ -316,11 +307,8 @@ def apply_medium(est: Estimate, fit: MediumFit, cl: ClutterResult, table,
             return 0.0
         return fit.depth_log_s(d) * math.log(fit.head_wave_stiffness / fit.stiffness_scale)
 
-    echoes = tuple(replace(e, depth_interval=_widen(e.depth_interval, e.depth, sigma(e.depth), shift(e.depth)),
-                           ) for e in est.echoes)
-    interval = _widen(est.depth_interval, est.depth, sigma(est.depth), shift(est.depth))
-    return replace(est, depth_interval=interval, echoes=echoes, warnings=tuple(warnings),
-                   depth_m_interval=tuple(model.depth_in_metres(x) for x in interval))
+    wide = widened_depths(est, lambda d: Z90 * sigma(d), model.depth_in_metres, shift)
+    return replace(wide, warnings=tuple(warnings))
 
 
 def estimate_in_medium(signal, vi: float | None = None, *, table=None, exponent: float | None = None,

@@ -33,6 +33,7 @@ import numpy as np
 from ..base.errors import EstimateError
 from ..base.stats import Z90
 from ..io.signal import as_signal
+from ..tables.model import table_model
 from .codes import CodedWarning
 from .headwave import HEAD_END
 from .known_medium import load_estimate_table
@@ -40,6 +41,7 @@ from .medium_fit import fit_medium
 from .medium_select import PRIOR_LOG_S
 from .noise_model import record_noise_model, with_note
 from .noise_prior import model_residual
+from .result import widened_depths
 
 
 def whitened_head_chi2(residual, t, nm) -> tuple[float, int]:
@@ -63,19 +65,6 @@ def readings_agree(a, b) -> bool:
         if not (xl <= y.depth <= xh or yl <= x.depth <= yh):
             return False
     return True
-
-
-def _widened(est, fit, sigma_post: float):
-    """``est`` with each depth interval combined in quadrature with ``±Z90·|∂d/∂ln s|·sigma_post``."""
-    def wide(interval, depth):
-        if interval is None or depth is None:
-            return interval
-        w = Z90 * abs(fit.depth_log_s(float(depth))) * sigma_post
-        lo, hi = interval
-        return (depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w))
-
-    echoes = tuple(replace(e, depth_interval=wide(e.depth_interval, e.depth)) for e in est.echoes)
-    return replace(est, echoes=echoes, depth_interval=wide(est.depth_interval, est.depth))
 
 
 def read_coloured(signal, vi, fitted, table_reading, build, *, table=None, exponent=None):
@@ -147,4 +136,5 @@ def read_coloured(signal, vi, fitted, table_reading, build, *, table=None, expon
         + (f", {chi1:.4g} for the fitted medium" if res is not None else f"; the fitted medium failed: {failure}")
         + f"): read in the table's medium, the depth intervals carrying the stiffness the head wave leaves open "
         f"(sigma_ln s {sigma_post:.2g})", "medium_unresolved")
-    return build(with_note(_widened(est0, medium, sigma_post), note), medium, res.clutter if res is not None else None)
+    est = widened_depths(est0, lambda d: w * abs(medium.depth_log_s(d)), table_model(tab).depth_in_metres)
+    return build(with_note(est, note), medium, res.clutter if res is not None else None)

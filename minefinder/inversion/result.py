@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -11,7 +12,8 @@ from .codes import (WARNING_CODES, WARNING_SEVERITIES, CodedWarning, WarningKind
                     warning_code, warning_codes, warning_severity)
 
 # the warnings' codes live in .codes, and are importable from here as before
-__all__ = ["ESTIMATE_STAGES", "report_stage", "EchoEstimate", "BottomEstimate", "Estimate", "WARNING_CODES",
+__all__ = ["ESTIMATE_STAGES", "report_stage", "EchoEstimate", "BottomEstimate", "Estimate", "widened_depths",
+           "WARNING_CODES",
            "WARNING_SEVERITIES", "CodedWarning", "WarningKind", "coded", "highest_severity", "warning_code",
            "warning_codes", "warning_severity"]
 
@@ -359,6 +361,24 @@ class Estimate:
 #: Fields :meth:`Estimate.from_dict` builds itself, or never reads (not written by :meth:`Estimate.to_dict`).
 _NOT_READ = ("echoes", "bottom", "interfaces", "medium", "source", "warnings", "posterior_depth", "posterior_pdf",
              "timing", "curves")
+
+
+def widened_depths(est: Estimate, half_width, metres, shift=None) -> Estimate:
+    """``est`` with every depth interval (each echo's and its own) combined in quadrature with ``±half_width(d)``
+    about its depth ``d`` and, with ``shift``, united with the same interval moved by ``shift(d)`` (grains);
+    ``depth_m_interval`` follows through ``metres`` (grains → metres)."""
+    def wide(interval, depth):
+        lo, hi = interval
+        w, dd = half_width(depth), shift(depth) if shift is not None else 0.0
+        lo, hi = depth - math.hypot(depth - lo, w), depth + math.hypot(hi - depth, w)
+        return (min(lo, lo + dd), max(hi, hi + dd))
+
+    echoes = tuple(replace(e, depth_interval=wide(e.depth_interval, e.depth)) for e in est.echoes)
+    if est.depth is None or est.depth_interval is None:
+        return replace(est, echoes=echoes)
+    interval = wide(est.depth_interval, est.depth)
+    return replace(est, echoes=echoes, depth_interval=interval,
+                   depth_m_interval=tuple(metres(x) for x in interval))
 
 
 def _tuples(x):

@@ -73,6 +73,8 @@ def test_ar_noise_in_the_fitted_medium_is_not_read_as_a_medium():
     assert "medium_unresolved" in est.warning_codes and est.medium["stiffness_basis"] == "table"
     lo, hi = est.medium["stiffness_scale_interval"]
     assert lo < 0.95 and hi > 1.05        # the stiffness the head wave leaves open stays in the intervals
+    (d_lo, d_hi), (m_lo, m_hi) = est.depth_interval, est.depth_m_interval
+    assert (m_hi - m_lo) / est.depth_m == pytest.approx((d_hi - d_lo) / est.depth, rel=0.01)   # metres follow
 
 
 def test_a_heavy_object_under_pink_noise_and_drift():
