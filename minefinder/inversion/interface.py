@@ -128,12 +128,6 @@ class LayeredRecordModel(RecordModel):
     """A :class:`~.simmodel.RecordModel` whose base scene holds layers; an object's mass ratio is to the grains
     around it (the layer's grain mass below an interface), so that a ratio of 1 is no object in any layer."""
 
-    def with_count(self, count):
-        out = LayeredRecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
-                                 contact_ratios=self.contact_ratios, cache=self.cache)
-        out.wall_shift = self.wall_shift
-        return out
-
     def _impurity(self, depth, mass):
         return super()._impurity(depth, mass * self.host_mass(depth))
 

@@ -99,8 +99,8 @@ class RecordModel:
 
     def with_count(self, count):
         """The same model with ``count`` grains per object (same medium, vᵢ, samples, solver step and bottom)."""
-        out = RecordModel(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
-                          contact_ratios=self.contact_ratios, cache=self.cache)
+        out = type(self)(self.base_scene, self.vi, self.t, count=count, dt=self.dt,
+                         contact_ratios=self.contact_ratios, cache=self.cache)
         out.wall_shift = self.wall_shift
         return out
 
