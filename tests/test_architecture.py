@@ -492,7 +492,7 @@ CONCEPTS = (
     "FEATURES", "ECHO_FEATURES", "POINT_FEATURES",                        # tables/checks, calibrate/runs
     "INTEGRATORS", "METHODS", "UNIT_SYSTEMS",                             # scene/schema
     "HEAD_GRAINS", "FLOOR_HEAD", "MODEL_FLOOR", "CLUTTER_FLOOR",          # inversion/headwave, scan, clutter
-    "bracket", "hermite_slopes", "hermite_eval",                          # tables/interp
+    "bracket", "hermite_slopes", "hermite_eval", "hermite_basis", "hermite_apply",  # tables/interp
     "BadSamples", "refuse_bad_samples", "check_samples",                  # io/checks
 )
 #: Names too vague to define at all (two different floors once shared the name).

@@ -38,10 +38,27 @@ def hermite_slopes(x, y):
     return s
 
 
-def hermite_eval(x, y, s, xq):
-    """Cubic Hermite interpolant of ``y`` (last axis on grid ``x``, slopes ``s``) at ``xq`` (broadcast)."""
+def hermite_basis(x, xq):
+    """The cubic Hermite basis on grid ``x`` at ``xq`` (broadcast): ``(i, c_y0, c_s0, c_y1, c_s1)``, the cell
+    of each point and the weights of the values and slopes at its two ends (the slopes' scaled by the cell's
+    width), so that the interpolant is ``c_y0·y[i] + c_s0·s[i] + c_y1·y[i+1] + c_s1·s[i+1]``. One basis serves
+    every curve on the same grid and points (:func:`hermite_apply`)."""
     i, w = bracket(x, xq)
     h = x[i + 1] - x[i]
     w2, w3 = w * w, w * w * w
-    h00, h10, h01, h11 = 2 * w3 - 3 * w2 + 1, w3 - 2 * w2 + w, -2 * w3 + 3 * w2, w3 - w2
-    return h00 * y[..., i] + h10 * h * s[..., i] + h01 * y[..., i + 1] + h11 * h * s[..., i + 1]
+    return i, 2 * w3 - 3 * w2 + 1, (w3 - 2 * w2 + w) * h, -2 * w3 + 3 * w2, (w3 - w2) * h
+
+
+def hermite_apply(basis, y, s, rows=None):
+    """The interpolant of :func:`hermite_basis` applied to values ``y`` and slopes ``s`` (last axis on the
+    grid). ``rows`` (integer array, broadcast with the points): for 2-D ``y`` and ``s``, take each point's
+    curve from that row instead of returning every row's."""
+    i, c_y0, c_s0, c_y1, c_s1 = basis
+    if rows is None:
+        return c_y0 * y[..., i] + c_s0 * s[..., i] + c_y1 * y[..., i + 1] + c_s1 * s[..., i + 1]
+    return c_y0 * y[rows, i] + c_s0 * s[rows, i] + c_y1 * y[rows, i + 1] + c_s1 * s[rows, i + 1]
+
+
+def hermite_eval(x, y, s, xq):
+    """Cubic Hermite interpolant of ``y`` (last axis on grid ``x``, slopes ``s``) at ``xq`` (broadcast)."""
+    return hermite_apply(hermite_basis(x, xq), y, s)

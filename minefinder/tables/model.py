@@ -17,7 +17,7 @@ import numpy as np
 from ..physics import equilibrium as eq
 from ..base.validate import positive
 from ..base.errors import EstimateError, TableError
-from .interp import bracket, hermite_eval, hermite_slopes
+from .interp import bracket, hermite_apply, hermite_basis, hermite_slopes
 
 
 # -- interpolation helpers (numpy only) -------------------------------------------------------------------
@@ -56,16 +56,16 @@ def catmull_rom(y, t0, dt, tq):
     y = np.asarray(y, dtype=float)
     n = y.size
     x = (np.asarray(tq, dtype=float) - t0) / dt
-    k = np.floor(x).astype(np.int64)
-    f = x - k
-    inside = (x >= 0) & (x <= n - 1)
-    km1 = np.clip(k - 1, 0, n - 1)
-    k0 = np.clip(k, 0, n - 1)
-    k1 = np.clip(k + 1, 0, n - 1)
-    k2 = np.clip(k + 2, 0, n - 1)
-    p0, p1, p2, p3 = y[km1], y[k0], y[k1], y[k2]
-    out = p1 + 0.5 * f * (p2 - p0 + f * (2 * p0 - 5 * p1 + 4 * p2 - p3 + f * (3 * (p1 - p2) + p3 - p0)))
-    return np.where(inside, out, 0.0)
+    with np.errstate(invalid="ignore", over="ignore"):      # non-finite times: zero, set below
+        k = np.floor(x)
+        f = x - k
+        k = k.astype(np.int64)
+        # the four neighbours, the stencil clamped at the ends (``take``'s clip mode: no index arrays to build)
+        p0, p1 = np.take(y, k - 1, mode="clip"), np.take(y, k, mode="clip")
+        p2, p3 = np.take(y, k + 1, mode="clip"), np.take(y, k + 2, mode="clip")
+        out = np.asarray(p1 + 0.5 * f * (p2 - p0 + f * (2 * p0 - 5 * p1 + 4 * p2 - p3 + f * (3 * (p1 - p2) + p3 - p0))))
+    out[~((x >= 0) & (x <= n - 1))] = 0.0
+    return out
 
 
 # -- the table as an interpolating model --------------------------------------------------------------------
@@ -180,15 +180,15 @@ class TableModel:
         T = np.zeros(depth.shape)
         A = np.zeros_like(T)
         last = self.mass.size - 1
+        # one Hermite basis in depth for every curve, each point's two bracketing mass curves only
+        basis = hermite_basis(self.depth, depth)
+        rows = [(np.minimum(im + off, last), wb) for off, wb in ((0, 1 - wm), (1, wm))]
         for a, wa in zip(iv, wv):
             if wa == 0:
                 continue
-            dT = hermite_eval(self.depth, self._dT_y[a], self._dT_s[a], depth)   # (M, *shape)
-            Aa = hermite_eval(self.depth, self._A_y[a], self._A_s[a], depth)
-            for off, wb in ((0, 1 - wm), (1, wm)):
-                b = np.minimum(im + off, last)[None, ...]
-                T = T + wa * wb * np.take_along_axis(dT, b, 0)[0]
-                A = A + wa * wb * np.take_along_axis(Aa, b, 0)[0]
+            for b, wb in rows:
+                T = T + wa * wb * hermite_apply(basis, self._dT_y[a], self._dT_s[a], b)
+                A = A + wa * wb * hermite_apply(basis, self._A_y[a], self._A_s[a], b)
         return T + self.round_trip(depth), A * vi
 
     # waveforms ------------------------------------------------------------------------------------------
