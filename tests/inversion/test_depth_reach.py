@@ -93,6 +93,19 @@ def test_reach_extends_the_table_below_its_deepest_depth():
     assert reach.deepest(vi) > 5000 and abs(reach.depth_at(vi, T3000, 2.0) - 3000.0) < 0.5
 
 
+def test_first_guesses_over_the_table_are_the_same_from_a_kept_grid():
+    """The guess's grid over the table's depths is kept per impulse: guesses for many echoes and more impulses
+    than are kept match those of a fresh reach, and within the table they invert the table's own features."""
+    model = table_model(load_default_table(2.5))
+    reach = DepthReach(model, 40.0)
+    cases = [(vi, d, m) for vi in (0.03, 0.05, 0.07, 0.09, 0.11, 0.05) for d, m in ((120.0, 0.5), (640.0, 2.0))]
+    for vi, d, m in cases:
+        T, A = model.features(vi, d, m)
+        got = reach.guess(vi, float(T), float(A))
+        assert got == DepthReach(model, 40.0).guess(vi, float(T), float(A))
+        assert abs(got[0] - d) < 1.0 and abs(np.log(got[1] / m)) < 0.1
+
+
 def test_bottom_data_continue_beyond_their_longest_chain():
     bd = bottom_data(load_default_table(2.5))
     assert bd.n_grid[-1] < 5000
