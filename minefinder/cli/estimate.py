@@ -4,7 +4,8 @@
 
     minefinder estimate SIGNAL [--vi 0.1] [--exponent 2.5 | --table TABLE.npz] [--json] [--plot out.png]
                         [--noise SIGMA] [--units program|si --scene MEDIUM.toml] [--false-alarm 1e-3]
-                        [--medium fit|table] [--source auto|kick|striker] [--refine]
+                        [--medium fit|table] [--source auto|kick|striker] [--sensor auto|fit|ideal|scene]
+                        [--refine]
     minefinder estimate --vr X --tr T --vi 0.1 [...]
 
 A SIGNAL is inverted with the simulator in the loop (every object, the bottom, warnings); features
@@ -31,6 +32,15 @@ class Source(str, Enum):
     auto = "auto"
     kick = "kick"
     striker = "striker"
+
+
+class SensorModel(str, Enum):
+    """How the record's sensor is read."""
+
+    auto = "auto"
+    fit = "fit"
+    ideal = "ideal"
+    scene = "scene"
 
 
 class MediumModel(str, Enum):
@@ -91,6 +101,12 @@ def estimate(
         help="The record's source when no --scene describes it: kick (the paper's: a record that starts at rest is "
              "refused), striker (a striker's mass and speed fitted to the head wave; --json gains a source block; "
              "read in the table's medium), auto: a striker when the record starts at rest.")] = Source.auto,
+    sensor: Annotated[SensorModel, typer.Option(
+        help="The record's sensor: fit (a velocity sensor's 2nd-order Butterworth cutoff, delay and gain fitted "
+             "to the head wave, the gain only with --vi: without, --vi's fitted value carries it; --json gains a "
+             "sensor block; read in the table's medium), ideal (the paper's), scene (--scene's), auto: --scene's "
+             "when given, else the fitted sensor when a record that starts at rest shows a response that explains "
+             "its head wave better than the ideal sensor and a striker.")] = SensorModel.auto,
     refine: Annotated[bool, typer.Option(
         "--refine", help="Then refine every object's depth and mass and the medium's stiffness scale, damping and "
                          "impulse jointly by least squares with the simulator in the loop (seconds per record); "
@@ -132,7 +148,7 @@ def estimate(
     with stage_spinner(not quiet) as progress:
         result, refinement = _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior,
                                        medium, time_column, value_column, scale, medium_model, trigger, refine,
-                                       progress, source.value)
+                                       progress, source.value, sensor.value)
     if plot is not None:
         _plot(plot, result)
     if as_json:
@@ -143,7 +159,7 @@ def estimate(
 
 
 def _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, posterior, medium, time_column,
-              value_column, scale, medium_model, trigger, refine, progress, source="auto"):
+              value_column, scale, medium_model, trigger, refine, progress, source="auto", sensor="auto"):
     """(RecordEstimate, Refinement or None) of the command's arguments, checked already."""
     from ..inversion import estimate_record, estimate_record_from_features
 
@@ -164,7 +180,7 @@ def _estimate(signal, vi, table, exponent, noise, units, vr, tr, false_alarm, po
         common["units"] = uv or getattr(record, "units", None) or "program"
         model = (medium_model or (MediumModel.table if medium is not None else MediumModel.fit)).value
         result = estimate_record(record, vi, false_alarm=false_alarm, medium_model=model, progress=progress,
-                                 source=source, **common)
+                                 source=source, sensor=sensor, **common)
     refinement = None
     if refine:
         from ..inversion.refine import refine_record

@@ -48,6 +48,11 @@ WARNING_CODES = {
     "source_unresolved": WarningKind("warning", "the record's head wave does not resolve its source (a striker's "
                                                 "mass): the objects are read with the fitted source, which may be "
                                                 "wrong"),
+    "sensor_unresolved": WarningKind("warning", "the record's head wave does not resolve its sensor's low-pass "
+                                                "cutoff: the objects are read through the fitted sensor, which may "
+                                                "be wrong"),
+    "sensor_gain_in_vi": WarningKind("note", "the sensor's gain and the kick's vi scale the head wave alike and no "
+                                             "vi was given: the gain is taken as 1 and the fitted vi carries it"),
     "table_stiffness": WarningKind("note", "the head wave's stiffness is consistent with the table's: the record "
                                            "is read with the table's stiffness, the intervals carry the spread"),
     # what was searched

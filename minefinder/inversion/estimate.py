@@ -22,12 +22,12 @@ from .noise_model import with_noise_model
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .result import Estimate
 from .runcache import single_threaded_blas
-from .source import SOURCES, check_start, read_as_striker
-from .striker_fit import estimate_with_striker
+from .sensor_fit import SENSORS, estimate_at_rest, reads_at_rest
+from .source import SOURCES, check_start
 
 def estimate(signal, vi: float | None = None, *, table=None, exponent: float | None = None,
              noise: float | None = None, false_alarm: float = FALSE_ALARM, medium=None,
-             echo_test=None, source: str = "auto") -> Estimate:
+             echo_test=None, source: str = "auto", sensor: str = "auto") -> Estimate:
     """Every buried object of a surface record (shallowest first), and the chain's bottom.
 
     The model of the record is the simulator (:mod:`.multiecho`): ``simulate(medium + objects, N, vᵢ)`` with
@@ -75,6 +75,12 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
         at rest is refused, :class:`~.source.LateStartError`); ``"striker"``, a striker whose mass and speed are
         fitted to the head wave (:mod:`.striker_fit`; the result's ``source`` block, ``vi`` its speed, the
         table's medium); ``"auto"``: the striker when the record starts at rest, else the kick.
+    sensor : {"auto", "fit", "ideal"}
+        The record's sensor when no ``medium`` scene describes it: ``"fit"``, a velocity sensor's Butterworth
+        cutoff, delay and gain (the gain only with ``vi``: without, ``vi`` carries it) fitted to the head wave
+        (:mod:`.sensor_fit`; the result's ``sensor`` block, the table's medium); ``"ideal"``, the paper's;
+        ``"auto"``: for a record that starts at rest (with ``source`` ``"auto"``), the fitted sensor when its head
+        wave shows a response and the fit beats the ideal sensor and a striker by the detection threshold².
 
     Returns
     -------
@@ -98,13 +104,16 @@ def estimate(signal, vi: float | None = None, *, table=None, exponent: float | N
     if source not in SOURCES:
         raise EstimateError(f"source must be one of {', '.join(map(repr, SOURCES))}, got {source!r}",
                             parameter="source")
+    if sensor not in SENSORS or (sensor == "fit" and medium is not None and not isinstance(medium, str)):
+        raise EstimateError(f"sensor must be one of {', '.join(map(repr, SENSORS))} (and a scene's medium keeps its "
+                            f"own sensor), got {sensor!r}", parameter="sensor")
     if isinstance(medium, str) and medium not in ("fit", "table"):
         raise EstimateError(f'medium must be "fit", "table" or a Scene, got {medium!r}', parameter="medium")
     if medium is None or isinstance(medium, str):
         sig = as_signal(signal)
-        if read_as_striker(sig.t, sig.v, source):
-            return estimate_with_striker(sig, vi, table=table, exponent=exponent, noise=noise,
-                                         false_alarm=false_alarm, echo_test=echo_test)
+        if reads_at_rest(sig.t, sig.v, source, sensor):
+            return estimate_at_rest(sig, vi, source=source, sensor=sensor, table=table, exponent=exponent,
+                                    noise=noise, false_alarm=false_alarm, echo_test=echo_test)
         if medium == "fit":
             from .medium_estimate import estimate_in_medium    # the fitted medium runs the table path itself
 

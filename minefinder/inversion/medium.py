@@ -23,7 +23,8 @@ from .estimate import estimate, estimate_from_features
 from ..tables.model import depth_in_metres
 from .known_medium import load_estimate_table
 from .result import Estimate, report_stage
-from .source import check_start, probe_medium, read_as_striker
+from .sensor_fit import SENSORS, reads_at_rest, scene_sensor_block
+from .source import check_start, probe_medium
 
 if TYPE_CHECKING:
     from ..scene.schema import Scene
@@ -177,7 +178,8 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
                     units: str = "program",
                     medium=None, noise: float | None = None, false_alarm: float = FALSE_ALARM,
                     posterior: bool = False, medium_model: str = "table",
-                    refine_unexplained: bool = True, progress=None, source: str = "auto") -> RecordEstimate:
+                    refine_unexplained: bool = True, progress=None, source: str = "auto",
+                    sensor: str = "auto") -> RecordEstimate:
     """:func:`~minefinder.inversion.estimate` of a record in its own units and medium.
 
     Parameters
@@ -213,6 +215,10 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     source : {"auto", "kick", "striker"}
         The record's source when no ``medium`` describes it (see :func:`~minefinder.inversion.estimate`); a
         record read as a striker's is read in the table's medium, not a fitted one.
+    sensor : {"auto", "fit", "ideal", "scene"}
+        The record's sensor: ``"scene"``, ``medium``'s (needs it; ``"auto"`` with a ``medium`` is the same); without
+        a ``medium``, as :func:`~minefinder.inversion.estimate` takes it (a record read through a fitted sensor is
+        read in the table's medium). With a ``medium`` its sensor is the result's ``sensor`` block when not ideal.
     progress : callable, optional
         ``progress(stage, name)``, called as each stage begins with its index in
         :data:`~minefinder.inversion.result.ESTIMATE_STAGES` (increasing; stages that do not run are skipped).
@@ -226,6 +232,13 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
     if medium_model == "fit" and medium is not None:
         raise EstimateError("a fitted medium cannot be combined with a given scene: the scene already fixes "
                             "the medium (use the table's medium model with it)", parameter="medium")
+    if sensor not in (*SENSORS, "scene"):
+        raise EstimateError(f"sensor must be one of {', '.join(map(repr, (*SENSORS, 'scene')))}, got {sensor!r}",
+                            parameter="sensor")
+    if (sensor == "scene") != (medium is not None) and sensor != "auto" and not (
+            sensor == "ideal" and medium is not None and medium.sensor.ideal):
+        raise EstimateError(f"sensor {sensor!r} " + ("needs the record's scene" if medium is None else
+                            "cannot replace a given scene's own sensor"), parameter="sensor")
     if vi is not None:
         vi = positive(vi, "vi", error=EstimateError, parameter="vi")
     if noise is not None:
@@ -239,7 +252,7 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         raise EstimateError(f"the signal is in {sig.units!r} units, not {units!r}", parameter="units")
     t, v = mapping.to_table(sig.t, sig.v)
     # a record read as a striker's is read in the table's medium (the medium fit models a kick at t = 0)
-    striker = medium is None and read_as_striker(t, v, source)
+    striker = medium is None and reads_at_rest(t, v, source, sensor)
     if medium_model == "fit" and not striker:
         from .medium_estimate import record_in_medium
 
@@ -253,7 +266,9 @@ def estimate_record(signal, vi: float | None = None, *, table=None, exponent: fl
         probed = probe_medium(medium, tab.base_scene) if medium is not None else None
         est = estimate((t, v), mapping.to_table(None, vi)[1], table=table, exponent=exponent,
                        noise=mapping.to_table(None, noise)[1], false_alarm=false_alarm, medium=probed,
-                       source=source)
+                       source=source, sensor="auto" if medium is not None else sensor)
+        if probed is not None and not probed.sensor.ideal:
+            est = replace(est, sensor=scene_sensor_block(probed.sensor))
     tab = load_estimate_table(table, est.exponent)
     result = RecordEstimate(est, mapping.from_table(est.to_dict(posterior=posterior)), mapping, tab, t, v)
     if medium_model == "fit" and refine_unexplained and not striker:

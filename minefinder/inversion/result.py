@@ -180,6 +180,11 @@ class Estimate:
         The source fitted to the head wave of a record that starts at rest (a striker): ``kind``,
         ``mass_ratio`` (grain masses) and ``speed`` with 90 % intervals (``mass_ratio_interval``,
         ``speed_interval``) and the head-wave fit's ``rchi2``; None for a kick.
+    sensor : dict or None
+        The sensor a record given without its bench was read through, when one was tried on its head wave:
+        ``basis`` ``"fitted"`` (a velocity sensor's Butterworth ``cutoff``, ``delay`` and ``gain`` with 90 %
+        intervals, ``gain_interval`` None when ``vi`` carries the gain; :mod:`.sensor_fit`), ``"ideal"`` (tried and
+        not needed) or ``"scene"`` (the given bench's); None: the ideal sensor, nothing tried.
     """
 
     detected: bool
@@ -222,6 +227,7 @@ class Estimate:
     noise_source: str = "measured"
     source: dict | None = None
     interfaces: tuple = ()
+    sensor: dict | None = None
 
     def __post_init__(self):
         warnings = tuple(map(coded, self.warnings))
@@ -257,7 +263,7 @@ class Estimate:
         d.pop("posterior_pdf")
         d.pop("timing")
         d.pop("curves")
-        for block in ("medium", "source"):
+        for block in ("medium", "source", "sensor"):
             if d[block] is None:
                 d.pop(block)
         d["warnings"] = self.warning_items()
@@ -281,7 +287,7 @@ class Estimate:
             kw["echoes"] = tuple(_echo_from(e) for e in d.get("echoes") or ())
             kw["bottom"] = BottomEstimate(**_tuples(d["bottom"])) if d.get("bottom") else None
             kw["interfaces"] = tuple(InterfaceEstimate(**_tuples(i)) for i in d.get("interfaces") or ())
-            kw["medium"], kw["source"] = d.get("medium"), d.get("source")
+            kw["medium"], kw["source"], kw["sensor"] = d.get("medium"), d.get("source"), d.get("sensor")
             kw["warnings"] = tuple(_warning_from(w, kw["echoes"]) for w in d.get("warnings") or ())
             if d.get("posterior"):
                 kw["posterior_depth"] = np.asarray(d["posterior"]["depth"], float)
@@ -359,8 +365,8 @@ class Estimate:
 
 
 #: Fields :meth:`Estimate.from_dict` builds itself, or never reads (not written by :meth:`Estimate.to_dict`).
-_NOT_READ = ("echoes", "bottom", "interfaces", "medium", "source", "warnings", "posterior_depth", "posterior_pdf",
-             "timing", "curves")
+_NOT_READ = ("echoes", "bottom", "interfaces", "medium", "source", "sensor", "warnings", "posterior_depth",
+             "posterior_pdf", "timing", "curves")
 
 
 def widened_depths(est: Estimate, half_width, metres, shift=None) -> Estimate:
