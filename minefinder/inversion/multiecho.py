@@ -40,7 +40,7 @@ from .interface import detect_with_interface, widened_below
 from .reach import DepthReach, round_trip_table
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects
 from .simmodel import N_UNBOUNDED, RecordModel
-from .source import check_start, probe_known
+from .source import check_start, instrument_banks, probe_known
 from .result import CodedWarning, warning_codes
 from .wall_arrival import profile_wall
 
@@ -191,8 +191,8 @@ def invert(t, v, vi=None, *, table=None, exponent=None, noise=None, false_alarm=
     # the bottom's echo once it is found
     t_lo = max(float(np.min(model.peak_time)) - 0.1, 0.0)
     t_hi = t[-1] - 0.3
-    obank = reach.object_bank(vi_used, dt, t_hi)
-    bbank = bd.bank(vi_used, dt) if bd is not None else None
+    obank, bbank = instrument_banks(scene0.sensor, reach.object_bank(vi_used, dt, t_hi),   # (the record's)
+                                    bd.bank(vi_used, dt) if bd is not None else None)
     t_lo_b = bd.first_time - 0.2 if bd is not None else t[-1]
     trials = obank.trials(t_lo, t_hi, t[-1])
     if bbank is not None and _bottom_reachable(bd, bbank, vi_used, math.hypot(sigma, SC.MODEL_FLOOR * vi_used),

@@ -59,6 +59,11 @@ LARGEST_DELAY = 0.5 * HEAD_END
 CUTOFF_GRID = 16
 #: A cutoff interval wider than this factor (hi / lo), or reaching the highest cutoff, leaves it unresolved.
 RESOLVED_CUTOFF_FACTOR = 1.5
+#: Model floors of the fitted cutoff (relative) and delay (record samples), in quadrature with the fit's errors:
+#: a fractional delay is interpolated (a cubic spline of the samples) over the whole record by the instrument and
+#: over the head-wave window by the model, which moves the fitted delay by up to 0.04 sample (measured on the
+#: low-pass family) and the cutoff with it.
+CUTOFF_FLOOR, DELAY_FLOOR_SAMPLES = 0.005, 0.1
 #: Largest steps of one iteration: in ln cutoff, in delay (time units) and in the amplitude relative to it.
 MAX_LN_STEP, MAX_DELAY_STEP, MAX_AMPLITUDE_STEP = 0.5, 0.02, 0.3
 
@@ -272,6 +277,7 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
     except (np.linalg.LinAlgError, AttributeError):     # (no Jacobian: the first trials were unstable)
         pass
     s_ln, s_delay, s_amp = (math.sqrt(x) if x >= 0 else math.inf for x in np.diag(cov))
+    s_ln, s_delay = math.hypot(s_ln, CUTOFF_FLOOR), math.hypot(s_delay, DELAY_FLOOR_SAMPLES * ds)
     cutoff, delay, amp = math.exp(float(p[0])), float(p[1]), float(p[2])
     lo = cutoff * math.exp(-min(Z90 * s_ln, 50.0)) if math.isfinite(cutoff) else top
     hi = cutoff * math.exp(min(Z90 * s_ln, 50.0))
@@ -378,16 +384,14 @@ def estimate_at_rest(sig, vi, *, source="auto", sensor="auto", table=None, expon
                                  first_motion=first_motion(t, v, sigma)[1])
         return estimate_with_sensor(sig, vi, fit, tab, noise=noise, false_alarm=false_alarm, echo_test=echo_test)
     evident = fit.explains and fit.response_seen and fit.ideal_chi2 - fit.chi2 > z2
-    strikers = None
-    if evident:
-        strikers = [(fit_striker(tb.base_scene, t, v, sigma), tb) for tb in tables]
-        striker = min(strikers, key=lambda f: f[0].rchi2)[0]
+    if evident:             # the striker as the rival, in the medium the sensor chose (a cheaper check)
+        striker = fit_striker(tab.base_scene, t, v, sigma)
         striker_chi2 = striker.rchi2 * max(int(np.count_nonzero(t <= HEAD_END + 1e-9)) - 2, 1)
         if not (striker.rchi2 <= EXPLAINED_RCHI2 and striker_chi2 < fit.chi2 + z2):
             return estimate_with_sensor(sig, vi, fit, tab, noise=noise, false_alarm=false_alarm,
                                         echo_test=echo_test)
     est = estimate_with_striker(sig, vi, table=table, exponent=exponent, noise=noise, false_alarm=false_alarm,
-                                echo_test=echo_test, fits=strikers)
+                                echo_test=echo_test)
     return replace(est, sensor=ideal_sensor_block(fit.rchi2))
 
 

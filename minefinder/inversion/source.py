@@ -12,7 +12,8 @@ impulse is a striker or whose sensor is not ideal) the record model simulates it
 
 from __future__ import annotations
 
-from dataclasses import fields
+import math
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -186,3 +187,33 @@ def first_speed(t, v, model_head, speed0: float) -> float:
     sel = t <= t[0] + HEAD_SPAN
     ref = float(np.max(np.abs(model_head)))
     return float(speed0) * float(np.max(np.abs(v[sel]))) / ref if ref > 0 else float(speed0)
+
+
+def instrument_banks(sensor, *banks):
+    """Each of ``banks`` (:class:`~.detection.TemplateBank` or None) with its templates passed through the
+    instrument of ``sensor`` (quantity, response, delay and gain, :func:`minefinder.forward.sensor.apply_sensor`),
+    so that the scan matches echoes as the record shows them; the templates keep their leading-peak index and
+    scale, so a match's time and amplitude are the echo's own at the grain. The banks themselves for an ideal
+    sensor."""
+    if sensor.ideal:
+        return banks
+    from ..forward.sensor import apply_sensor
+    from .detection import TemplateBank
+
+    out = []
+    for bank in banks:
+        if bank is None:
+            out.append(None)
+            continue
+        dt = bank.dt
+        response = sensor.response
+        # the instrument's tail (five time constants of the response) and its delay lengthen each template
+        tail = int(math.ceil((sensor.delay + (5.0 / (2 * math.pi * response.cutoff) if response else 0.0)) / dt)) + 2
+        instrument = replace(sensor, sample_interval=dt, duration=1.0, grains=(1,))
+        entries = []
+        for e in bank.entries:
+            s = apply_sensor(np.concatenate((e["s"], np.zeros(tail)))[:, None], instrument)[:, 0]
+            sd = np.gradient(s, dt)
+            entries.append(dict(e, s=s, lam=math.sqrt(float(sd @ sd) / max(float(s @ s), 1e-300))))
+        out.append(TemplateBank(dt, entries))
+    return tuple(out)

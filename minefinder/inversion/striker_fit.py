@@ -163,8 +163,7 @@ def fit_striker(base_scene, t, v, sigma: float, iterations: int = 12) -> Striker
                       scene=_with_striker(base_scene, mass, speed))
 
 
-def estimate_with_striker(sig, vi, *, table=None, exponent=None, noise=None, false_alarm, echo_test=None,
-                          fits=None):
+def estimate_with_striker(sig, vi, *, table=None, exponent=None, noise=None, false_alarm, echo_test=None):
     """:func:`~.estimate.estimate` of a record that starts at rest, read as a striker's: the striker fitted to
     the head wave in the table's medium (each shipped medium when neither ``table`` nor ``exponent`` is given,
     the best fitting one kept), then the objects read with it. The result's ``source`` block gives the striker.
@@ -183,8 +182,7 @@ def estimate_with_striker(sig, vi, *, table=None, exponent=None, noise=None, fal
         from .multiecho import shipped_tables
 
         tables = list(shipped_tables().values())
-    if fits is None:            # (else the ``(StrikerFit, table)`` pairs of those tables, fitted already)
-        fits = [(fit_striker(tb.base_scene, t, v, sigma), tb) for tb in tables]
+    fits = [(fit_striker(tb.base_scene, t, v, sigma), tb) for tb in tables]
     fit, tab = min(fits, key=lambda f: f[0].rchi2)
     if fit.rchi2 > EXPLAINED_RCHI2:
         t_first = first_motion(t, v, sigma)[1]

@@ -134,13 +134,17 @@ def _leading_peak(e, sign_from=None):
 
 
 def _sensor_family(seed):
-    """One record of the low-pass family: one object (light 0.5 or heavy 2.0) at depth 50–970, a 2nd-order
+    """One record of the low-pass family: one object (light 0.5 or heavy 2.0) at depth 50–970 (recorded 3 time
+    units past its echo, or to t = 40 past the wall's), vᵢ 0.03–0.1, a 2nd-order
     Butterworth whose cutoff lowers the echo's leading peak by 3–40 % (drawn log-uniform in 1.5–15 until it
     does), a delay of 0–0.2, white noise of 1e-3·vᵢ; odd seeds give vᵢ and a gain of 0.5–2, even ones neither."""
     rng = np.random.default_rng(1000 + seed)
     depth, mass = int(rng.integers(50, 971)), float(rng.choice([0.5, 2.0]))
     vi = float(rng.uniform(0.03, 0.1))
+    # a deep object's record holds the wall's echo whole (a record cut within its first time units is read
+    # wrongly through the true sensor too: the wall taken for an object)
     duration = float(np.interp(depth, *_ARRIVALS)) + 3.0
+    duration = duration if duration < 24.0 else 40.0
     base = paper_scene(depth=None, velocity=vi).with_(sensor={"duration": duration})
     clean = simulate(base.with_(impurities=[Impurity(depth=depth, count=5, mass=mass)]))
     echo = clean.v - simulate(base).v
