@@ -8,8 +8,8 @@ reading with the ideal sensor would take a low-passed echo for a deeper or light
 and the amplitude are fitted by Levenberg–Marquardt on the record's first :data:`~.headwave.HEAD_END` time
 unit: the kick's head wave is simulated (a :data:`~.headwave.HEAD_GRAINS`-grain chain, the simulator in the
 loop for ``vᵢ``) and passed through the instrument (:func:`minefinder.forward.sensor.apply_sensor`, as the
-record model does), from the best of a grid of cutoffs and delays. The 90 % intervals come from the Jacobian,
-scaled by the misfit.
+record model does), from the best of a grid of cutoffs and delays (each shipped medium screened by its grid,
+the best one fitted). The 90 % intervals come from the Jacobian, scaled by the misfit, with model floors.
 
 The kick's ``vᵢ`` and the gain scale the head wave alike (the chain's response is close to linear in ``vᵢ``
 over the head wave's span): the record cannot tell them apart. With ``vᵢ`` given the gain is fitted; without,
@@ -18,8 +18,8 @@ the gain is held at 1 and the fitted ``vᵢ`` carries it (a note says so).
 Which reading a record that starts at rest gets (:func:`estimate_at_rest`) is decided on the head wave by the
 rule the sequential fit uses between an object and its rivals: a description is preferred to a simpler one when
 it lowers the head wave's χ² by more than the detection threshold² (the single-trial level of the false-alarm
-probability); the kick recorded ideally is the simplest, a striker (:mod:`.striker_fit`) and this sensor are
-rivals of one another, and a near tie keeps the striker. A pure delay of an unfiltered kick is a trigger
+probability); the kick recorded ideally is the simplest, a striker (:mod:`.striker_fit`, fitted in the medium
+the sensor chose) and this sensor are rivals of one another, and a near tie keeps the striker. A pure delay of an unfiltered kick is a trigger
 offset, which the record's own trigger settles: without a response in the head wave, the sensor is fitted only
 when asked for.
 """
@@ -209,6 +209,8 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
         Noise σ of ``v`` (>= 0).
     vi : float, optional
         The kick's velocity, when known: then the gain is fitted.
+    iterations : int
+        Largest number of Levenberg–Marquardt steps; 0: the start the grid gives (a screen of the medium).
 
     Returns
     -------
@@ -252,15 +254,18 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
     delays = np.arange(0, int(t_first / head.fine + 1e-9) + 1, max(1, int(t_first / head.fine / 40)))
     best = (math.inf, None)
     grid = (*np.geomspace(LOWEST_CUTOFF, top, CUTOFF_GRID), math.inf) if y0 is not None else ()
+    shifted = (tt[None, :] - delays[:, None] * head.fine).ravel()       # (every delay at once: zero before it)
     for cutoff in grid:
         y_f = butterworth(y0[:, None], head.fine, ORDER, cutoff)[:, 0] if math.isfinite(cutoff) else y0
-        for k in delays:
-            y = rm0.at(np.concatenate((np.zeros(k), y_f[: y_f.size - k])), tt)
-            yy = float(y @ y)
-            s = float(y @ vv) / yy if yy > 0 else 0.0
-            c = float(np.sum((vv - s * y) ** 2))
-            if c < best[0] and s > 0:
-                best = (c, (math.log(cutoff), k * head.fine, s * (1.0 if gain_free else speed0)))
+        Y = rm0.at(y_f, shifted).reshape(delays.size, tt.size)
+        yy = np.einsum("ij,ij->i", Y, Y)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.where(yy > 0, Y @ vv / yy, 0.0)
+        c = np.where(scale > 0, float(vv @ vv) - scale * (Y @ vv), math.inf)    # the residual at the best scale
+        i = int(np.argmin(c))
+        if c[i] < best[0]:
+            best = (float(c[i]), (math.log(cutoff), delays[i] * head.fine,
+                                  float(scale[i]) * (1.0 if gain_free else speed0)))
     if best[1] is None:             # no kick through a low-pass has the head wave's sign: nothing to fit
         return SensorFit(math.nan, (0.0, math.inf), math.nan, (0.0, math.inf), 1.0, None, speed0, math.inf,
                          math.inf, int(tt.size), top, _ideal(base_scene))
@@ -285,7 +290,7 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
         hi = math.inf
     gain, speed = (amp, speed0) if gain_free else (1.0, amp)
     gain_interval = (amp - Z90 * s_amp, amp + Z90 * s_amp) if gain_free else None
-    _, _, ideal_rchi2 = fit_vi(head.base, t, v, speed, sigma)
+    ideal_rchi2 = fit_vi(head.base, t, v, speed, sigma)[2] if iterations else math.nan    # (not for a screen)
     return SensorFit(cutoff=cutoff, cutoff_interval=(lo, hi), delay=delay,
                      delay_interval=(max(delay - Z90 * s_delay, 0.0), delay + Z90 * s_delay), gain=gain,
                      gain_interval=gain_interval, speed=speed, chi2=float(c), ideal_chi2=ideal_rchi2 * max(n - 1, 1),
@@ -374,8 +379,10 @@ def estimate_at_rest(sig, vi, *, source="auto", sensor="auto", table=None, expon
                                      echo_test=echo_test)
     sigma = float(noise) if noise is not None else robust_sigma(v[t <= HEAD_END])
     tables = _tables(table, exponent)
-    fits = [(fit_sensor(tb.base_scene, t, v, sigma, vi), tb) for tb in tables]
-    fit, tab = min(fits, key=lambda f: f[0].chi2)
+    # each medium screened by its grid's best start, the one whose head wave it fits best then fitted
+    tab = tables[0] if len(tables) == 1 else min(
+        tables, key=lambda tb: fit_sensor(tb.base_scene, t, v, sigma, vi, iterations=0).chi2)
+    fit = fit_sensor(tab.base_scene, t, v, sigma, vi)
     z2 = threshold(false_alarm, 0.0) ** 2
     if sensor == "fit":
         if not fit.explains:

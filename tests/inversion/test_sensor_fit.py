@@ -188,3 +188,33 @@ def test_ideal_records_stay_ideal(objects):
     assert auto.to_dict() == ideal.to_dict() and auto.sensor is None
     assert not any(c.startswith("sensor") for c in auto.warning_codes)
     _assert_found(auto, objects)
+
+
+def test_the_scans_templates_pass_through_the_instrument():
+    """A low-passed, delayed, amplified echo is matched at the grain's own leading-peak time and amplitude."""
+    from minefinder.inversion.detection import TemplateBank, bank_entry
+    from minefinder.inversion.source import instrument_banks
+
+    dt, T, A = 0.002, 3.0, -2e-3
+    k = np.arange(-200, 400)
+    s = np.exp(-0.5 * (k * dt / 0.08) ** 2) - 0.4 * np.exp(-0.5 * ((k * dt - 0.25) / 0.1) ** 2)
+    bank = TemplateBank(dt, [bank_entry(int(k[0]), s, 1.0, 5.0, dt, ("object", 0, 0))])
+    ideal = Sensor(sample_interval=dt, duration=1.0)
+    assert instrument_banks(ideal, bank, None) == (bank, None)
+    sensor = Sensor(sample_interval=dt, duration=1.0, response=SensorResponse(order=2, cutoff=3.0), delay=0.07,
+                    gain=1.5)
+    t = np.arange(0, 3000) * dt
+    grain = np.zeros(t.size)
+    i = int(round(T / dt))
+    grain[i + k[0]: i + k[0] + s.size] = A * s
+    record = apply_sensor(grain[:, None], sensor)[:, 0]
+    w = np.ones(t.size)
+    (through, none) = instrument_banks(sensor, bank, None)
+    assert none is None
+    best = through.scan(record, w, None, 1.0, 5.0)
+    j = int(np.argmax(np.abs(best["z"])))
+    lead = A * s[-k[0]]                     # the echo's value at the template's leading peak (k = 0)
+    assert abs(best["t"][j] - T) < 1.5 * dt and best["a"][j] == pytest.approx(lead, rel=1e-3)
+    plain = bank.scan(record, w, None, 1.0, 5.0)
+    j = int(np.argmax(np.abs(plain["z"])))
+    assert abs(plain["t"][j] - T) > 0.05 or plain["a"][j] != pytest.approx(lead, rel=0.05)    # (what it replaces)
