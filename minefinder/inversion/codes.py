@@ -51,8 +51,10 @@ WARNING_CODES = {
     "sensor_unresolved": WarningKind("warning", "the record's head wave does not resolve its sensor's low-pass "
                                                 "cutoff: the objects are read through the fitted sensor, which may "
                                                 "be wrong"),
-    "sensor_gain_in_vi": WarningKind("note", "the sensor's gain and the kick's vi scale the head wave alike and no "
-                                             "vi was given: the gain is taken as 1 and the fitted vi carries it"),
+    "sensor_gain_in_vi": WarningKind("warning", "the sensor's gain and the kick's vi scale the head wave alike and "
+                                                "no vi was given: the gain is taken as 1 and the fitted vi carries "
+                                                "it; the objects' depths and masses assume it (their intervals do "
+                                                "not hold a gain other than 1)"),
     "table_stiffness": WarningKind("note", "the head wave's stiffness is consistent with the table's: the record "
                                            "is read with the table's stiffness, the intervals carry the spread"),
     # what was searched

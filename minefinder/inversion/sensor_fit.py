@@ -424,9 +424,11 @@ def estimate_with_sensor(sig, vi, fit: SensorFit, tab, *, noise=None, false_alar
                          "fitted to the head wave (in the table's medium)",)
     warnings = est.warnings
     if fit.gain_interval is None:
+        # a gain g read as vi·g moves the objects slightly (the chain is not linear in vi): measured, g = 1.5 put
+        # an object at 150 at 150.09 with mass 0.513 for 0.5, outside their intervals
         warnings += (CodedWarning("the sensor's gain cannot be told from the kick's vi on the head wave and no vi "
-                                  f"was given: the gain is taken as 1, and vi ({est.vi:.4g}) carries it",
-                                  "sensor_gain_in_vi"),)
+                                  f"was given: the gain is taken as 1, and vi ({est.vi:.4g}) carries it; the objects' "
+                                  "depths and masses assume it (give vi to fit the gain)", "sensor_gain_in_vi"),)
     if not fit.resolved:
         warnings += (CodedWarning(f"the head wave does not resolve the sensor's cutoff ({lo:.3g} to {hi:.3g} cycles "
                                   "per time unit): the objects' depths and masses assume the fitted one",

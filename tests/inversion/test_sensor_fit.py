@@ -50,8 +50,9 @@ def test_a_low_passed_delayed_record_without_its_bench_is_read_through_the_fitte
     assert s["basis"] == "fitted" and s["kind"] == "butterworth" and s["order"] == 2
     assert _covers(s["cutoff_interval"], 4.0) and _covers(s["delay_interval"], 0.05)
     assert s["gain"] == 1.0 and s["gain_interval"] is None and not s["gain_fitted"]   # vi carries it
-    assert "sensor_gain_in_vi" in est.warning_codes and WARNING_CODES["sensor_gain_in_vi"].severity == "note"
-    assert est.severity != "warning", est.summary()
+    # the gain taken as 1 is the one reservation (a warning: the intervals do not hold another gain)
+    assert "sensor_gain_in_vi" in est.warning_codes and WARNING_CODES["sensor_gain_in_vi"].severity == "warning"
+    assert [w.code for w in est.warnings if w.severity == "warning"] == ["sensor_gain_in_vi"], est.summary()
     assert abs(est.vi - VI) <= 0.01 * VI
     assert est.source is None                                   # a kick, not a striker
     d = est.to_dict()
@@ -72,6 +73,16 @@ def test_a_given_vi_lets_the_gain_be_fitted(tmp_path, capsys):
     assert abs(echo["depth"] - 60) <= 1.0 and _covers(echo["depth_interval"], 60)
     assert echo["reflector"] == "light" and _covers(echo["mass_ratio_interval"], 0.5)
     assert "sensor_gain_in_vi" not in out["warning_codes"] and out["vi"] == pytest.approx(VI, rel=1e-3)
+    assert not [w for w in out["warnings"] if w["severity"] == "warning"], out["warnings"]
+
+
+def test_without_vi_a_gain_is_carried_by_vi_and_said_to_be():
+    record, _ = _record([(150, 0.5)], 7.0, cutoff=5.0, delay=0.05, gain=1.5, noise=1.5e-3 * VI)
+    est = estimate(record)
+    assert est.vi == pytest.approx(1.5 * VI, rel=0.05)          # vi·gain: the head wave's amplitude
+    (e,) = est.echoes
+    assert abs(e.depth - 150) <= 1.0 and e.reflector == "light"   # near, but its interval assumes gain 1
+    assert "sensor_gain_in_vi" in est.warning_codes and est.severity == "warning"
 
 
 def test_a_pure_delay_is_fitted_only_when_asked_and_its_cutoff_is_then_unresolved():
