@@ -129,9 +129,12 @@ class SensorFit:
 
     def to_dict(self) -> dict:
         """The estimate's ``sensor`` block: ``{basis: "fitted", quantity, kind, order, cutoff, cutoff_interval,
-        delay, delay_interval, gain, gain_interval, gain_fitted, rchi2, ideal_rchi2}``."""
+        delay, delay_interval, gain, gain_interval, gain_fitted, rchi2, ideal_rchi2}`` (``kind``, ``order`` and
+        ``cutoff`` None when the head wave shows no response up to ``cutoff_interval[0]``)."""
         nu = max(self.samples - 3, 1)
-        return dict(basis="fitted", quantity="velocity", kind="butterworth", order=ORDER,
+        seen = math.isfinite(self.cutoff)              # (no response seen: none is reported)
+        return dict(basis="fitted", quantity="velocity", kind="butterworth" if seen else None,
+                    order=ORDER if seen else None,
                     cutoff=float(self.cutoff), cutoff_interval=[float(x) for x in self.cutoff_interval],
                     delay=float(self.delay), delay_interval=[float(x) for x in self.delay_interval],
                     gain=float(self.gain),

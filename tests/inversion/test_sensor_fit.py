@@ -93,6 +93,7 @@ def test_a_pure_delay_is_fitted_only_when_asked_and_its_cutoff_is_then_unresolve
     _assert_found(est, [(60, 2.0)])
     s = est.to_dict()["sensor"]
     assert _covers(s["delay_interval"], 0.1) and s["cutoff_interval"][1] is None    # (infinite: no response seen)
+    assert s["cutoff"] is None and s["kind"] is None
     assert "sensor_unresolved" in est.warning_codes and est.severity == "warning"
 
 
@@ -145,12 +146,13 @@ def _leading_peak(e, sign_from=None):
 
 
 def _sensor_family(seed):
-    """One record of the low-pass family: one object (light 0.5 or heavy 2.0) at depth 50–970 (recorded 3 time
+    """One record of the low-pass family: one object (light 0.5 for seeds 0, 1, 4, 5, …, else heavy 2.0) at depth
+    50–970 (recorded 3 time
     units past its echo, or to t = 40 past the wall's), vᵢ 0.03–0.1, a 2nd-order
     Butterworth whose cutoff lowers the echo's leading peak by 3–40 % (drawn log-uniform in 1.5–15 until it
     does), a delay of 0–0.2, white noise of 1e-3·vᵢ; odd seeds give vᵢ and a gain of 0.5–2, even ones neither."""
     rng = np.random.default_rng(1000 + seed)
-    depth, mass = int(rng.integers(50, 971)), float(rng.choice([0.5, 2.0]))
+    depth, mass = int(rng.integers(50, 971)), (0.5, 2.0)[(seed // 2) % 2]
     vi = float(rng.uniform(0.03, 0.1))
     # a deep object's record holds the wall's echo whole (a record cut within its first time units is read
     # wrongly through the true sensor too: the wall taken for an object)
