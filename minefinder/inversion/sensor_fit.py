@@ -9,7 +9,7 @@ and the amplitude are fitted by Levenberg–Marquardt on the record's first :dat
 unit: the kick's head wave is simulated (a :data:`~.headwave.HEAD_GRAINS`-grain chain, the simulator in the
 loop for ``vᵢ``) and passed through the instrument (:func:`minefinder.forward.sensor.apply_sensor`, as the
 record model does), from the best of a grid of cutoffs and delays (each shipped medium screened by its grid,
-the best one fitted). The 90 % intervals come from the Jacobian, scaled by the misfit, with model floors.
+the best one fitted, and every one when that fit is beyond the noise). The 90 % intervals come from the Jacobian, scaled by the misfit, with model floors.
 
 The kick's ``vᵢ`` and the gain scale the head wave alike (the chain's response is close to linear in ``vᵢ``
 over the head wave's span): the record cannot tell them apart. With ``vᵢ`` given the gain is fitted; without,
@@ -37,7 +37,7 @@ from ..echo.noise import robust_sigma
 from ..forward.sensor import butterworth, delayed
 from .codes import CodedWarning
 from .detection import threshold
-from .headwave import HEAD_END, HEAD_GRAINS, fit_vi
+from .headwave import CONTRADICT_RCHI2, HEAD_END, HEAD_GRAINS, fit_vi
 from .known_medium import estimate_known, load_estimate_table
 from .noise_prior import model_residual, with_noise_choice, with_noise_prior
 from .scan import FLOOR_HEAD
@@ -64,6 +64,9 @@ RESOLVED_CUTOFF_FACTOR = 1.5
 #: over the head-wave window by the model, which moves the fitted delay by up to 0.04 sample (measured on the
 #: low-pass family) and the cutoff with it.
 CUTOFF_FLOOR, DELAY_FLOOR_SAMPLES = 0.005, 0.1
+#: Model floor of the fitted gain (relative), for the same reason (its intervals held the truth by 0.02 % on the
+#: family).
+GAIN_FLOOR = 0.002
 #: Largest steps of one iteration: in ln cutoff, in delay (time units) and in the amplitude relative to it.
 MAX_LN_STEP, MAX_DELAY_STEP, MAX_AMPLITUDE_STEP = 0.5, 0.02, 0.3
 
@@ -286,6 +289,8 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
         pass
     s_ln, s_delay, s_amp = (math.sqrt(x) if x >= 0 else math.inf for x in np.diag(cov))
     s_ln, s_delay = math.hypot(s_ln, CUTOFF_FLOOR), math.hypot(s_delay, DELAY_FLOOR_SAMPLES * ds)
+    if gain_free:
+        s_amp = math.hypot(s_amp, GAIN_FLOOR * float(p[2]))
     cutoff, delay, amp = math.exp(float(p[0])), float(p[1]), float(p[2])
     lo = cutoff * math.exp(-min(Z90 * s_ln, 50.0)) if math.isfinite(cutoff) else top
     hi = cutoff * math.exp(min(Z90 * s_ln, 50.0))
@@ -382,10 +387,14 @@ def estimate_at_rest(sig, vi, *, source="auto", sensor="auto", table=None, expon
                                      echo_test=echo_test)
     sigma = float(noise) if noise is not None else robust_sigma(v[t <= HEAD_END])
     tables = _tables(table, exponent)
-    # each medium screened by its grid's best start, the one whose head wave it fits best then fitted
-    tab = tables[0] if len(tables) == 1 else min(
-        tables, key=lambda tb: fit_sensor(tb.base_scene, t, v, sigma, vi, iterations=0).chi2)
-    fit = fit_sensor(tab.base_scene, t, v, sigma, vi)
+    # each medium screened by its grid's best start, the one whose head wave it fits best then fitted; every
+    # other one too when that fit is beyond the noise (a coarse grid can favour another exponent's medium)
+    screen = sorted(tables, key=lambda tb: fit_sensor(tb.base_scene, t, v, sigma, vi, iterations=0).chi2
+                    if len(tables) > 1 else 0.0)
+    fit, tab = fit_sensor(screen[0].base_scene, t, v, sigma, vi), screen[0]
+    if fit.rchi2 > CONTRADICT_RCHI2:
+        fit, tab = min([(fit, tab)] + [(fit_sensor(tb.base_scene, t, v, sigma, vi), tb) for tb in screen[1:]],
+                       key=lambda f: f[0].chi2)
     z2 = threshold(false_alarm, 0.0) ** 2
     if sensor == "fit":
         if not fit.explains:

@@ -179,7 +179,7 @@ def _sensor_family(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", range(12))       # (seed 11: a coarse start once chose another exponent's medium)
 def test_low_pass_family_read_through_the_fitted_sensor(seed):
     record, vi, truth, objects = _sensor_family(seed)
     est = estimate(record, vi)
