@@ -228,7 +228,12 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
     top = min(HIGHEST_CUTOFF_PER_RATE / ds, 0.45 / ds)
     peak = max(float(np.max(np.abs(vv))), 1e-12)
     speed0 = float(vi) if vi is not None else peak
-    head = _HeadWave(base_scene, tt, speed0)
+    unexplained = SensorFit(math.nan, (0.0, math.inf), math.nan, (0.0, math.inf), 1.0, None, speed0, math.inf,
+                            math.inf, int(tt.size), top, _ideal(base_scene))
+    try:
+        head = _HeadWave(base_scene, tt, speed0)
+    except MinefinderError:         # a head wave beyond the medium's supported speeds: no kick explains it
+        return unexplained
     gain_free = vi is not None
     bounds_lo = np.array([math.log(LOWEST_CUTOFF), 0.0, 0.0])
     bounds_hi = np.array([math.log(top), LARGEST_DELAY, math.inf])
@@ -273,8 +278,7 @@ def fit_sensor(base_scene, t, v, sigma: float, vi: float | None = None, iteratio
             best = (float(c[i]), (math.log(cutoff), delays[i] * head.fine,
                                   float(scale[i]) * (1.0 if gain_free else speed0)))
     if best[1] is None:             # no kick through a low-pass has the head wave's sign: nothing to fit
-        return SensorFit(math.nan, (0.0, math.inf), math.nan, (0.0, math.inf), 1.0, None, speed0, math.inf,
-                         math.inf, int(tt.size), top, _ideal(base_scene))
+        return unexplained
     p = np.array(best[1], float)
     # an unfiltered kick fitting best: its delay and amplitude alone are fitted (no response up to the top)
     free = [0, 1, 2] if math.isfinite(p[0]) else [1, 2]
