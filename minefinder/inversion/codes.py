@@ -86,6 +86,11 @@ WARNING_CODES = {
                                               "unbounded"),
     "mass_off_grid": WarningKind("note", "an object's mass ratio lies outside the table's grid (simulated, but "
                                          "not calibrated there)"),
+    "stiffness_unresolved": WarningKind("note", "the record does not resolve an object's contact stiffness (its "
+                                                "interval is wide, or spans the host's while the fit moved off it, "
+                                                "or a shaped fit did not beat the table's): its depth stands"),
+    "length_unresolved": WarningKind("note", "the record does not resolve an object's length in grains: several "
+                                             "lengths fit about as well, traded against its mass and stiffness"),
     "count_fitted": WarningKind("note", "an echo is explained by an object of another grain count than the "
                                         "table's (its depth is that object's shallowest grain)"),
     # candidates judged against the medium's own clutter (a fitted medium), not reported as objects

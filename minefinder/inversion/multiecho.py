@@ -37,6 +37,7 @@ from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import threshold
 from .interface import detect_with_interface, widened_below
+from .object_shape import shape_fields
 from .reach import DepthReach, round_trip_table
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects
 from .simmodel import N_UNBOUNDED, RecordModel
@@ -75,7 +76,6 @@ def shipped_tables():
 
 def _shipped_table(exponent: float):
     from ..tables.format import shipped_table
-
     return shipped_table(exponent)
 
 
@@ -440,8 +440,8 @@ def _echoes(ctx, fits, zs, warnings, N):
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
                             mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
                             snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
-                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count),
-                            host_like=host_like, multiples=mult))
+                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged),
+                            host_like=host_like, multiples=mult, **shape_fields(ctx, fr, j, N, warnings)))
     out.sort(key=lambda e: e["depth"])
     return out
 

@@ -57,6 +57,12 @@ class EchoEstimate:
         Leading-peak times of the echo's surface multiples (the echo reflected at the top grain and returned
         from the object again) that fall within the record, from the fitted model; they are part of the
         model, never reported as objects.
+    stiffness_ratio, stiffness_ratio_interval : float or None, (float, float) or None
+        Contacts between the object's grains as a ratio to the host's (those with the host: the harmonic mean
+        with 1), and its 90 % interval.
+    length_grains, length_grains_interval : int or None, (int, int) or None
+        The object's length in grains and its 90 % interval (from the χ² profile over lengths, or the
+        record's Jacobian for an object of the table's shape).
     """
 
     depth: float
@@ -71,6 +77,10 @@ class EchoEstimate:
     peak_velocity: float = float("nan")
     count: int | None = None
     multiples: tuple = ()
+    stiffness_ratio: float | None = None
+    stiffness_ratio_interval: tuple | None = None
+    length_grains: int | None = None
+    length_grains_interval: tuple | None = None
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "we
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
 from .near_bottom import add_by_depth, joint_bottom_fit, truncated_wall_start
+from .object_shape import refine_shape
 from .simfit import MASS_BOUNDS, fit_objects
 from .result import CodedWarning
 from .wall_arrival import profile_wall
@@ -337,7 +338,9 @@ def detect_all(ctx, warnings, notes):
             notes.append(f"an echo at t = {T:.3f} (z = {z:.1f}) fits only a host-like mass ratio ({m1:.4g} at "
                          f"{d1:.1f}); masked")
             continue
-        add_by_depth(objects, zs, fits, (d1, m1), float(z), fr)
+        fr = refine_shape(ctx, objects, fr, N, sel)      # a shape the window calls for enters the model
+        rm = ctx["rm"]
+        add_by_depth(objects, zs, fits, fr.objects[-1], float(z), fr)
     ctx["sequential_fits"] = fits
     return objects, zs, bottom, N
 
