@@ -435,13 +435,13 @@ def _echoes(ctx, fits, zs, warnings, N):
                                              f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated "
                                              "there)", "mass_off_grid", depth=d))
             noise = math.sqrt(ctx["sigma"] ** 2 + (SC.MODEL_FLOOR * ctx["vi"]) ** 2)
-            out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
+            out.append({**dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
                             depth_m=float(model.depth_in_metres(d)), arrival_time=T,
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
                             mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
                             snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
                             depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged),
-                            host_like=host_like, multiples=mult, **shape_fields(ctx, fr, j, N, warnings)))
+                            host_like=host_like, multiples=mult), **shape_fields(ctx, fr, j, N, warnings, sd)})
     out.sort(key=lambda e: e["depth"])
     return out
 

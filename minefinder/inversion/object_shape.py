@@ -281,8 +281,9 @@ def fit_shape(rm, v, w, objects, j, grains, sel):
     try:
         # the front reflection (the window's early part) places the object whatever its length: a table-shaped
         # fit of a soft object may sit grains off it, held there by the later lobes
-        scan = [(d, table_count(rm), np.log(q)) for d in range(max(1, d0 - DEPTH_SCAN), d0 + DEPTH_SCAN + 1)
-                if d + table_count(rm) < grains for q in [(m0, k) for k in SCAN_KAPPAS] + [(1.0, k) for k in SCAN_KAPPAS]]
+        own = table_count(rm)
+        scan = [(d, own, np.log((m, k))) for d in range(max(1, d0 - DEPTH_SCAN), d0 + DEPTH_SCAN + 1)
+                if d + own < grains for m in (m0, 1.0) for k in SCAN_KAPPAS]
         scores = map_pairwise(lambda item: chi2_of(item, early), scan)
         depths = list(dict.fromkeys(d for _, (d, _, _) in sorted(zip(scores, scan), key=lambda x: x[0])))
         lengths = [L for L in LENGTHS if d0 + DEPTH_SCAN + L <= grains - 1]
@@ -428,11 +429,14 @@ def _default_jacobian(ctx, fr, j, N):
         return None
 
 
-def shape_fields(ctx, fr, j, N, warnings):
+def shape_fields(ctx, fr, j, N, warnings, depth_sigma):
     """``stiffness_ratio``, ``stiffness_ratio_interval``, ``length_grains``, ``length_grains_interval`` (90 %)
     and ``count`` of object ``j`` of the final fit ``fr``, with the notes ``stiffness_unresolved`` and
     ``length_unresolved`` appended to ``warnings`` when the record cannot tell them apart (see the module
-    docstring)."""
+    docstring). Where a shape was fitted but the record cannot choose it (it lost by the evidence rule, or
+    explains the echo no better than to far beyond the noise), the object's place is known only to within both
+    fits: ``depth_interval`` (from ``depth_sigma``, grains) then also spans the shaped fit's depth ± ½ grain
+    (its integer profile's resolution), and is returned too."""
     rm = ctx["rm"]
     d = float(fr.objects[j][0])
     L, kappa = own_shape(rm, int(round(d)))
@@ -467,5 +471,9 @@ def shape_fields(ctx, fr, j, N, warnings):
         warnings.append(CodedWarning(f"the record does not resolve the length of the object at {d:.1f}: lengths "
                                      f"{lo_L} to {hi_L} grains fit about as well, traded against its mass and "
                                      "stiffness", "length_unresolved", depth=d))
-    return dict(stiffness_ratio=float(kappa), stiffness_ratio_interval=(float(lo_k), float(hi_k)),
-                length_grains=int(L), length_grains_interval=(int(lo_L), int(hi_L)), count=int(L))
+    out = dict(stiffness_ratio=float(kappa), stiffness_ratio_interval=(float(lo_k), float(hi_k)),
+               length_grains=int(L), length_grains_interval=(int(lo_L), int(hi_L)), count=int(L))
+    if sf is not None and (unexplained or not kept):
+        half = Z90 * depth_sigma
+        out["depth_interval"] = (min(d - half, sf.depth - 0.5), max(d + half, sf.depth + 0.5))
+    return out
