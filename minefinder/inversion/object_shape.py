@@ -207,7 +207,15 @@ class ShapeFit:
 
 
 def _lm(fun, q0, vv, ww, bounds, iterations):
-    """Levenberg–Marquardt of ``fun(q) → model samples`` in ``q = (ln m, ln κ)``: (q, χ², Fisher matrix)."""
+    """Levenberg–Marquardt of ``fun(q) → model samples`` in ``q = (ln m, ln κ)``: (q, χ², Fisher matrix);
+    χ² is infinite where the object cannot be simulated (it would overlap a neighbour or the wall)."""
+    try:
+        return _lm_steps(fun, q0, vv, ww, bounds, iterations)
+    except SceneError:
+        return np.array(q0, dtype=float), math.inf, np.eye(2) * 1e-30
+
+
+def _lm_steps(fun, q0, vv, ww, bounds, iterations):
     q = np.clip(np.array(q0, dtype=float), bounds[:, 0], bounds[:, 1])
     y0 = fun(q)
     chi2 = float(np.sum((vv - y0) ** 2 * ww))
@@ -292,7 +300,10 @@ def fit_shape(rm, v, w, objects, j, grains, sel):
         coarse = map_pairwise(chi2_of, starts)
         best_start = {}
         for c, (d, L, q) in sorted(zip(coarse, starts), key=lambda x: x[0]):
-            best_start.setdefault(L, (c, d, q))
+            if math.isfinite(c):
+                best_start.setdefault(L, (c, d, q))
+        if not best_start:
+            return None
         # the lengths whose best start is among the REFINED_LENGTHS best are refined; the others keep their
         # coarse χ² in the length profile (an upper bound of their least χ²)
         ranked = sorted(best_start, key=lambda L: best_start[L][0])
@@ -324,6 +335,8 @@ def fit_shape(rm, v, w, objects, j, grains, sel):
         return None
     d_best = min(fits, key=lambda d: fits[d][1])
     q, chi2, F = fits[d_best]
+    if not math.isfinite(chi2):
+        return None
     profile = {L: f[1] for L, f in quick.items()}
     profile[L_best] = min(profile[L_best], chi2)
     n = int(tq.size)
