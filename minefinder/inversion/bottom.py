@@ -170,6 +170,7 @@ def wall_stiffness_shifts(rm, objects, N, T, dT_dd, factor=WALL_STIFFNESS_RANGE,
     (float, float)
     """
     from ..echo.features import lead_time
+    from .object_shape import shaped, table_count
     from .simmodel import N_UNBOUNDED, RecordModel
 
     unbounded = N_UNBOUNDED if unbounded is None else int(unbounded)
@@ -181,8 +182,10 @@ def wall_stiffness_shifts(rm, objects, N, T, dT_dd, factor=WALL_STIFFNESS_RANGE,
     for f in (1.0, factor, 1.0 / factor):
         # the stiffer wall's contact rings faster: its model resolves its own stable step
         scene = replace(rm.base_scene, chain=replace(ch, wall_contact_coefficient=a_w * f))
-        model = rm if f == 1.0 else RecordModel(scene, rm.vi, rm.t, count=rm.count, contact_ratios=rm.contact_ratios,
-                                                dt=rm.dt if f < 1.0 else None, cache=rm.cache)
+        # objects of their own shape keep it (:mod:`.object_shape`)
+        model = rm if f == 1.0 else shaped(RecordModel(scene, rm.vi, rm.t, count=table_count(rm),
+                                                       contact_ratios=rm.contact_ratios, dt=rm.dt if f < 1.0 else None,
+                                                       cache=rm.cache), getattr(rm, "shapes", ()))
         e = model.integer_signal(cfg, N, dur) - model.integer_signal(cfg, unbounded, dur)
         times.append(lead_time(e, model.fine))
     per_grain = float(dT_dd(N))

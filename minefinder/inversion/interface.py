@@ -28,6 +28,7 @@ from ..scene.layers import Layer, layered_contacts, layered_masses
 from .result import CodedWarning
 from .sequential import HOST_Z, WINDOW_AFTER, WINDOW_BEFORE, detect_all, dT_dd, weights
 from .simfit import LNM_FLOOR
+from .object_shape import table_count
 from .simmodel import RecordModel
 
 #: Step of the numerical derivatives in ln μ and ln κ.
@@ -143,7 +144,8 @@ class LayeredRecordModel(RecordModel):
 def layered_model(rm: RecordModel, layer: Layer | None) -> RecordModel:
     """``rm`` with ``layer`` in its base scene (same vᵢ, samples, grain count, solver step and cache)."""
     base = replace(rm.base_scene, layers=() if layer is None else (layer,))
-    return LayeredRecordModel(base, rm.vi, rm.t, count=rm.count, dt=rm.dt, contact_ratios=rm.contact_ratios,
+    # the objects' own count: a model holding a shaped object counts its longest (for spacing) in ``count``
+    return LayeredRecordModel(base, rm.vi, rm.t, count=table_count(rm), dt=rm.dt, contact_ratios=rm.contact_ratios,
                               cache=rm.cache)
 
 
