@@ -37,6 +37,7 @@ from . import sequential as S
 from .bottom import bottom_data, wall_stiffness_shifts
 from .detection import threshold
 from .interface import detect_with_interface, widened_below
+from .object_shape import shape_fields
 from .reach import DepthReach, round_trip_table
 from .simfit import DEPTH_FLOOR, LNM_FLOOR, fit_objects
 from .simmodel import N_UNBOUNDED, RecordModel
@@ -75,7 +76,6 @@ def shipped_tables():
 
 def _shipped_table(exponent: float):
     from ..tables.format import shipped_table
-
     return shipped_table(exponent)
 
 
@@ -435,13 +435,13 @@ def _echoes(ctx, fits, zs, warnings, N):
                                              f"[{model.mass[0]:g}, {model.mass[-1]:g}] (simulated, but not calibrated "
                                              "there)", "mass_off_grid", depth=d))
             noise = math.sqrt(ctx["sigma"] ** 2 + (SC.MODEL_FLOOR * ctx["vi"]) ** 2)
-            out.append(dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
+            out.append({**dict(depth=float(d), depth_interval=(d - Z90 * sd, d + Z90 * sd),
                             depth_m=float(model.depth_in_metres(d)), arrival_time=T,
                             reflector="light" if m < 1 else "heavy", mass_ratio=float(m),
                             mass_ratio_interval=(m * math.exp(-Z90 * sl), m * math.exp(Z90 * sl)),
                             snr=abs(peak) / noise, detection_statistic=float(z), peak_velocity=peak,
-                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged), count=int(rm.count),
-                            host_like=host_like, multiples=mult))
+                            depth_sigma=sd, rchi2=rchi2, converged=bool(fr.converged),
+                            host_like=host_like, multiples=mult), **shape_fields(ctx, fr, j, N, warnings, sd)})
     out.sort(key=lambda e: e["depth"])
     return out
 
