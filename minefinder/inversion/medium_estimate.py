@@ -3,12 +3,14 @@ from the head wave, estimate in it, detect in its clutter and carry its uncertai
 
 0. a constant baseline seen in the record's median (:func:`~.headwave.median_offset`) is removed, and what
    the fitted medium's pristine response shows of it too, before the medium is fitted again;
-1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ); a
+1. :func:`~minefinder.inversion.medium_fit.fit_medium` on the head wave (stiffness scale s, damping γ, vᵢ), a
+   damped medium's law (dashpot or viscoelastic) chosen by evidence (:mod:`.damping_law`); a
    disordered medium whose head-wave s the table's stiffness explains as well (Bayes factor,
    :func:`~minefinder.inversion.medium_select.choose_stiffness`) is read with the table's stiffness;
 2. :func:`~minefinder.inversion.estimate` on the record mapped onto the table's medium by the exact
    similarity ``t·f``, ``v·f`` (``f = s^(1/(2p))``), with the mapped fitted medium
-   (:meth:`MediumFit.mapped_scene`: the table's, with dashpot ``γ/f``) as the simulator's medium;
+   (:meth:`MediumFit.mapped_scene`: the table's, with dashpot ``γ/f`` or viscoelastic ``η/f²``) as the simulator's
+   medium;
 3. :func:`~minefinder.inversion.clutter.clutter_scan` on the record minus the fitted medium's pristine response:
    a detection stands only above the clutter threshold; in a disordered medium every echo must reach it on its
    own, on the record minus the other objects (:class:`ClutterEchoTest`), and the warning says what it hides;
@@ -32,6 +34,7 @@ from ..physics.equilibrium import chain_travel_time
 from ..tables.model import table_model
 from .clutter import CLUTTER_FLOOR, THRESHOLD_FACTOR, ClutterResult, clutter_scan
 from .codes import CodedWarning
+from .damping_law import choose_damping_law
 from .detection import FALSE_ALARM
 from .headwave import median_offset, residual_offset
 from .known_medium import estimate_known, load_estimate_table
@@ -389,6 +392,7 @@ def _estimate_in_medium(sig, vi, *, table, exponent, noise, false_alarm, thresho
             if rest:
                 v, offset = v - rest, offset + rest
                 fit = fit_medium((t, v), vi, fit.exponent, table_scene=tab0.base_scene, noise=noise, start=fit)
+        fit = choose_damping_law(fit, t, v, noise)
     fit = choose_stiffness(fit)
     report_stage(progress, 1)
     tab = load_estimate_table(table, fit.exponent)

@@ -55,6 +55,13 @@ def whitened_head_chi2(residual, t, nm) -> tuple[float, int]:
     return float(np.sum((w / sigma) ** 2)), int(w.size)
 
 
+def evidence_prefers(chi2_simple: float, chi2_rich: float, extra: float, samples: int) -> bool:
+    """The one BIC rule of the medium's choices: a richer description is kept when it lowers the whitened χ² by
+    more than ``extra·ln N`` (``extra`` the parameters it adds, ``N`` the whitened samples); a near tie keeps the
+    simpler one."""
+    return chi2_simple - chi2_rich > extra * math.log(max(samples, 2))
+
+
 def readings_agree(a, b) -> bool:
     """Whether two estimates report the same objects: as many, shallowest first, each depth inside the other's
     interval."""
@@ -120,7 +127,7 @@ def read_coloured(signal, vi, fitted, table_reading, build, *, table=None, expon
         r1 = model_residual(res.estimate, vd - res.offset, res.medium.time_factor)
         chi1 = whitened_head_chi2(r1, t, nm)[0] if r1 is not None else math.inf
         extra = res.medium.head_parameters - 1 + (exponent is None and table is None)
-        if chi0 - chi1 > extra * math.log(max(n, 2)):
+        if evidence_prefers(chi0, chi1, extra, n):
             return res
     tab = load_estimate_table(table, 2.5 if exponent is None else exponent)
     head = fit_medium((t, vd), est0.vi or vi0, tab.exponent, table_scene=tab.base_scene)

@@ -191,10 +191,10 @@ class MediumFit:
                        sensor=Sensor(sample_interval=ds, duration=duration), solver=solver)
 
     def mapped_scene(self) -> Scene:
-        """The fitted medium seen through the exact similarity onto the table's medium: the table's base scene
-        with damping ``γ/f`` (``f`` = :attr:`time_factor`), for a record mapped by ``t·f``, ``v·f``."""
-        ch = self.table_scene.chain
-        gamma = self.damping / self.time_factor if self.damped else 0.0
+        """The fitted medium seen through the exact similarity onto the table's medium (``f`` = :attr:`time_factor`;
+        record mapped by ``t·f``, ``v·f``, overlaps by ``f²``): damping ``γ/f``, or the viscoelastic law's ``η/f²``."""
+        ch, law_power = self.table_scene.chain, 2 if self.table_scene.chain.damping_law == "viscoelastic" else 1
+        gamma = self.damping / self.time_factor ** law_power if self.damped else 0.0
         return replace(self.table_scene, chain=replace(ch, exponent=self.exponent, damping=gamma),
                        impurities=(), impulse=Impulse(self.vi * self.time_factor))
 

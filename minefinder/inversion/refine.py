@@ -194,6 +194,8 @@ def _start(estimate, medium_fit, table_scene):
     s = float(med["stiffness_scale"])
     f = s ** (1.0 / (2.0 * (float(med["exponent"]) - 1.0)))
     g = float(med["damping"])
+    if med.get("damping_law") == "viscoelastic":         # ``damping`` is then the viscoelastic law's η
+        table_scene = table_scene.with_(chain={"damping_law": "viscoelastic"})
     return (float(med["exponent"]), s, g if g > DAMPING_NEGLIGIBLE else 0.0, float(med["vi"]),
             float(med["fitted_window"][1]), table_scene, f)
 
