@@ -77,6 +77,17 @@ def test_a_dashpot_head_wave_keeps_the_dashpot(tab, gamma):
     assert fit.mapped_scene().chain.damping_law == "dashpot"
 
 
+@pytest.mark.parametrize("law, coef, sigma", [("viscoelastic", eta_for_loss(0.02), 1e-3), ("dashpot", GAMMA_5, 3e-3)])
+def test_a_near_tie_keeps_the_dashpot(tab, law, coef, sigma):
+    """White noise of σ per vᵢ hides the laws' difference (evidence 0.5 and 0.06 against a threshold of 6.1,
+    noise ``default_rng(5)``): the dashpot stays, the evidence is reported, and no warning is added."""
+    t, v = _head(law, coef)
+    v = v + np.random.default_rng(5).normal(0.0, sigma * VI, v.size)
+    fit = _chosen(tab, t, v)
+    assert fit.damping_law == "dashpot" and abs(fit.damping_law_evidence) < fit.damping_law_threshold
+    assert fit.damping == fit.dashpot_damping and fit.warnings == ()
+
+
 def test_an_undamped_head_wave_gets_no_verdict(tab):
     """Both laws are the elastic chain there: nothing is weighed and the medium block is today's."""
     t, v = _head("dashpot", 0.0, contact_coefficient=5657 * 1.2)
