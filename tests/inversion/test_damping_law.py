@@ -175,3 +175,24 @@ def test_the_refinement_keeps_the_viscoelastic_law():
     ref = refine_record(estimate_record((t, v), VI, medium_model="fit"))
     assert ref.converged and abs(ref.depths[0] - truth["depth"]) <= 1.0
     assert ref.damping_interval[0] <= truth["damping"] <= ref.damping_interval[1], (ref.damping, truth)
+
+
+def test_cli_json_reports_the_law(tmp_path, capsys):
+    """``minefinder estimate --json`` of a 300-grain viscoelastic record (η = 3, object at 150): the medium block
+    gains the law, its evidence and both coefficients, and the object is read with the law."""
+    import json
+
+    from minefinder.cli import run
+    from minefinder.io import write_signal
+
+    sc = paper_scene(depth=150, velocity=VI, damping=3.0, damping_law="viscoelastic", grains=300)
+    r = simulate(sc.with_(solver=FINE))
+    write_signal(tmp_path / "visco.csv", r.t, r.v)
+    assert run(["estimate", str(tmp_path / "visco.csv"), "--vi", str(VI), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    med = out["medium"]
+    assert set(med) == MEDIUM_KEYS | LAW_KEYS and med["damping_law"] == "viscoelastic"
+    assert med["damping_law_evidence"] > med["damping_law_threshold"]
+    assert med["viscoelastic_damping_interval"][0] <= 3.0 <= med["viscoelastic_damping_interval"][1]
+    lo, hi = out["depth_interval"]
+    assert abs(out["depth"] - 150) <= 1 and lo <= 150 <= hi
