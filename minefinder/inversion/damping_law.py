@@ -72,11 +72,13 @@ class DampingLawFit(MediumFit):
         """The ``medium`` block, with ``damping_law``, its evidence and threshold, and both laws' coefficients."""
         return {**super().to_dict(), "damping_law": self.damping_law,
                 "damping_law_evidence": self.damping_law_evidence, "damping_law_threshold": self.damping_law_threshold,
-                "dashpot_damping": self.dashpot_damping, "dashpot_damping_interval": list(self.dashpot_damping_interval),
+                "dashpot_damping": self.dashpot_damping,
+                "dashpot_damping_interval": list(self.dashpot_damping_interval),
                 "viscoelastic_damping": self.viscoelastic_damping,
                 "viscoelastic_damping_interval": list(self.viscoelastic_damping_interval)}
 
     def summary(self) -> str:
+        """The medium's line, with the damping law and its evidence."""
         return (f"{super().summary()}; damping law {self.damping_law} (evidence {self.damping_law_evidence:.3g}, "
                 f"threshold {self.damping_law_threshold:.3g})")
 
