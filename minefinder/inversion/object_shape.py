@@ -45,10 +45,9 @@ STIFFNESS_BOUNDS = (0.01, 10.0)
 #: Starting stiffness ratios and masses (with the table-shaped fit's) tried at each length, one simulation
 #: each: the best start of each of the REFINED_LENGTHS best lengths is refined.
 KAPPA_STARTS, GRID_MASSES, REFINED_LENGTHS = (0.03, 0.1, 0.3, 1.0, 3.0), (0.1, 0.3, 1.0, 3.0, 10.0), 4
-#: Levenberg–Marquardt iterations at each length, at the best length, and at each depth of its profile.
-QUICK_ITER, FIRST_ITER, NEIGHBOUR_ITER = 3, 8, 4
-#: Grains either side of the best coarse depth the integer depth profile may walk.
-DEPTH_SPAN = 2
+#: Levenberg–Marquardt iterations at each length, at the best length and at each depth of its profile; the grains
+#: either side of the best coarse depth that profile may walk.
+QUICK_ITER, FIRST_ITER, NEIGHBOUR_ITER, DEPTH_SPAN = 3, 8, 4, 2
 #: Grains either side of the table-shaped fit's depth the coarse search places the front reflection at, on the
 #: window's first EARLY_SPAN time units (it starts 0.6 before the echo), with the table's length and the masses
 #: (the fit's, the host's) and stiffness ratios SCAN_KAPPAS; the SCAN_DEPTHS best depths are searched in length.
@@ -74,13 +73,9 @@ def boundary_ratio(kappa: float) -> float:
 
 
 class ShapedModel:
-    """Mixed into a :class:`~.simmodel.RecordModel` (or a subclass): objects near an anchor depth have their own
-    length and stiffness ratio; every other object is the model's.
-
-    ``shapes`` is a tuple of ``(anchor depth, length, κ)``; an object whose integer depth lies within
-    :data:`ANCHOR_TOL` of an anchor takes that shape. The shapes are part of the cache key of every run with
-    objects.
-    """
+    """Mixed into a :class:`~.simmodel.RecordModel` (or a subclass): ``shapes``, a tuple of ``(anchor depth,
+    length, κ)``, gives an object within :data:`ANCHOR_TOL` of an anchor that length and stiffness ratio; every
+    other object is the model's. The shapes are part of the cache key of every run with objects."""
 
     shapes: tuple = ()
 
@@ -173,8 +168,8 @@ class ShapeFit:
     cov : ndarray, shape (2, 2)
         Their covariance (Jacobian, scaled by ``max(1, χ²/ν)``).
     chi2 : float
+        Over the window's ``n`` samples.
     n : int
-        Samples in the window.
     profile : dict
         Length → least χ² found at that length.
     """
@@ -201,8 +196,7 @@ class ShapeFit:
         best = min(self.profile.values())
         inside = [L for L, c in self.profile.items() if c <= best + Z90 ** 2 * self.scale()]
         tie = [L for L, c in self.profile.items() if c <= best + z_th ** 2]
-        if len(tie) > 1:
-            inside = inside + tie       # the interval spans every length the evidence cannot exclude
+        inside = inside + tie if len(tie) > 1 else inside   # every length the evidence cannot exclude
         return (min(inside), max(inside)), len(tie) > 1
 
 
@@ -387,12 +381,26 @@ def refine_shape(ctx, objects, fr, N, sel):
         fr_s = fit_objects(sm, v, w, start, [j], N, sel)
     except SceneError:
         return fr
-    if fr_s.chi2 >= fr.chi2 - ctx["z_th"] ** 2:
+    if fr_s.chi2 >= fr.chi2 - ctx["z_th"] ** 2 or _host_shaped(sf) or _crowds(sm, fr_s, j, sf.length):
         return fr
     del shapes[int(round(fr.objects[j][0]))]
     shapes[int(sf.depth)] = (sf, True)
     ctx["rm"] = sm
     return fr_s
+
+
+def _host_shaped(sf):
+    """Whether a shaped fit is the host: mass and stiffness ratios within the 90 % z of their spreads of 1."""
+    sd = np.sqrt(np.maximum(np.diag(sf.cov), 0.0))
+    return bool(abs(sf.log_ratios[0]) <= Z90 * math.hypot(sd[0], LNM_FLOOR)
+                and abs(sf.log_ratios[1]) <= Z90 * math.hypot(sd[1], LNK_FLOOR))
+
+
+def _crowds(rm, fr, j, length):
+    """Whether object ``j`` of ``fr`` (``length`` grains) comes within a grain of another (the detection's gap)."""
+    d = fr.objects[j][0]
+    return any(abs(round(d) - round(d_i)) < (length if d <= d_i else own_shape(rm, d_i)[0]) + 1
+               for i, (d_i, _) in enumerate(fr.objects) if i != j)
 
 
 def _default_jacobian(ctx, fr, j, N):
