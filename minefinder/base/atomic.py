@@ -276,17 +276,38 @@ _DEFERRED = (signal.SIGINT, signal.SIGTERM)
 
 
 def _defer_signals():
-    """Block ``SIGINT`` and ``SIGTERM`` in this thread (POSIX); the previous mask, for :func:`_restore_signals`.
-    A signal that arrives meanwhile is held by the kernel and handled once the mask is restored."""
-    if not hasattr(signal, "pthread_sigmask"):
+    """Hold ``SIGINT`` and ``SIGTERM`` until :func:`_restore_signals` (called with this return value).
+
+    Python runs signal handlers in the main thread whichever thread the kernel delivers a signal to, so a
+    thread's signal mask cannot hold them while other threads run: the handlers themselves are swapped for
+    ones that only record the signal. Off the main thread (where no handler runs) nothing is changed."""
+    if threading.current_thread() is not threading.main_thread():
         return None
-    return signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+    received = []
+    previous = {}
+    try:
+        for signum in _DEFERRED:
+            previous[signum] = signal.signal(signum, lambda num, frame: received.append(num))
+    except (ValueError, OSError):       # an interpreter that manages signals itself
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        return None
+    return previous, received
 
 
-def _restore_signals(previous) -> None:
-    """Undo :func:`_defer_signals` (its return value ``previous``)."""
-    if previous is not None:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+def _restore_signals(deferred) -> None:
+    """Undo :func:`_defer_signals` and handle, as the previous handlers would have, the signals held."""
+    if deferred is None:
+        return
+    previous, received = deferred
+    for signum, handler in previous.items():
+        signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+    for signum in dict.fromkeys(received):
+        handler = previous.get(signum)
+        if callable(handler):
+            handler(signum, None)
+        elif handler == signal.SIG_DFL or handler is None:
+            os.kill(os.getpid(), signum)        # the default action (SIGINT's default handler is callable)
 
 
 def _raise_interrupt(signum, frame):

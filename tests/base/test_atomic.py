@@ -177,11 +177,21 @@ def test_import_changes_no_process_state():
     assert out.strip() == "0"
 
 
-@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+@pytest.mark.skipif(not hasattr(signal, "pthread_kill"), reason="POSIX signals")
+@pytest.mark.parametrize("other_thread", [False, True], ids=["alone", "beside-a-thread"])
 @pytest.mark.parametrize("nested", [False, True], ids=["one", "inside-atomic_paths"])
-def test_a_signal_right_after_the_temporary_is_made_leaves_no_file(tmp_path: Path, monkeypatch, nested) -> None:
+def test_a_signal_right_after_the_temporary_is_made_leaves_no_file(tmp_path: Path, monkeypatch, nested,
+                                                                   other_thread) -> None:
     """``^C`` (or SIGTERM made an interrupt) the instant the temporary exists: it is raised where the
-    cleanup sees it, so no temporary file stays behind (a fresh-clone CI run once found one)."""
+    cleanup sees it, so no temporary file stays behind (a fresh-clone CI run once found one). With another
+    thread alive (a worker pool's), the kernel hands the signal to that thread, and Python still runs its
+    handler in the main thread at once: a signal mask of the main thread alone did not hold it."""
+    import threading
+
+    stop = threading.Event()
+    worker = threading.Thread(target=stop.wait, daemon=True)
+    if other_thread:
+        worker.start()
     real = tempfile.mkstemp
 
     def mkstemp_then_interrupt(*args, **kwargs):
@@ -197,4 +207,5 @@ def test_a_signal_right_after_the_temporary_is_made_leaves_no_file(tmp_path: Pat
         else:
             with atomic_path(tmp_path / "a.csv"):
                 pass
+    stop.set()
     assert list(tmp_path.iterdir()) == []
