@@ -3,17 +3,18 @@ timed in the same run.
 
 Run: ``python benchmarks/bench_effects_speed.py [--records 5] [--repeats 1] [--effects kick,striker,...]
 [--write] [--quick]``. ``--write`` writes the report to ``benchmarks/results/effects_speed.md``; ``--quick``
-(2 records per effect) writes it, and keeps the records, in a new temporary directory only, never over a
-committed file. Without either, the report is printed only.
+(at most 2 records per effect) writes it, and keeps the records, in a new temporary directory only, never over a
+committed file (``--records 1`` makes it one). Without either, the report is printed only.
 
-Records (seeded, made once per run): the paper's chain (N = 1000), one 5-grain object per record at a drawn
-depth in 50–970, light and heavy in turn (mass ×0.5 and ×2 of the grains around it), vᵢ or the striker's speed
-drawn in 0.03–0.1, and the effect of :data:`EFFECTS` drawn over the range its inversion family uses. Each record
-is made twice, by two integrators: the project's own (``simulate``, srkn4 at its automatic step) and a plain
-velocity-Verlet loop independent of the project's kernels (``bench_simulate._verlet_loop`` at dt = 2e-4, with a
-striker body added here for the striker's records; the chain's masses, overlaps and contact coefficients come
-from ``ChainModel``). An effect the independent loop cannot make (a sensor's response, a damping law) has
-records from the project's integrator only.
+Records (seeded, made once per run, each until the wall's echo has returned): the paper's chain (N = 1000),
+one 5-grain object per record at a drawn depth in 50–970, light and heavy in turn (mass ×0.5 and ×2 of the
+grains around it), vᵢ or the striker's speed drawn in 0.03–0.1, and the effect of :data:`EFFECTS` drawn over
+the range its inversion family uses. Each record is made twice, by two integrators: the project's own
+(``simulate``, srkn4 at its automatic step) and a plain velocity-Verlet loop independent of the project's
+kernels (``bench_simulate._verlet_loop`` at dt = 2e-4, with a striker body added here for the striker's
+records; the chain's masses, overlaps and contact coefficients come from ``ChainModel``). An effect the
+independent loop cannot make (a sensor's response, a damping law) has records from the project's integrator
+only.
 
 Each record is estimated by a whole process, ``python -m minefinder estimate REC.npz --json --quiet`` (plus
 ``--scene BENCH.toml`` for an effect read with its bench's scene), timed in wall seconds and in the child's
@@ -130,7 +131,7 @@ EFFECTS = (
     Effect("kick", lambda sc, rng: sc),
     Effect("striker", _striker),
     Effect("layer", _layer),
-    Effect("low-pass sensor, scene given", _low_pass, scene_given=True, independent=False),
+    Effect("low-pass sensor (scene given)", _low_pass, scene_given=True, independent=False),
     Effect("viscoelastic", _viscoelastic, independent=False, supported=False),
     Effect("object stiffness", _object_stiffness, supported=False),
 )
@@ -207,13 +208,14 @@ def make_records(folder: Path, effects, records: int, seed: int) -> list[dict]:
     for effect in effects:
         for k in range(records):
             sc, depth = _scene(effect, k, seed)
-            own = simulate(sc)
+            # every record runs until the wall's echo has returned (an interface below the object is in it)
+            own = simulate(sc.with_(sensor={"duration": float(simulate(sc.pristine()).t[-1])}))
             made = [("own", (own.t, own.v))]
             if effect.independent:
                 made.append(("verlet", verlet_record(sc, float(own.t[-1]))))
             bench = None
             if effect.scene_given:
-                bench = folder / f"{effect.name.split(',')[0].replace(' ', '_')}{k}.toml"
+                bench = folder / f"bench_{EFFECTS.index(effect)}_{k}.toml"
                 bench.write_text(sc.pristine().to_toml(), encoding="utf-8")
             for integrator, (t, v) in made:
                 path = folder / f"{integrator}_{EFFECTS.index(effect)}_{k}.npz"
@@ -312,10 +314,10 @@ def main(argv=None):
                     help="comma-separated effect names, 'supported' (default) or 'all'")
     ap.add_argument("--write", action="store_true", help=f"write the report to {OUT.relative_to(ROOT)}")
     ap.add_argument("--quick", action="store_true",
-                    help="2 records per effect; the report and records go to a new temporary directory")
+                    help="at most 2 records per effect; the report and records go to a new temporary directory")
     args = ap.parse_args(argv)
     if args.quick:
-        args.records = 2
+        args.records = min(args.records, 2)
     names = {e.name: e for e in EFFECTS}
     if args.effects == "supported":
         effects = [e for e in EFFECTS if e.supported]

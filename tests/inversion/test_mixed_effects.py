@@ -95,8 +95,10 @@ def _record(k):
 def _reading(est, p):
     """``(outcome, what was read)``: outcome "right", "warned" (an effect-naming warning) or "wrong"."""
     found = sorted(est.echoes, key=lambda e: e.depth)
-    words = [f"objects {[(round(e.depth, 2), tuple(round(x, 2) for x in e.depth_interval)) for e in found]}",
-             f"interfaces {[(round(i.depth, 2), tuple(round(x, 2) for x in i.depth_interval)) for i in est.interfaces]}",
+    def shown(items):
+        return [(round(x.depth, 2), tuple(round(y, 2) for y in x.depth_interval)) for x in items]
+
+    words = [f"objects {shown(found)}", f"interfaces {shown(est.interfaces)}",
              f"source {est.source and round(est.source['mass_ratio'], 3)}",
              f"codes {sorted({w.code for w in est.warnings if hasattr(w, 'code')})}"]
     if p["depth"] is None:
