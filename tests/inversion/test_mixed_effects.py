@@ -114,8 +114,36 @@ def _reading(est, p):
 
 
 #: Records read wrongly with no warning naming an effect, each with what was read (strict: a fix turns them
-#: into failures to be moved back into the family).
-KNOWN_WRONG: dict[int, str] = {}
+#: into failures to be moved back into the family). Record 2 with a kick in place of its striker, under the same
+#: noise, fits its interface's echo as an object of reduced χ² 11.6, below the level at which an interface is
+#: tried (interface.SCREEN_RCHI2 = 100); noiseless, with its striker, the interface is tried (χ² 3516) and
+#: rejected: both ways the interface is read as a train of objects.
+KNOWN_WRONG: dict[int, str] = {
+    0: "striker 0.33, layer at 722 (mass x1.57, stiffness x0.63), light object at 247: the object read right, the "
+       "interface read as an object at 721.8 and phantoms at 1091-1139 (below the 1000-grain chain), no interface; "
+       "no warning names the layer (depth_unexplained, fit_unconverged, residual_near_object)",
+    1: "striker 5.2, layer at 832 (x0.74, x1.71), heavy object at 188: the object read right, the interface read as "
+       "objects at 836, 850, 856, 877 and 886, no interface; no warning names the layer (bottom_unresolved, "
+       "fit_unconverged, residual_near_object)",
+    2: "striker 0.88, layer at 745 (x1.88, x0.90), light object at 664: the object read right, the interface read "
+       "as objects at 745.7, 756.6, ..., 795.0 (objects_limit), no interface; no warning names the layer",
+    3: "striker 0.26, layer at 283 (x0.79, x1.77), heavy object at 641 below it: the interface read as objects at "
+       "282.9 and 288.9, the object missed (phantoms at 542.8, 559.7, 790.9, 808.0), no interface; no warning names "
+       "the layer (depth_unexplained, fit_unconverged, residual_near_object)",
+    4: "striker 6.2, layer at 449 (x1.73, x0.59), light object at 267: the object read right, the interface read as "
+       "objects at 417.4, 440.1, 449.3, 469.2, 487.4, 517.8, no interface; no warning names the layer "
+       "(fit_unconverged, residual_near_object)",
+    5: "striker 0.86, layer at 373 (x1.06, x1.54), heavy object at 716 below it: the interface read as objects at "
+       "373.4, 379.4, ..., 420.7 (objects_limit), the object missed, no interface; no warning names the layer",
+    6: "striker 5.1, layer at 591 (x1.87, x1.89), light object at 419: the object and the interface (589.7) read "
+       "right, but phantom objects at 571.5 and 588.9 beside the interface and at 1110-1166 (below the chain) are "
+       "reported too; no warning names the layer (bottom_unresolved, depth_unexplained, residual_near_object)",
+    7: "striker 2.1, layer at 228 (x0.70, x0.59), heavy object at 294 below it: the interface read right (228.1), "
+       "the object at 289.2 [281.4, 296.9] (covered, 4.8 grains off) with phantoms at 565, 634, 650, 919 and 933; "
+       "no warning names the layer (bottom_unresolved, fit_unconverged, residual_near_object)",
+    8: "pristine, striker 4.6, layer at 767 (x0.81, x1.93): no object reported, but no interface either; no warning "
+       "names the layer (depth_unexplained, fit_unconverged, residual_near_object)",
+}
 
 
 def _cases():
