@@ -132,8 +132,9 @@ EFFECTS = (
     Effect("striker", _striker),
     Effect("layer", _layer),
     Effect("low-pass sensor (scene given)", _low_pass, scene_given=True, independent=False),
-    Effect("viscoelastic", _viscoelastic, independent=False, supported=False),
-    Effect("object stiffness", _object_stiffness, supported=False),
+    Effect("low-pass sensor (fitted)", _low_pass, independent=False),
+    Effect("viscoelastic", _viscoelastic, independent=False),
+    Effect("object stiffness", _object_stiffness),
 )
 BASELINE = "kick"
 
