@@ -115,8 +115,8 @@ def test_noisy_intervals_are_honest(tables, capsys, size):
     assert np.median(errs) <= 1.0
 
 
-@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5), (1.8, 5)] + [
-    pytest.param(m, c, marks=pytest.mark.slow) for m, c in ((3.0, 5), (0.5, 3), (0.5, 8), (2.5, 3))])
+@pytest.mark.parametrize("mass,count", [(0.35, 5), (0.65, 5)] + [
+    pytest.param(m, c, marks=pytest.mark.slow) for m, c in ((1.8, 5), (3.0, 5), (0.5, 3), (0.5, 8), (2.5, 3))])
 def test_other_masses_and_counts(tables, mass, count):
     rng = np.random.default_rng(int(mass * 100) + count)
     for exponent in EXPONENTS:
@@ -130,7 +130,7 @@ def test_other_masses_and_counts(tables, mass, count):
         assert est.polarity == (1 if mass > 1 else -1)
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-4])
+@pytest.mark.parametrize("noise", [0.0, pytest.param(1e-4, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("repeats", [1, pytest.param(3, marks=pytest.mark.slow)])
 def test_pristine_chain_is_not_detected(tables, noise, repeats):
     rng = np.random.default_rng(5)
@@ -163,7 +163,7 @@ def test_false_alarm_rate_on_pure_noise(tables, capsys):
     assert 0.01 <= alarms / trials <= 0.11      # stated 5 %: binomial 4-sigma band over 200 trials
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-4])
+@pytest.mark.parametrize("noise", [0.0, pytest.param(1e-4, marks=pytest.mark.slow)])
 def test_pristine_of_another_solver_is_not_detected(tables, noise):
     """A pristine record from another correct integrator and step (gear3, dt = 0.002: it differs from the
     model's by ~3e-5·vᵢ in the head wave, ~1e-10·vᵢ later) is not detected: the model floor enters the scan

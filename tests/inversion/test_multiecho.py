@@ -27,12 +27,14 @@ def _check(est, objects, grains=None):
         assert est.bottom is not None and abs(est.bottom.depth - grains) <= 3, est.summary()
 
 
-@pytest.mark.parametrize("objects", [[(300, 0.5), (600, 0.5)], [(310, 2.0), (640, 0.5)], [(400, 0.5), (440, 0.5)]])
+@pytest.mark.parametrize("objects", [[(300, 0.5), (600, 0.5)], [(400, 0.5), (440, 0.5)],
+                                     pytest.param([(310, 2.0), (640, 0.5)], marks=pytest.mark.slow)])
 def test_two_objects_and_the_bottom(objects):
     est = estimate(_record(objects), 0.05, exponent=2.5)
     _check(est, objects, 1000)
 
 
+@pytest.mark.slow
 def test_heavy_object_far_outside_the_grid_is_not_taken_for_the_bottom():
     est = estimate(_record([(520, 10.0)]), 0.05, exponent=2.5)
     _check(est, [(520, 10.0)])

@@ -169,7 +169,7 @@ def test_a_disordered_medium_reads_with_coded_notes():
     assert {"medium_disordered", "table_stiffness"} <= _check_items("disordered", est), est.summary()
 
 
-@pytest.mark.parametrize("medium", ["table", "fit"])
+@pytest.mark.parametrize("medium", [pytest.param("table", marks=pytest.mark.slow), "fit"])
 def test_a_clean_exact_record_has_no_item_of_severity_warning(medium):
     est = estimate(_record([(450, 0.5)]), 0.05, exponent=2.5, medium=medium)
     assert len(est.echoes) == 1 and abs(est.echoes[0].depth - 450) < 0.5
