@@ -28,8 +28,8 @@ the detection floor there: the false-alarm rate is set by the scan's trials, cou
 
 from __future__ import annotations
 
+import functools
 import math
-import threading
 
 import numpy as np
 
@@ -42,8 +42,8 @@ FIRST_GRAINS = 4000
 REACH_MARGIN = 2.0
 #: Half-width (grains) of the depths a first guess below the table is sought in around its arrival's depth.
 GUESS_SPAN = 60.0
-#: Depths and mass ratios of a first guess's grid, and how many impulses' grids over the table are kept.
-GUESS_DEPTHS, GUESS_MASSES, GUESS_KEPT = 1200, 41, 4
+#: Depths and mass ratios of a first guess's grid.
+GUESS_DEPTHS, GUESS_MASSES = 1200, 41
 #: Chain lengths never go beyond this (a record that long is refused elsewhere by its memory budget).
 MAX_GRAINS = 2_000_000
 
@@ -78,8 +78,6 @@ class DepthReach:
         self._grid = np.arange(1, self._tt.size + 1, dtype=float)
         self.calibrated = float(model.depth[-1])
         self._prev = float(model.depth[-2]) if model.depth.size > 1 else self.calibrated
-        self._guess_grids = {}
-        self._guess_lock = threading.Lock()     # the refinement reads records' objects from two threads
 
     @property
     def grains(self) -> int:
@@ -138,31 +136,16 @@ class DepthReach:
         whole reach (the table's inside it)."""
         m = self.model
         d0 = self.depth_at(vi, T)
-        masses = np.exp(np.linspace(m.log_m[0], m.log_m[-1], GUESS_MASSES))
         if d0 <= self.calibrated:       # the table's own grid over its depths: the same for every echo
-            d, Tm, Am = self._table_grid(vi, masses)
+            d, masses, Tm, Am = table_guess_grid(m, float(vi))
         else:                           # the arrival's neighbourhood below them (the arrival pins the depth)
             lo, hi = max(m.depth[0], d0 - GUESS_SPAN), min(self.deepest(vi), d0 + GUESS_SPAN)
             d = np.linspace(min(lo, hi), hi, GUESS_DEPTHS)
+            masses = np.exp(np.linspace(m.log_m[0], m.log_m[-1], GUESS_MASSES))
             Tm, Am = self.features(vi, d[:, None], masses[None, :])
         cost = ((T - Tm) / 0.01) ** 2 + ((A - Am) / (0.1 * abs(A) + 1e-30)) ** 2
         i, j = np.unravel_index(np.argmin(cost), cost.shape)
         return float(d[i]), float(masses[j])
-
-    def _table_grid(self, vi, masses):
-        """Depths (shape (D,)) and features (shape (D, M)) of :meth:`guess`'s grid over the table's depths, kept
-        for the last few ``vi`` (every echo of a record shares one)."""
-        key = float(vi)
-        with self._guess_lock:
-            got = self._guess_grids.get(key)
-        if got is None:
-            d = np.linspace(self.model.depth[0], self.model.depth[-1], GUESS_DEPTHS)
-            got = (d, *self.features(vi, d[:, None], masses[None, :]))
-            with self._guess_lock:
-                while len(self._guess_grids) >= GUESS_KEPT:
-                    self._guess_grids.pop(next(iter(self._guess_grids)))
-                self._guess_grids[key] = got
-        return got
 
     def object_bank(self, vi, dt, t_hi, masses=(0.5, 2.0)) -> TemplateBank:
         """The table's light and heavy templates (:meth:`~.detection.TemplateBank.objects`) and, for arrivals
@@ -184,3 +167,16 @@ class DepthReach:
             s = m.template_at(iv, jd, jm, tk + T[jd])
             deep.append(bank_entry(k0, s, lo, t_hi, dt, ("object", jd, jm)))
         return TemplateBank(dt, bank.entries + deep)
+
+
+@functools.lru_cache(maxsize=4)
+def table_guess_grid(model, vi):
+    """Depths (:data:`GUESS_DEPTHS`), mass ratios (:data:`GUESS_MASSES`) and the table's features on their
+    grid over its depths, shape (depths, masses), for impulse ``vi``: computed once per (table model, vᵢ), which
+    every first guess of a record's echoes shares (read-only arrays)."""
+    d = np.linspace(model.depth[0], model.depth[-1], GUESS_DEPTHS)
+    m = np.exp(np.linspace(model.log_m[0], model.log_m[-1], GUESS_MASSES))
+    Tm, Am = model.features(vi, d[:, None], m[None, :])
+    for a in (d, m, Tm, Am):
+        a.setflags(write=False)
+    return d, m, Tm, Am

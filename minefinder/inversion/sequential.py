@@ -24,7 +24,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -38,6 +37,7 @@ __all__ = ["detect_all", "host_like", "table_guess", "wall_lookup", "dT_dd", "we
            "fitted_statistic", "MODEL_FLOOR", "FLOOR_HEAD", "HEAD_FLOOR_END", "KAPPA", "WINDOW_BEFORE", "WINDOW_AFTER",
            "MAX_OBJECTS", "RIVAL"]
 from .near_bottom import add_by_depth, joint_bottom_fit, truncated_wall_start
+from .reach import table_guess_grid
 from .object_shape import refine_shape
 from .simfit import MASS_BOUNDS, fit_objects
 from .result import CodedWarning
@@ -82,22 +82,10 @@ NEARBY_RESIDUAL = "remains next to an object already fitted"
 
 def table_guess(model, vi, T, A):
     """(depth, mass ratio) of the table whose single-object features best match arrival ``T``, peak ``A``."""
-    d, m, Tm, Am = _guess_grid(model, float(vi))
+    d, m, Tm, Am = table_guess_grid(model, float(vi))
     cost = ((T - Tm) / 0.01) ** 2 + ((A - Am) / (0.1 * abs(A) + 1e-30)) ** 2
     i, j = np.unravel_index(np.argmin(cost), cost.shape)
     return float(d[i]), float(m[j])
-
-
-@functools.lru_cache(maxsize=4)
-def _guess_grid(model, vi):
-    """Depths (1200), mass ratios (41) and the table's features on their grid, shape (1200, 41), for ``vi``:
-    computed once per (table model, vᵢ), which a record's echoes and the count search's refits all share."""
-    d = np.linspace(model.depth[0], model.depth[-1], 1200)
-    m = np.exp(np.linspace(model.log_m[0], model.log_m[-1], 41))
-    Tm, Am = model.features(vi, d[:, None], m[None, :])
-    for a in (d, m, Tm, Am):
-        a.setflags(write=False)           # shared by every later guess
-    return d, m, Tm, Am
 
 
 def _overlaps(d0, objects, count):
