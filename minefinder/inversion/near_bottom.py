@@ -94,7 +94,8 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
     tq = t[ext]
     # The wall alone is read a grain or so off by the object's echo inside its own, and the object fitted
     # beside a misplaced wall takes a wrong mass: the object is fitted beside walls of neighbouring lengths.
-    c_alone = float(np.sum((v - rm.signal(_cfg(objects), N0))[ext] ** 2 * w[ext]))
+    alone = rm.signal(_cfg(objects), N0)
+    c_alone = float(np.sum((v - alone)[ext] ** 2 * w[ext]))
     if c_alone <= z_th2:
         return None         # the acceptance rule below asks for a χ² under c_alone − z_th², and χ² ≥ 0
     got, z, N = None, 0.0, N0
@@ -102,7 +103,7 @@ def joint_bottom_fit(ctx, objects, bottom_fit, sel, fit_one, steps):
         if got is not None and got[0].chi2 <= GOOD_RCHI2 * got[0].n:
             break           # explained to the noise: the profile below moves the wall to its best length
         n = N0 + dn
-        cur = rm.signal(_cfg(objects), n)
+        cur = alone if dn == 0 else rm.signal(_cfg(objects), n)
         res = ctx["obank"].scan(v - cur, w, echo_floor(ctx, cur - ctx["pristine"]), float(tq[0]) + SCAN_AFTER,
                                 float(tq[-1]))
         if res is None or not res["z"].size:
